@@ -1,0 +1,138 @@
+//! Settings of the Phase-2 bound: the OCP weights of eq. (ocp) and every convention the paper
+//! leaves open, each with its documented default.
+//!
+//! | setting | default | paper | why this default |
+//! |---|---|---|---|
+//! | `i_th_pu` | 1.2 | sec. V, "e.g. 1.2 pu" | paper's value |
+//! | `tau_sync_s` | 0.020 | sec. V-D | paper's value |
+//! | `horizon_s` | 3·τ_sync | sec. V-D | paper's value |
+//! | `w_t`, `w_r` | 10, 1e-4 | sec. V-D | paper's values (cost in pu²·s, rate in pu²/s) |
+//! | `q_radial`, `q_tangential` | 1, 0.5 | sec. V-D polar `Q_T` | paper's values, mapped to Cartesian at i2_ss |
+//! | `v_max_pu` | 1.3 | not stated | above |vc_ss| of every paper case; reported when active |
+//! | `rate_anchor` | on | not stated | vc cannot jump at t_lim either: the rate term also prices `vc_0 − vc(0+)` |
+//! | `ref_origin` | `tlim` | eq. (vc_ref) ambiguous | the OCP clock starts at t_lim, where vc = vc(0+) |
+//! | `window_start` | `ideal-recovery` | eq. (Pmin) says t_lim; the paper's figures start at recovery | exempts exactly the Proposition-1 dip, at an instant that does not move with I_max |
+//! | `window_tail_s` | τ_sync/2 = 10 ms | not stated | excludes the terminal-penalty pull-down (see docs/paper-reproduction.md) |
+//! | `step_s`, `grading_s` | 50 µs, 5 ms | RK4, N unstated | converged: halving `step` moves I_mono < 0.2 % |
+//! | `dip_tol_pu` | 1e-4 | "beyond numerical noise" | 100× the measured discretisation noise of P_min |
+//!
+//! This module validates ranges; it does not build or solve anything.
+
+use crate::error::{Error, Result};
+use serde::Serialize;
+
+/// Time origin of the voltage reference of eq. (vc_ref).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum RefOrigin {
+    /// The reference starts relaxing at `t_lim` (OCP time 0). Default.
+    Tlim,
+    /// The reference started relaxing at the jump: at `t_lim` it has already moved.
+    Jump,
+}
+
+/// Where the P_min window of eq. (Pmin) starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum WindowStart {
+    /// At `t_lim`, as eq. (Pmin) is written. When t_lim comes before the geometric dip has
+    /// ended, that dip is counted as a Phase-2 dip.
+    Tlim,
+    /// At the first time after the jump that this trajectory's P_poi is back at P_pre (never
+    /// before `t_lim`); the paper's Fig. of optimal trajectories is drawn from there. Caveat: a
+    /// trajectory that dips in Phase 2 before it ever recovers has its dip excluded.
+    Recovery,
+    /// At the first time the *frozen-voltage* response's P_poi is back at P_pre (the end of
+    /// the Proposition-1 geometric dip; never before `t_lim`). The same instant for every
+    /// I_max, so the window cannot move to hide a Phase-2 dip. Default.
+    IdealRecovery,
+}
+
+/// Settings of the bound computation. See the module table for defaults and reasons.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoundSettings {
+    /// Limiter engagement threshold I_th (pu).
+    pub i_th_pu: f64,
+    /// Re-synchronisation time constant τ_sync of eq. (vc_ref) (s).
+    pub tau_sync_s: f64,
+    /// OCP horizon T (s); `None` means `3·τ_sync`.
+    pub horizon_s: Option<f64>,
+    /// Finest discretisation step, at `t_lim` (s).
+    pub step_s: f64,
+    /// Grading length: the step has doubled `grading_s` after `t_lim` (s).
+    pub grading_s: f64,
+    /// Terminal-voltage limit V_max (pu).
+    pub v_max_pu: f64,
+    /// Terminal-penalty weight w_T.
+    pub w_t: f64,
+    /// Rate-regulariser weight w_r (s²).
+    pub w_r: f64,
+    /// Radial weight of Q_T (current magnitude error).
+    pub q_radial: f64,
+    /// Tangential weight of Q_T (current angle error, per rad²).
+    pub q_tangential: f64,
+    /// Whether the rate term also prices the step from vc(0+) to the first Phase-2 voltage.
+    pub rate_anchor: bool,
+    /// Time origin of vc_ref.
+    pub ref_origin: RefOrigin,
+    /// Start of the P_min window.
+    pub window_start: WindowStart,
+    /// Length excluded at the end of the horizon from the P_min window (s).
+    pub window_tail_s: f64,
+    /// A Phase-2 excursion below `P_poi(0−) − dip_tol_pu` counts as a dip (pu).
+    pub dip_tol_pu: f64,
+}
+
+impl Default for BoundSettings {
+    fn default() -> Self {
+        Self {
+            i_th_pu: 1.2,
+            tau_sync_s: 0.020,
+            horizon_s: None,
+            step_s: 50e-6,
+            grading_s: 5e-3,
+            v_max_pu: 1.3,
+            w_t: 10.0,
+            w_r: 1e-4,
+            q_radial: 1.0,
+            q_tangential: 0.5,
+            rate_anchor: true,
+            ref_origin: RefOrigin::Tlim,
+            window_start: WindowStart::IdealRecovery,
+            window_tail_s: 0.010,
+            dip_tol_pu: 1e-4,
+        }
+    }
+}
+
+impl BoundSettings {
+    /// The horizon T actually used (s).
+    pub fn horizon(&self) -> f64 {
+        self.horizon_s.unwrap_or(3.0 * self.tau_sync_s)
+    }
+
+    /// Checks every range; returns the settings unchanged when valid.
+    pub fn validate(self) -> Result<Self> {
+        let t = self.horizon();
+        let checks: [(&'static str, f64, bool, &str); 12] = [
+            ("i-th", self.i_th_pu, self.i_th_pu > 0.0, "must be > 0 pu"),
+            ("tau-sync", self.tau_sync_s, self.tau_sync_s > 0.0, "must be > 0 s"),
+            ("horizon", t, t > 0.0, "must be > 0 s"),
+            ("step", self.step_s, self.step_s > 0.0 && self.step_s <= t / 10.0, "must be > 0 and at most a tenth of the horizon"),
+            ("grading", self.grading_s, self.grading_s > 0.0, "must be > 0 s"),
+            ("v-max", self.v_max_pu, self.v_max_pu > 0.0, "must be > 0 pu"),
+            ("w-t", self.w_t, self.w_t >= 0.0, "must be ≥ 0"),
+            ("w-r", self.w_r, self.w_r >= 0.0, "must be ≥ 0"),
+            ("q-radial", self.q_radial, self.q_radial >= 0.0, "must be ≥ 0"),
+            ("q-tangential", self.q_tangential, self.q_tangential >= 0.0, "must be ≥ 0"),
+            ("window-tail", self.window_tail_s, self.window_tail_s >= 0.0 && self.window_tail_s < t, "must be ≥ 0 and shorter than the horizon"),
+            ("dip-tol", self.dip_tol_pu, self.dip_tol_pu >= 0.0, "must be ≥ 0 pu"),
+        ];
+        for (field, value, ok, reason) in checks {
+            if !(value.is_finite() && ok) {
+                return Err(Error::Settings { field, value, reason: reason.into() });
+            }
+        }
+        Ok(self)
+    }
+}

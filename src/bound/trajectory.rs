@@ -1,0 +1,130 @@
+//! Reconstruction of the full P_poi trajectory (Phase 1 closed form + Phase 2 optimum) and the
+//! P_min of eq. (Pmin) over its window.
+//!
+//! Phase 2 is sampled exactly: within interval `k` the voltage is `vc_k` and `i2` follows the
+//! exact ZOH solution, evaluated at the interval's start, midpoint and end (left limit). At a
+//! knot the voltage steps, so each knot appears twice (left and right value) and P_poi may
+//! step there too; both values count towards P_min. Times are seconds after the jump.
+
+use super::formulation::{i2_index, vc_index, Phase2Problem};
+use crate::dq::{angle, Dq};
+use crate::ideal::IdealResponse;
+use crate::plant::Plant;
+use serde::Serialize;
+
+/// One sample of the trajectory.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Sample {
+    /// Time after the jump (s); the pre-jump sample has `t_s = 0` and `phase = 0`.
+    pub t_s: f64,
+    /// P_poi (pu).
+    pub p_poi_pu: f64,
+    /// |i2| (pu).
+    pub i2_mag_pu: f64,
+    /// |vc| (pu).
+    pub vc_mag_pu: f64,
+    /// Angle of vc in the post-jump frame (rad).
+    pub vc_angle_rad: f64,
+    /// 0 = pre-jump (0−), 1 = frozen-voltage Phase 1, 2 = optimal Phase 2.
+    pub phase: u8,
+}
+
+fn sample(plant: &Plant, t_s: f64, vc: Dq, i2: Dq, phase: u8) -> Sample {
+    Sample {
+        t_s,
+        p_poi_pu: plant.p_poi_pu(vc, i2, plant.steady.vg_pu),
+        i2_mag_pu: i2.norm(),
+        vc_mag_pu: vc.norm(),
+        vc_angle_rad: angle(vc),
+        phase,
+    }
+}
+
+/// The pre-jump sample and Phase 1 sampled every `dt_s` up to `t_lim_s` inclusive.
+pub fn phase1(ideal: &IdealResponse, p_pre_pu: f64, t_lim_s: f64, dt_s: f64) -> Vec<Sample> {
+    let plant = ideal.plant();
+    let vc = ideal.vc_0plus_pu;
+    let mut out = vec![Sample {
+        t_s: 0.0,
+        p_poi_pu: p_pre_pu,
+        i2_mag_pu: plant.steady.i2_pu.norm(),
+        vc_mag_pu: vc.norm(),
+        vc_angle_rad: angle(vc),
+        phase: 0,
+    }];
+    let n = (t_lim_s / dt_s).ceil().max(1.0) as usize;
+    for k in 0..=n {
+        let t = t_lim_s * k as f64 / n as f64;
+        out.push(sample(plant, t, vc, ideal.i2_at(t), 1));
+    }
+    out
+}
+
+/// Phase-2 samples from the solution `x` of `problem`, offset by `t_lim_s`.
+pub fn phase2(plant: &Plant, problem: &Phase2Problem, x: &[f64], t_lim_s: f64) -> Vec<Sample> {
+    let at = |j: usize| Dq::new(x[j], x[j + 1]);
+    let mut out = Vec::with_capacity(3 * problem.intervals());
+    let (mut tau, mut i_k) = (0.0, problem.i2_0_pu);
+    for (k, &h) in problem.hs.iter().enumerate() {
+        let vc = at(vc_index(k));
+        let i_mid = problem.grid.advance(i_k, vc, 0.5 * h);
+        let i_end = at(i2_index(k + 1));
+        let t = t_lim_s + tau;
+        out.push(sample(plant, t, vc, i_k, 2));
+        out.push(sample(plant, t + 0.5 * h, vc, i_mid, 2));
+        out.push(sample(plant, t + h, vc, i_end, 2));
+        tau += h;
+        i_k = i_end;
+    }
+    out
+}
+
+/// First time after the jump at which P_poi is back at `p_pre_pu`; Phase 1 is searched on
+/// its closed form (bisection to 1e-12 s), Phase 2 on its samples (linear interpolation).
+pub fn recovery_time(
+    ideal: &IdealResponse,
+    p_pre_pu: f64,
+    t_lim_s: f64,
+    phase2: &[Sample],
+) -> Option<f64> {
+    let p = |t: f64| ideal.powers_at(t).p_poi_pu;
+    if p(0.0) >= p_pre_pu {
+        return Some(0.0);
+    }
+    let n = 2000;
+    for k in 1..=n {
+        let (a, b) = (t_lim_s * (k - 1) as f64 / n as f64, t_lim_s * k as f64 / n as f64);
+        if p(b) >= p_pre_pu {
+            let (mut lo, mut hi) = (a, b);
+            while hi - lo > 1e-12 {
+                let m = 0.5 * (lo + hi);
+                if p(m) >= p_pre_pu {
+                    hi = m;
+                } else {
+                    lo = m;
+                }
+            }
+            return Some(hi);
+        }
+    }
+    phase2.windows(2).find_map(|w| {
+        let (a, b) = (w[0], w[1]);
+        (b.p_poi_pu >= p_pre_pu).then(|| {
+            let span = b.p_poi_pu - a.p_poi_pu;
+            if a.p_poi_pu >= p_pre_pu || span <= 0.0 {
+                a.t_s
+            } else {
+                a.t_s + (b.t_s - a.t_s) * (p_pre_pu - a.p_poi_pu) / span
+            }
+        })
+    })
+}
+
+/// Minimum of P_poi over samples with `start_s ≤ t ≤ end_s`: `(P_min, t at P_min)`.
+pub fn window_min(samples: &[Sample], start_s: f64, end_s: f64) -> Option<(f64, f64)> {
+    samples
+        .iter()
+        .filter(|s| s.t_s >= start_s - 1e-15 && s.t_s <= end_s + 1e-15)
+        .map(|s| (s.p_poi_pu, s.t_s))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+}

@@ -1,0 +1,167 @@
+//! Declared test conditions of a phase-jump test, validated.
+//!
+//! This module holds what the test specification declares: the jump, the test network (SCR,
+//! X/R, the lumped transformer impedance L2/R2 and an optional LC filter) and the pre-disturbance
+//! operating point with the point at which it is referenced. It checks ranges and converts
+//! degrees to radians at this edge; it does not compute anything physical (see [`crate::plant`]).
+//!
+//! Per-unit on the plant rating; inductances as per-unit reactance at the nominal frequency
+//! and capacitances as per-unit susceptance (paper sec. II). Sign convention: generator
+//! (positive P and Q flow from the inverter towards the grid). The dq frame rotates at the
+//! nominal angular frequency with its d axis on the infinite-bus voltage, |vg| = 1.
+
+use crate::error::{Error, Result};
+use serde::Serialize;
+
+/// Where the declared pre-disturbance P and Q are referenced. The paper states
+/// `Q_pre = 0` without saying where; the answer moves with this choice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum PqReference {
+    /// At the point of interconnection (between L2 and the grid impedance). Default: grid
+    /// codes declare and measure the operating point at the POI.
+    Poi,
+    /// At the infinite bus (the paper's simplified Proposition 1 holds exactly here).
+    Grid,
+    /// At the inverter terminal (the filter capacitor node).
+    Terminal,
+}
+
+/// How the grid impedance follows from the SCR.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum GridImpedance {
+    /// `Lg = 1/SCR`, `Rg = Lg/(X/R)`: the paper's convention (sec. II). Default.
+    Reactance,
+    /// `|Zg| = 1/SCR`, `Rg = Lg/(X/R)`: the short-circuit-power convention.
+    Magnitude,
+}
+
+/// Optional inverter LC filter (paper eqs. di1, dvc), all per unit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LcFilter {
+    /// Inverter-side choke reactance L1 (pu).
+    pub l1_pu: f64,
+    /// Inverter-side choke resistance R1 (pu).
+    pub r1_pu: f64,
+    /// Shunt capacitor susceptance Cf (pu).
+    pub cf_pu: f64,
+    /// Shunt capacitor series resistance Rf (pu).
+    pub rf_pu: f64,
+}
+
+/// The declared conditions of one phase-jump test. Build with [`TestConditions::new`] (paper
+/// base case) and the `with_*` setters, then [`TestConditions::validate`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TestConditions {
+    /// Phase jump of the infinite bus (rad). Negative: the grid angle steps back.
+    pub dtheta_rad: f64,
+    /// Short-circuit ratio at the POI (> 0).
+    pub scr: f64,
+    /// X/R ratio of the grid impedance (> 0).
+    pub xr: f64,
+    /// Lumped MVT + GSU reactance L2 (pu, ≥ 0).
+    pub l2_pu: f64,
+    /// Lumped MVT + GSU resistance R2 (pu); `None` means `L2/(X/R)`.
+    pub r2_pu: Option<f64>,
+    /// Optional LC filter; `None`: the terminal is the inverter output.
+    pub filter: Option<LcFilter>,
+    /// Pre-disturbance active power (pu, generator convention).
+    pub p_pre_pu: f64,
+    /// Pre-disturbance reactive power (pu, generator convention: positive = export).
+    pub q_pre_pu: f64,
+    /// Where `p_pre_pu`/`q_pre_pu` are referenced.
+    pub pq_ref: PqReference,
+    /// SCR-to-impedance convention.
+    pub zg: GridImpedance,
+    /// Nominal frequency (Hz); the dq frame rotates at `2π f_nom`.
+    pub f_nom_hz: f64,
+}
+
+impl Default for TestConditions {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl TestConditions {
+    /// The paper's base case (sec. VI-A): −25°, SCR 3, X/R 6, L2 0.15 pu, P_pre 1, Q_pre 0 at
+    /// the POI, `Lg = 1/SCR`, 60 Hz, no LC filter.
+    pub fn new() -> Self {
+        Self {
+            dtheta_rad: (-25.0f64).to_radians(),
+            scr: 3.0,
+            xr: 6.0,
+            l2_pu: 0.15,
+            r2_pu: None,
+            filter: None,
+            p_pre_pu: 1.0,
+            q_pre_pu: 0.0,
+            pq_ref: PqReference::Poi,
+            zg: GridImpedance::Reactance,
+            f_nom_hz: 60.0,
+        }
+    }
+
+    /// Sets the jump from degrees (the only place degrees enter the library).
+    pub fn with_dtheta_deg(mut self, dtheta_deg: f64) -> Self {
+        self.dtheta_rad = dtheta_deg.to_radians();
+        self
+    }
+
+    /// Checks every field's range; returns the conditions unchanged when they are valid.
+    pub fn validate(self) -> Result<Self> {
+        let bad = |field, value, reason: &str| Error::Conditions {
+            field,
+            value,
+            reason: reason.to_string(),
+        };
+        let dtheta_deg = self.dtheta_rad.to_degrees();
+        if !dtheta_deg.is_finite() || dtheta_deg.abs() >= 180.0 {
+            return Err(bad("dtheta", dtheta_deg, "a phase jump must satisfy |Δθ| < 180°"));
+        }
+        positive("scr", self.scr)?;
+        positive("xr", self.xr)?;
+        nonnegative("l2", self.l2_pu)?;
+        if let Some(r2) = self.r2_pu {
+            nonnegative("r2", r2)?;
+        }
+        if let Some(f) = &self.filter {
+            positive("l1", f.l1_pu)?;
+            nonnegative("r1", f.r1_pu)?;
+            positive("cf", f.cf_pu)?;
+            nonnegative("rf", f.rf_pu)?;
+        }
+        for (field, v) in [("p-pre", self.p_pre_pu), ("q-pre", self.q_pre_pu)] {
+            if !v.is_finite() {
+                return Err(bad(field, v, "must be a finite number of pu"));
+            }
+        }
+        positive("f-nom", self.f_nom_hz)?;
+        Ok(self)
+    }
+}
+
+fn positive(field: &'static str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Conditions {
+            field,
+            value,
+            reason: "must be a finite number > 0".into(),
+        })
+    }
+}
+
+fn nonnegative(field: &'static str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Conditions {
+            field,
+            value,
+            reason: "must be a finite number ≥ 0".into(),
+        })
+    }
+}

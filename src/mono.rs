@@ -1,0 +1,192 @@
+//! The minimum overload ratio I_max^mono of eq. (Imono): the smallest current limit at which
+//! the optimal Phase-2 trajectory has no dip below `P_poi(0−)`.
+//!
+//! `P_min^ph2(I_max)` is not monotone far above the crossing (the terminal penalty and the
+//! reference relaxation trade against each other once the limit stops binding), so a blind
+//! bisection on `[I_th, ∞)` can return a wrong crossing. The search is:
+//!
+//! 1. `I_max = I_th`: no dip there → `not_needed`.
+//! 2. A grid `I_th + k·grid_step` upward until the first point without a dip. If a point's
+//!    solution does not touch its current cone, every larger limit gives the same (strictly
+//!    convex) optimum, so a dip there means `none_in_range`; so does reaching `i_max_hi_pu`.
+//! 3. The bracket around the first crossing is refined by Illinois false position until it is
+//!    narrower than `tol_pu`; `I_mono` is its upper (dip-free) end.
+//!
+//! A dip is `P_min^ph2 < P_poi(0−) − dip_tol_pu` (see [`crate::bound::BoundSettings`]).
+
+use crate::bound::{self, Bound, BoundOutcome, BoundSettings};
+use crate::error::{Error, Result};
+use crate::ideal::IdealResponse;
+use crate::plant::Plant;
+use serde::Serialize;
+
+/// Search settings for I_mono.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MonoSettings {
+    /// Spacing of the first-crossing grid (pu). Default 0.1.
+    pub grid_step_pu: f64,
+    /// Width of the final bracket (pu). Default 2e-4.
+    pub tol_pu: f64,
+    /// Largest limit searched (pu). Default 10.
+    pub i_max_hi_pu: f64,
+}
+
+impl Default for MonoSettings {
+    fn default() -> Self {
+        Self { grid_step_pu: 0.1, tol_pu: 2e-4, i_max_hi_pu: 10.0 }
+    }
+}
+
+/// Outcome class of the search (JSON `status`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MonoStatus {
+    /// A crossing was found and refined.
+    Found,
+    /// No Phase-2 dip even at `I_max = I_th`.
+    NotNeeded,
+    /// Every limit up to the search ceiling (or the unconstrained optimum) dips.
+    NoneInRange,
+    /// The frozen-voltage current never reaches I_th.
+    NoLimitingPhase,
+}
+
+impl MonoStatus {
+    /// The snake_case name used in JSON and CSV.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Found => "found",
+            Self::NotNeeded => "not_needed",
+            Self::NoneInRange => "none_in_range",
+            Self::NoLimitingPhase => "no_limiting_phase",
+        }
+    }
+}
+
+/// Result of the I_mono search.
+#[derive(Debug, Clone, Serialize)]
+pub struct Mono {
+    /// Outcome class.
+    pub status: MonoStatus,
+    /// I_max^mono (pu); `None` unless `status` is `found`.
+    pub i_mono_pu: Option<f64>,
+    /// Lower end of the final bracket: the largest limit seen to dip (pu).
+    pub i_dip_pu: Option<f64>,
+    /// P_poi(0−) (pu); `None` without a limiting phase.
+    pub p_pre_pu: Option<f64>,
+    /// t_lim (s); `None` without a limiting phase.
+    pub t_lim_s: Option<f64>,
+    /// Frozen-voltage peak current when there is no limiting phase (pu).
+    pub i_max_ideal_pu: Option<f64>,
+    /// Every (I_max, P_min^ph2) evaluated, in order (pu).
+    pub evaluations: Vec<(f64, f64)>,
+}
+
+struct Eval {
+    i_max: f64,
+    margin: f64,
+    bound: Box<Bound>,
+}
+
+/// Solves the bound at `i_max`; only called once a limiting phase is known to exist
+/// (t_lim depends on I_th, not on I_max).
+fn eval(plant: &Plant, s: &BoundSettings, i_max: f64, log: &mut Vec<(f64, f64)>) -> Result<Eval> {
+    match bound::compute(plant, s, Some(i_max))? {
+        BoundOutcome::NoLimitingPhase { i_max_ideal_pu } => Err(Error::Settings {
+            field: "i-th",
+            value: s.i_th_pu,
+            reason: format!("never reached (frozen-voltage peak {i_max_ideal_pu} pu)"),
+        }),
+        BoundOutcome::Limited(b) => {
+            log.push((i_max, b.p_min_ph2_pu));
+            let margin = b.p_min_ph2_pu - (b.p_pre_pu - s.dip_tol_pu);
+            Ok(Eval { i_max, margin, bound: b })
+        }
+    }
+}
+
+/// Searches I_max^mono for `plant` under `settings`.
+///
+/// Errors: invalid settings, or any OCP along the search that Clarabel did not solve.
+pub fn search(plant: &Plant, settings: &BoundSettings, ms: &MonoSettings) -> Result<Mono> {
+    if !(ms.grid_step_pu > 0.0 && ms.tol_pu > 0.0 && ms.i_max_hi_pu.is_finite()) {
+        return Err(Error::Settings {
+            field: "mono-grid",
+            value: ms.grid_step_pu,
+            reason: "grid step and tolerance must be > 0 and the ceiling finite".into(),
+        });
+    }
+    let mut log = Vec::new();
+    let mono = |status, i_mono_pu, i_dip_pu, b: Option<&Bound>, log: Vec<(f64, f64)>| Mono {
+        status,
+        i_mono_pu,
+        i_dip_pu,
+        p_pre_pu: b.map(|b| b.p_pre_pu),
+        t_lim_s: b.map(|b| b.t_lim_s),
+        i_max_ideal_pu: None,
+        evaluations: log,
+    };
+    let ideal = IdealResponse::new(plant);
+    if ideal.t_lim_s(settings.i_th_pu).is_none() {
+        let mut m = mono(MonoStatus::NoLimitingPhase, None, None, None, log);
+        m.i_max_ideal_pu = Some(ideal.peak().0);
+        return Ok(m);
+    }
+    let lo = eval(plant, settings, settings.i_th_pu, &mut log)?;
+    if lo.margin >= 0.0 {
+        return Ok(mono(MonoStatus::NotNeeded, None, None, Some(&lo.bound), log));
+    }
+    let mut below = lo;
+    let mut k = 1;
+    let above = loop {
+        let i = (settings.i_th_pu + k as f64 * ms.grid_step_pu).min(ms.i_max_hi_pu);
+        let e = eval(plant, settings, i, &mut log)?;
+        if e.margin >= 0.0 {
+            break e;
+        }
+        let inactive = e.bound.i2_peak_pu < i - 1e-6;
+        if inactive || i >= ms.i_max_hi_pu {
+            return Ok(mono(MonoStatus::NoneInRange, None, Some(i), Some(&e.bound), log));
+        }
+        below = e;
+        k += 1;
+    };
+    let (found, i_dip) = refine(plant, settings, ms.tol_pu, below, above, &mut log)?;
+    Ok(mono(MonoStatus::Found, Some(found.i_max), Some(i_dip), Some(&found.bound), log))
+}
+
+/// Illinois false position on `margin(I)` between `a` (dip) and `b` (no dip).
+fn refine(
+    plant: &Plant,
+    s: &BoundSettings,
+    tol: f64,
+    mut a: Eval,
+    mut b: Eval,
+    log: &mut Vec<(f64, f64)>,
+) -> Result<(Eval, f64)> {
+    let (mut fa, mut fb) = (a.margin, b.margin);
+    let mut side = 0i8;
+    while b.i_max - a.i_max > tol {
+        let mut c = (a.i_max * fb - b.i_max * fa) / (fb - fa);
+        // keep the trial strictly inside, so the bracket always shrinks
+        let guard = 0.1 * tol;
+        c = c.clamp(a.i_max + guard, b.i_max - guard);
+        let e = eval(plant, s, c, log)?;
+        if e.margin >= 0.0 {
+            fb = e.margin;
+            b = e;
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        } else {
+            fa = e.margin;
+            a = e;
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        }
+    }
+    Ok((b, a.i_max))
+}

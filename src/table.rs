@@ -1,0 +1,116 @@
+//! Renders command results for a person (`text`) or a script (`json`, `csv`).
+//!
+//! Results arrive as serde values: one record (a JSON object) or many rows (objects with the
+//! same keys). JSON is the serde rendering itself; CSV flattens nested objects with dotted
+//! keys and writes `null` as an empty cell; text aligns `key  value` pairs or columns with
+//! numbers rounded for reading (JSON and CSV keep full precision). This module makes no
+//! decisions about content.
+
+use serde::Serialize;
+use serde_json::{Map, Value};
+
+/// Output format of the bound commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// Aligned table for a person.
+    Text,
+    /// JSON (pretty-printed, snake_case keys with units).
+    Json,
+    /// CSV with a header row.
+    Csv,
+}
+
+fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                flatten(&key, x, out);
+            }
+        }
+        other => out.push((prefix.to_string(), other.clone())),
+    }
+}
+
+fn cell(v: &Value, rounded: bool) -> String {
+    match v {
+        Value::Null => String::new(),
+        Value::String(s) => s.clone(),
+        Value::Number(n) if rounded => match n.as_f64() {
+            Some(x) if n.is_f64() => format_sig(x),
+            _ => n.to_string(),
+        },
+        Value::Array(a) => a.iter().map(|x| cell(x, rounded)).collect::<Vec<_>>().join(" "),
+        other => other.to_string(),
+    }
+}
+
+/// Six significant digits, without exponent for ordinary magnitudes.
+fn format_sig(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
+        let digits = (5 - x.abs().log10().floor() as i32).clamp(0, 9) as usize;
+        let s = format!("{x:.digits$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{x:.5e}")
+    }
+}
+
+fn rows_of<T: Serialize>(rows: &[T]) -> serde_json::Result<Vec<Vec<(String, Value)>>> {
+    rows.iter()
+        .map(|r| {
+            let mut out = Vec::new();
+            flatten("", &serde_json::to_value(r)?, &mut out);
+            Ok(out)
+        })
+        .collect()
+}
+
+/// Renders one record.
+pub fn record<T: Serialize>(value: &T, format: Format) -> serde_json::Result<String> {
+    match format {
+        Format::Json => Ok(serde_json::to_string_pretty(value)? + "\n"),
+        Format::Csv => rows(std::slice::from_ref(value), Format::Csv),
+        Format::Text => {
+            let fields = rows_of(std::slice::from_ref(value))?.pop().unwrap_or_default();
+            let w = fields.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
+            Ok(fields.iter().map(|(k, v)| format!("{k:<w$}  {}\n", cell(v, true))).collect())
+        }
+    }
+}
+
+/// Renders rows that share keys.
+pub fn rows<T: Serialize>(rows: &[T], format: Format) -> serde_json::Result<String> {
+    if format == Format::Json {
+        return Ok(serde_json::to_string_pretty(rows)? + "\n");
+    }
+    let flat = rows_of(rows)?;
+    let header: Vec<String> = flat.first().map(|r| r.iter().map(|(k, _)| k.clone()).collect()).unwrap_or_default();
+    let body: Vec<Vec<String>> =
+        flat.iter().map(|r| r.iter().map(|(_, v)| cell(v, format == Format::Text)).collect()).collect();
+    if format == Format::Csv {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let mut out = Ok(());
+        for rec in std::iter::once(&header).chain(body.iter()) {
+            out = out.and(w.write_record(rec));
+        }
+        let bytes = out.and_then(|_| w.into_inner().map_err(|e| e.into_error().into()));
+        return Ok(String::from_utf8_lossy(&bytes.map_err(std::io::Error::other).map_err(serde_json::Error::io)?).into_owned());
+    }
+    let widths: Vec<usize> = (0..header.len())
+        .map(|c| std::iter::once(&header[c]).chain(body.iter().map(|r| &r[c])).map(|s| s.chars().count()).max().unwrap_or(0))
+        .collect();
+    let line = |cells: &[String]| {
+        cells.iter().zip(&widths).map(|(s, w)| format!("{s:>w$}")).collect::<Vec<_>>().join("  ").trim_end().to_string() + "\n"
+    };
+    Ok(std::iter::once(line(&header)).chain(body.iter().map(|r| line(r))).collect())
+}
+
+/// A JSON object from key/value pairs, for command outputs assembled from several results.
+pub fn object(pairs: impl IntoIterator<Item = (&'static str, Value)>) -> Value {
+    Value::Object(pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect::<Map<_, _>>())
+}
