@@ -21,39 +21,67 @@ pub fn run(cmd: &Command) -> Result<String> {
             v["dtheta_deg"] = json!(d.dtheta_rad.to_degrees());
             render(&v, c.format)
         }
-        Command::Ideal { common, trajectory, t_end } => ideal(common, trajectory.as_deref(), *t_end),
-        Command::Bound { common, i_max, trajectory } => bound_cmd(common, *i_max, trajectory.as_deref()),
+        Command::Ideal {
+            common,
+            trajectory,
+            t_end,
+        } => ideal(common, trajectory.as_deref(), *t_end),
+        Command::Bound {
+            common,
+            i_max,
+            trajectory,
+        } => bound_cmd(common, *i_max, trajectory.as_deref()),
         Command::Mono { common, search } => {
             let plant = plant(common)?;
             let m = mono::search(&plant, &common.conventions.resolve(), &search.resolve())?;
             if common.format == Format::Text {
                 let mut v = serde_json::to_value(&m)?;
                 v.as_object_mut().map(|o| o.remove("evaluations"));
-                let evals: Vec<Value> =
-                    m.evaluations.iter().map(|(i, p)| json!({"i_max_pu": i, "p_min_ph2_pu": p})).collect();
-                return Ok(table::record(&v, Format::Text)? + "\nevaluations:\n" + &table::rows(&evals, Format::Text)?);
+                let evals: Vec<Value> = m
+                    .evaluations
+                    .iter()
+                    .map(|(i, p)| json!({"i_max_pu": i, "p_min_ph2_pu": p}))
+                    .collect();
+                return Ok(table::record(&v, Format::Text)?
+                    + "\nevaluations:\n"
+                    + &table::rows(&evals, Format::Text)?);
             }
             render(&m, common.format)
         }
-        Command::Sweep { common, search, dtheta_list, i_th_list, horizon_tau_list, scr_list, xr_list, p_pre_list, i_max_list } => {
+        Command::Sweep {
+            common,
+            search,
+            dtheta_list,
+            i_th_list,
+            horizon_tau_list,
+            scr_list,
+            xr_list,
+            p_pre_list,
+            i_max_list,
+        } => {
             let base = common.conditions.resolve();
             let settings = common.conventions.resolve();
-            let mut grid = if dtheta_list.is_none() && i_th_list.is_none() && horizon_tau_list.is_none() {
-                SweepGrid::paper(&base)
-            } else {
-                SweepGrid {
-                    dtheta_deg: vec![base.dtheta_rad.to_degrees()],
-                    i_th_pu: vec![settings.i_th_pu],
-                    horizon_tau: vec![settings.horizon() / settings.tau_sync_s],
-                    scr: vec![base.scr],
-                    xr: vec![base.xr],
-                    p_pre_pu: vec![base.p_pre_pu],
-                }
-            };
+            let mut grid =
+                if dtheta_list.is_none() && i_th_list.is_none() && horizon_tau_list.is_none() {
+                    SweepGrid::paper(&base)
+                } else {
+                    SweepGrid {
+                        dtheta_deg: vec![base.dtheta_rad.to_degrees()],
+                        i_th_pu: vec![settings.i_th_pu],
+                        horizon_tau: vec![settings.horizon() / settings.tau_sync_s],
+                        scr: vec![base.scr],
+                        xr: vec![base.xr],
+                        p_pre_pu: vec![base.p_pre_pu],
+                    }
+                };
             for (slot, list, flag) in [
                 (&mut grid.dtheta_deg, dtheta_list, "--dtheta-list"),
                 (&mut grid.i_th_pu, i_th_list, "--i-th-list"),
-                (&mut grid.horizon_tau, horizon_tau_list, "--horizon-tau-list"),
+                (
+                    &mut grid.horizon_tau,
+                    horizon_tau_list,
+                    "--horizon-tau-list",
+                ),
                 (&mut grid.scr, scr_list, "--scr-list"),
                 (&mut grid.xr, xr_list, "--xr-list"),
                 (&mut grid.p_pre_pu, p_pre_list, "--p-pre-list"),
@@ -68,7 +96,10 @@ pub fn run(cmd: &Command) -> Result<String> {
                     let rows = sweep::pmin_sweep(&base, &settings, &grid, &i_max);
                     Ok(table::rows(&rows, common.format)?)
                 }
-                None => Ok(table::rows(&sweep::mono_sweep(&base, &settings, &search.resolve(), &grid), common.format)?),
+                None => Ok(table::rows(
+                    &sweep::mono_sweep(&base, &settings, &search.resolve(), &grid),
+                    common.format,
+                )?),
             }
         }
     }
@@ -152,7 +183,10 @@ fn write_file(path: &Path, body: &str) -> Result<()> {
 /// `a,b,c` or `start:stop:step` (inclusive of stop within half a step).
 fn parse_list(s: &str) -> Result<Vec<f64>> {
     let num = |x: &str| -> Result<f64> {
-        let v: f64 = x.trim().parse().with_context(|| format!("`{x}` is not a number"))?;
+        let v: f64 = x
+            .trim()
+            .parse()
+            .with_context(|| format!("`{x}` is not a number"))?;
         if !v.is_finite() {
             bail!("`{x}` is not a finite number");
         }

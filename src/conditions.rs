@@ -118,7 +118,11 @@ impl TestConditions {
         };
         let dtheta_deg = self.dtheta_rad.to_degrees();
         if !dtheta_deg.is_finite() || dtheta_deg.abs() >= 180.0 {
-            return Err(bad("dtheta", dtheta_deg, "a phase jump must satisfy |Δθ| < 180°"));
+            return Err(bad(
+                "dtheta",
+                dtheta_deg,
+                "a phase jump must satisfy |Δθ| < 180°",
+            ));
         }
         positive("scr", self.scr)?;
         positive("xr", self.xr)?;

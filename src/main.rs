@@ -15,7 +15,10 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("gfmcheck: error: {e:#}");
-            let solver = matches!(e.downcast_ref::<gfmcheck::Error>(), Some(gfmcheck::Error::Solver { .. }));
+            let solver = matches!(
+                e.downcast_ref::<gfmcheck::Error>(),
+                Some(gfmcheck::Error::Solver { .. })
+            );
             ExitCode::from(if solver { 3 } else { 2 })
         }
     }

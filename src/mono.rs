@@ -33,7 +33,11 @@ pub struct MonoSettings {
 
 impl Default for MonoSettings {
     fn default() -> Self {
-        Self { grid_step_pu: 0.1, tol_pu: 2e-4, i_max_hi_pu: 10.0 }
+        Self {
+            grid_step_pu: 0.1,
+            tol_pu: 2e-4,
+            i_max_hi_pu: 10.0,
+        }
     }
 }
 
@@ -100,7 +104,11 @@ fn eval(plant: &Plant, s: &BoundSettings, i_max: f64, log: &mut Vec<(f64, f64)>)
         BoundOutcome::Limited(b) => {
             log.push((i_max, b.p_min_ph2_pu));
             let margin = b.p_min_ph2_pu - (b.p_pre_pu - s.dip_tol_pu);
-            Ok(Eval { i_max, margin, bound: b })
+            Ok(Eval {
+                i_max,
+                margin,
+                bound: b,
+            })
         }
     }
 }
@@ -134,7 +142,13 @@ pub fn search(plant: &Plant, settings: &BoundSettings, ms: &MonoSettings) -> Res
     }
     let lo = eval(plant, settings, settings.i_th_pu, &mut log)?;
     if lo.margin >= 0.0 {
-        return Ok(mono(MonoStatus::NotNeeded, None, None, Some(&lo.bound), log));
+        return Ok(mono(
+            MonoStatus::NotNeeded,
+            None,
+            None,
+            Some(&lo.bound),
+            log,
+        ));
     }
     let mut below = lo;
     let mut k = 1;
@@ -146,13 +160,25 @@ pub fn search(plant: &Plant, settings: &BoundSettings, ms: &MonoSettings) -> Res
         }
         let inactive = e.bound.i2_peak_pu < i - 1e-6;
         if inactive || i >= ms.i_max_hi_pu {
-            return Ok(mono(MonoStatus::NoneInRange, None, Some(i), Some(&e.bound), log));
+            return Ok(mono(
+                MonoStatus::NoneInRange,
+                None,
+                Some(i),
+                Some(&e.bound),
+                log,
+            ));
         }
         below = e;
         k += 1;
     };
     let (found, i_dip) = refine(plant, settings, ms.tol_pu, below, above, &mut log)?;
-    Ok(mono(MonoStatus::Found, Some(found.i_max), Some(i_dip), Some(&found.bound), log))
+    Ok(mono(
+        MonoStatus::Found,
+        Some(found.i_max),
+        Some(i_dip),
+        Some(&found.bound),
+        log,
+    ))
 }
 
 /// Illinois false position on `margin(I)` between `a` (dip) and `b` (no dip).

@@ -179,7 +179,12 @@ impl Plant {
                     bg[(k, k)] = -w / lt;
                 }
                 omega(&mut a, 0);
-                StateSpace { a, b, bg, i2_index: 0 }
+                StateSpace {
+                    a,
+                    b,
+                    bg,
+                    i2_index: 0,
+                }
             }
             Some(f) => {
                 let mut a = DMatrix::zeros(6, 6);
@@ -204,7 +209,12 @@ impl Plant {
                 for k in [0, 2, 4] {
                     omega(&mut a, k);
                 }
-                StateSpace { a, b, bg, i2_index: 4 }
+                StateSpace {
+                    a,
+                    b,
+                    bg,
+                    i2_index: 4,
+                }
             }
         }
     }
@@ -265,11 +275,21 @@ impl Plant {
             Some(f) => {
                 let (i1, vcap) = (at(0), at(2));
                 let vt = vcap + (i1 - i2) * f.rf_pu;
-                let fs = FilterSteadyState { i1_pu: i1, vcap_pu: vcap, vi_pu: at(n) };
+                let fs = FilterSteadyState {
+                    i1_pu: i1,
+                    vcap_pu: vcap,
+                    vi_pu: at(n),
+                };
                 (vt, Some(fs))
             }
         };
         let v2 = vg + zmul(self.rg_pu, self.lg_pu, i2);
-        Ok(SteadyState { i2_pu: i2, vc_pu: vc, v2_pu: v2, vg_pu: vg, filter })
+        Ok(SteadyState {
+            i2_pu: i2,
+            vc_pu: vc,
+            v2_pu: v2,
+            vg_pu: vg,
+            filter,
+        })
     }
 }

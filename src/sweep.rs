@@ -51,7 +51,14 @@ impl SweepGrid {
                     for &scr in &self.scr {
                         for &xr in &self.xr {
                             for &p_pre_pu in &self.p_pre_pu {
-                                out.push(Case { dtheta_deg, i_th_pu, horizon_tau, scr, xr, p_pre_pu });
+                                out.push(Case {
+                                    dtheta_deg,
+                                    i_th_pu,
+                                    horizon_tau,
+                                    scr,
+                                    xr,
+                                    p_pre_pu,
+                                });
                             }
                         }
                     }
@@ -131,11 +138,18 @@ pub struct PminRow {
 }
 
 /// I_max^mono for every case of `grid`.
-pub fn mono_sweep(base: &TestConditions, s: &BoundSettings, ms: &MonoSettings, grid: &SweepGrid) -> Vec<MonoRow> {
+pub fn mono_sweep(
+    base: &TestConditions,
+    s: &BoundSettings,
+    ms: &MonoSettings,
+    grid: &SweepGrid,
+) -> Vec<MonoRow> {
     grid.cases()
         .par_iter()
         .map(|case| {
-            let run = case.apply(base, s).and_then(|(p, s)| mono::search(&p, &s, ms));
+            let run = case
+                .apply(base, s)
+                .and_then(|(p, s)| mono::search(&p, &s, ms));
             match run {
                 Ok(m) => MonoRow {
                     case: *case,
@@ -159,9 +173,17 @@ pub fn mono_sweep(base: &TestConditions, s: &BoundSettings, ms: &MonoSettings, g
 }
 
 /// P_min^ph2 for every case of `grid` and every limit in `i_max_pu`.
-pub fn pmin_sweep(base: &TestConditions, s: &BoundSettings, grid: &SweepGrid, i_max_pu: &[f64]) -> Vec<PminRow> {
-    let jobs: Vec<(Case, f64)> =
-        grid.cases().into_iter().flat_map(|c| i_max_pu.iter().map(move |&i| (c, i))).collect();
+pub fn pmin_sweep(
+    base: &TestConditions,
+    s: &BoundSettings,
+    grid: &SweepGrid,
+    i_max_pu: &[f64],
+) -> Vec<PminRow> {
+    let jobs: Vec<(Case, f64)> = grid
+        .cases()
+        .into_iter()
+        .flat_map(|c| i_max_pu.iter().map(move |&i| (c, i)))
+        .collect();
     jobs.par_iter()
         .map(|&(case, i_max)| {
             let mut row = PminRow {
@@ -173,14 +195,19 @@ pub fn pmin_sweep(base: &TestConditions, s: &BoundSettings, grid: &SweepGrid, i_
                 iterations: None,
                 error: None,
             };
-            match case.apply(base, s).and_then(|(p, s)| bound::compute(&p, &s, Some(i_max))) {
+            match case
+                .apply(base, s)
+                .and_then(|(p, s)| bound::compute(&p, &s, Some(i_max)))
+            {
                 Ok(BoundOutcome::Limited(b)) => {
                     row.p_min_ph2_pu = Some(b.p_min_ph2_pu);
                     row.p_pre_pu = Some(b.p_pre_pu);
                     row.solver_status = format!("{:?}", b.solver_status);
                     row.iterations = Some(b.iterations);
                 }
-                Ok(BoundOutcome::NoLimitingPhase { .. }) => row.solver_status = "no_limiting_phase".into(),
+                Ok(BoundOutcome::NoLimitingPhase { .. }) => {
+                    row.solver_status = "no_limiting_phase".into()
+                }
                 Err(e) => row.error = Some(e.to_string()),
             }
             row

@@ -24,7 +24,11 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
     match v {
         Value::Object(m) => {
             for (k, x) in m {
-                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                let key = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
                 flatten(&key, x, out);
             }
         }
@@ -40,7 +44,11 @@ fn cell(v: &Value, rounded: bool) -> String {
             Some(x) if n.is_f64() => format_sig(x),
             _ => n.to_string(),
         },
-        Value::Array(a) => a.iter().map(|x| cell(x, rounded)).collect::<Vec<_>>().join(" "),
+        Value::Array(a) => a
+            .iter()
+            .map(|x| cell(x, rounded))
+            .collect::<Vec<_>>()
+            .join(" "),
         other => other.to_string(),
     }
 }
@@ -76,9 +84,14 @@ pub fn record<T: Serialize>(value: &T, format: Format) -> serde_json::Result<Str
         Format::Json => Ok(serde_json::to_string_pretty(value)? + "\n"),
         Format::Csv => rows(std::slice::from_ref(value), Format::Csv),
         Format::Text => {
-            let fields = rows_of(std::slice::from_ref(value))?.pop().unwrap_or_default();
+            let fields = rows_of(std::slice::from_ref(value))?
+                .pop()
+                .unwrap_or_default();
             let w = fields.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
-            Ok(fields.iter().map(|(k, v)| format!("{k:<w$}  {}\n", cell(v, true))).collect())
+            Ok(fields
+                .iter()
+                .map(|(k, v)| format!("{k:<w$}  {}\n", cell(v, true)))
+                .collect())
         }
     }
 }
@@ -89,9 +102,18 @@ pub fn rows<T: Serialize>(rows: &[T], format: Format) -> serde_json::Result<Stri
         return Ok(serde_json::to_string_pretty(rows)? + "\n");
     }
     let flat = rows_of(rows)?;
-    let header: Vec<String> = flat.first().map(|r| r.iter().map(|(k, _)| k.clone()).collect()).unwrap_or_default();
-    let body: Vec<Vec<String>> =
-        flat.iter().map(|r| r.iter().map(|(_, v)| cell(v, format == Format::Text)).collect()).collect();
+    let header: Vec<String> = flat
+        .first()
+        .map(|r| r.iter().map(|(k, _)| k.clone()).collect())
+        .unwrap_or_default();
+    let body: Vec<Vec<String>> = flat
+        .iter()
+        .map(|r| {
+            r.iter()
+                .map(|(_, v)| cell(v, format == Format::Text))
+                .collect()
+        })
+        .collect();
     if format == Format::Csv {
         let mut w = csv::Writer::from_writer(Vec::new());
         let mut out = Ok(());
@@ -99,18 +121,44 @@ pub fn rows<T: Serialize>(rows: &[T], format: Format) -> serde_json::Result<Stri
             out = out.and(w.write_record(rec));
         }
         let bytes = out.and_then(|_| w.into_inner().map_err(|e| e.into_error().into()));
-        return Ok(String::from_utf8_lossy(&bytes.map_err(std::io::Error::other).map_err(serde_json::Error::io)?).into_owned());
+        return Ok(String::from_utf8_lossy(
+            &bytes
+                .map_err(std::io::Error::other)
+                .map_err(serde_json::Error::io)?,
+        )
+        .into_owned());
     }
     let widths: Vec<usize> = (0..header.len())
-        .map(|c| std::iter::once(&header[c]).chain(body.iter().map(|r| &r[c])).map(|s| s.chars().count()).max().unwrap_or(0))
+        .map(|c| {
+            std::iter::once(&header[c])
+                .chain(body.iter().map(|r| &r[c]))
+                .map(|s| s.chars().count())
+                .max()
+                .unwrap_or(0)
+        })
         .collect();
     let line = |cells: &[String]| {
-        cells.iter().zip(&widths).map(|(s, w)| format!("{s:>w$}")).collect::<Vec<_>>().join("  ").trim_end().to_string() + "\n"
+        cells
+            .iter()
+            .zip(&widths)
+            .map(|(s, w)| format!("{s:>w$}"))
+            .collect::<Vec<_>>()
+            .join("  ")
+            .trim_end()
+            .to_string()
+            + "\n"
     };
-    Ok(std::iter::once(line(&header)).chain(body.iter().map(|r| line(r))).collect())
+    Ok(std::iter::once(line(&header))
+        .chain(body.iter().map(|r| line(r)))
+        .collect())
 }
 
 /// A JSON object from key/value pairs, for command outputs assembled from several results.
 pub fn object(pairs: impl IntoIterator<Item = (&'static str, Value)>) -> Value {
-    Value::Object(pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect::<Map<_, _>>())
+    Value::Object(
+        pairs
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect::<Map<_, _>>(),
+    )
 }

@@ -112,7 +112,11 @@ impl Phase2Problem {
     /// Builds the conic QP.
     pub fn formulate(&self) -> Qp {
         let n_int = self.intervals();
-        let mut qp = Qp { n: 4 * n_int, q: vec![0.0; 4 * n_int], ..Qp::default() };
+        let mut qp = Qp {
+            n: 4 * n_int,
+            q: vec![0.0; 4 * n_int],
+            ..Qp::default()
+        };
         self.add_tracking(&mut qp);
         self.add_rate(&mut qp);
         self.add_terminal(&mut qp);

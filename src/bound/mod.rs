@@ -130,7 +130,10 @@ pub fn problem(plant: &Plant, settings: &BoundSettings, i_max_pu: Option<f64>) -
             return Err(Error::Settings {
                 field: "i-max",
                 value: i_max,
-                reason: format!("must be ≥ I_th = {} pu (Phase 2 starts at |i2| = I_th)", s.i_th_pu),
+                reason: format!(
+                    "must be ≥ I_th = {} pu (Phase 2 starts at |i2| = I_th)",
+                    s.i_th_pu
+                ),
             });
         }
     }
@@ -139,7 +142,10 @@ pub fn problem(plant: &Plant, settings: &BoundSettings, i_max_pu: Option<f64>) -
         return Err(Error::Settings {
             field: "v-max",
             value: s.v_max_pu,
-            reason: format!("below the pre-disturbance |vc| = {:.4} pu; raise --v-max", vc_ss.norm()),
+            reason: format!(
+                "below the pre-disturbance |vc| = {:.4} pu; raise --v-max",
+                vc_ss.norm()
+            ),
         });
     }
     let ideal = IdealResponse::new(plant);
@@ -173,7 +179,11 @@ pub fn problem(plant: &Plant, settings: &BoundSettings, i_max_pu: Option<f64>) -
 ///
 /// Errors: invalid settings, `I_max < I_th`, `V_max < |vc_ss|`, or a solver status other than
 /// Solved/AlmostSolved ([`Error::Solver`]).
-pub fn compute(plant: &Plant, settings: &BoundSettings, i_max_pu: Option<f64>) -> Result<BoundOutcome> {
+pub fn compute(
+    plant: &Plant,
+    settings: &BoundSettings,
+    i_max_pu: Option<f64>,
+) -> Result<BoundOutcome> {
     let (prob, t_lim) = match problem(plant, settings, i_max_pu)? {
         Setup::Limited(p, t) => (p, t),
         Setup::NoLimitingPhase(i_max_ideal_pu) => {
@@ -196,21 +206,29 @@ pub fn compute(plant: &Plant, settings: &BoundSettings, i_max_pu: Option<f64>) -
         WindowStart::Recovery => match recovery_s {
             Some(t) => t.max(t_lim),
             None => {
-                notes.push("P_poi never returns to P_pre within the horizon: window starts at t_lim".into());
+                notes.push(
+                    "P_poi never returns to P_pre within the horizon: window starts at t_lim"
+                        .into(),
+                );
                 t_lim
             }
         },
-        WindowStart::IdealRecovery => match trajectory::recovery_time(&ideal, p_pre, ideal_search_end(&ideal), &[]) {
-            Some(t) => t.max(t_lim),
-            None => {
-                notes.push("the frozen-voltage P_poi never returns to P_pre: window starts at t_lim".into());
-                t_lim
+        WindowStart::IdealRecovery => {
+            match trajectory::recovery_time(&ideal, p_pre, ideal_search_end(&ideal), &[]) {
+                Some(t) => t.max(t_lim),
+                None => {
+                    notes.push(
+                        "the frozen-voltage P_poi never returns to P_pre: window starts at t_lim"
+                            .into(),
+                    );
+                    t_lim
+                }
             }
-        },
+        }
     };
     let window_end_s = t_lim + settings.horizon() - settings.window_tail_s;
-    let (p_min, t_p_min) = trajectory::window_min(&ph2, window_start_s, window_end_s)
-        .ok_or(Error::Settings {
+    let (p_min, t_p_min) =
+        trajectory::window_min(&ph2, window_start_s, window_end_s).ok_or(Error::Settings {
             field: "window-tail",
             value: settings.window_tail_s,
             reason: "leaves an empty P_min window; shorten it or lengthen --horizon".into(),
@@ -252,12 +270,18 @@ fn ideal_search_end(ideal: &IdealResponse) -> f64 {
 /// Residuals of `x` in the discretised problem `prob`.
 pub fn residuals(prob: &Phase2Problem, x: &[f64]) -> Residuals {
     let at = |j: usize| Dq::new(x[j], x[j + 1]);
-    let mut r = Residuals { dynamics_pu: 0.0, current_violation_pu: 0.0, voltage_violation_pu: 0.0 };
+    let mut r = Residuals {
+        dynamics_pu: 0.0,
+        current_violation_pu: 0.0,
+        voltage_violation_pu: 0.0,
+    };
     let mut i_k = prob.i2_0_pu;
     for (k, &h) in prob.hs.iter().enumerate() {
         let vc = at(vc_index(k));
         let i_next = at(i2_index(k + 1));
-        r.dynamics_pu = r.dynamics_pu.max((i_next - prob.grid.advance(i_k, vc, h)).norm());
+        r.dynamics_pu = r
+            .dynamics_pu
+            .max((i_next - prob.grid.advance(i_k, vc, h)).norm());
         if let Some(im) = prob.i_max_pu {
             r.current_violation_pu = r.current_violation_pu.max(i_next.norm() - im);
         }

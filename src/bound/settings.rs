@@ -116,21 +116,65 @@ impl BoundSettings {
         let t = self.horizon();
         let checks: [(&'static str, f64, bool, &str); 12] = [
             ("i-th", self.i_th_pu, self.i_th_pu > 0.0, "must be > 0 pu"),
-            ("tau-sync", self.tau_sync_s, self.tau_sync_s > 0.0, "must be > 0 s"),
+            (
+                "tau-sync",
+                self.tau_sync_s,
+                self.tau_sync_s > 0.0,
+                "must be > 0 s",
+            ),
             ("horizon", t, t > 0.0, "must be > 0 s"),
-            ("step", self.step_s, self.step_s > 0.0 && self.step_s <= t / 10.0, "must be > 0 and at most a tenth of the horizon"),
-            ("grading", self.grading_s, self.grading_s > 0.0, "must be > 0 s"),
-            ("v-max", self.v_max_pu, self.v_max_pu > 0.0, "must be > 0 pu"),
+            (
+                "step",
+                self.step_s,
+                self.step_s > 0.0 && self.step_s <= t / 10.0,
+                "must be > 0 and at most a tenth of the horizon",
+            ),
+            (
+                "grading",
+                self.grading_s,
+                self.grading_s > 0.0,
+                "must be > 0 s",
+            ),
+            (
+                "v-max",
+                self.v_max_pu,
+                self.v_max_pu > 0.0,
+                "must be > 0 pu",
+            ),
             ("w-t", self.w_t, self.w_t >= 0.0, "must be ≥ 0"),
             ("w-r", self.w_r, self.w_r >= 0.0, "must be ≥ 0"),
-            ("q-radial", self.q_radial, self.q_radial >= 0.0, "must be ≥ 0"),
-            ("q-tangential", self.q_tangential, self.q_tangential >= 0.0, "must be ≥ 0"),
-            ("window-tail", self.window_tail_s, self.window_tail_s >= 0.0 && self.window_tail_s < t, "must be ≥ 0 and shorter than the horizon"),
-            ("dip-tol", self.dip_tol_pu, self.dip_tol_pu >= 0.0, "must be ≥ 0 pu"),
+            (
+                "q-radial",
+                self.q_radial,
+                self.q_radial >= 0.0,
+                "must be ≥ 0",
+            ),
+            (
+                "q-tangential",
+                self.q_tangential,
+                self.q_tangential >= 0.0,
+                "must be ≥ 0",
+            ),
+            (
+                "window-tail",
+                self.window_tail_s,
+                self.window_tail_s >= 0.0 && self.window_tail_s < t,
+                "must be ≥ 0 and shorter than the horizon",
+            ),
+            (
+                "dip-tol",
+                self.dip_tol_pu,
+                self.dip_tol_pu >= 0.0,
+                "must be ≥ 0 pu",
+            ),
         ];
         for (field, value, ok, reason) in checks {
             if !(value.is_finite() && ok) {
-                return Err(Error::Settings { field, value, reason: reason.into() });
+                return Err(Error::Settings {
+                    field,
+                    value,
+                    reason: reason.into(),
+                });
             }
         }
         Ok(self)

@@ -37,7 +37,11 @@ pub struct SolveOutput {
 
 fn csc(m: usize, n: usize, t: &[(usize, usize, f64)]) -> CscMatrix<f64> {
     let (i, j, v) = t.iter().fold(
-        (Vec::with_capacity(t.len()), Vec::with_capacity(t.len()), Vec::with_capacity(t.len())),
+        (
+            Vec::with_capacity(t.len()),
+            Vec::with_capacity(t.len()),
+            Vec::with_capacity(t.len()),
+        ),
         |(mut i, mut j, mut v), &(r, c, x)| {
             i.push(r);
             j.push(c);

@@ -69,11 +69,10 @@ pub fn phase2(plant: &Plant, problem: &Phase2Problem, x: &[f64], t_lim_s: f64) -
         let vc = at(vc_index(k));
         let i_mid = problem.grid.advance(i_k, vc, 0.5 * h);
         let i_end = at(i2_index(k + 1));
-        let t = t_lim_s + tau;
-        out.push(sample(plant, t, vc, i_k, 2));
-        out.push(sample(plant, t + 0.5 * h, vc, i_mid, 2));
-        out.push(sample(plant, t + h, vc, i_end, 2));
+        out.push(sample(plant, t_lim_s + tau, vc, i_k, 2));
+        out.push(sample(plant, t_lim_s + (tau + 0.5 * h), vc, i_mid, 2));
         tau += h;
+        out.push(sample(plant, t_lim_s + tau, vc, i_end, 2));
         i_k = i_end;
     }
     out
@@ -93,7 +92,10 @@ pub fn recovery_time(
     }
     let n = 2000;
     for k in 1..=n {
-        let (a, b) = (t_lim_s * (k - 1) as f64 / n as f64, t_lim_s * k as f64 / n as f64);
+        let (a, b) = (
+            t_lim_s * (k - 1) as f64 / n as f64,
+            t_lim_s * k as f64 / n as f64,
+        );
         if p(b) >= p_pre_pu {
             let (mut lo, mut hi) = (a, b);
             while hi - lo > 1e-12 {

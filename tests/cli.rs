@@ -1,0 +1,182 @@
+//! End-to-end tests of the `gfmcheck` binary: JSON keys fixed by the interface, files written,
+//! and exit code 2 with a message naming the flag for bad input.
+
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gfmcheck"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("valid JSON")
+}
+
+fn has_keys(v: &Value, keys: &[&str]) {
+    for k in keys {
+        assert!(v.get(k).is_some(), "missing key {k} in {v}");
+    }
+}
+
+#[test]
+fn dip_json_has_the_interface_keys() {
+    let v = json(&[
+        "dip", "--dtheta", "-25", "--pq-ref", "grid", "--format", "json",
+    ]);
+    has_keys(
+        &v,
+        &[
+            "gamma",
+            "p_poi_0minus_pu",
+            "p_poi_0plus_pu",
+            "p_g_0minus_pu",
+            "p_g_0plus_pu",
+            "p_c_0minus_pu",
+            "p_c_0plus_pu",
+        ],
+    );
+    let drop = 1.0 - v["p_g_0plus_pu"].as_f64().unwrap() / v["p_g_0minus_pu"].as_f64().unwrap();
+    assert!((drop - (1.0 - 25f64.to_radians().cos())).abs() < 1e-12);
+}
+
+#[test]
+fn ideal_json_has_the_interface_keys() {
+    let v = json(&["ideal", "--format", "json"]);
+    has_keys(&v, &["i_max_ideal_pu", "t_peak_s", "t_lim_s"]);
+    let none = json(&["ideal", "--dtheta", "20", "--format", "json"]);
+    assert!(
+        none["t_lim_s"].is_null(),
+        "positive jump has no t_lim: {none}"
+    );
+}
+
+#[test]
+fn bound_json_and_trajectory_file() {
+    let dir = std::env::temp_dir().join(format!("gfmcheck-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("traj.csv");
+    let v = json(&[
+        "bound",
+        "--i-max",
+        "1.3",
+        "--step",
+        "2e-4",
+        "--format",
+        "json",
+        "--trajectory",
+        path.to_str().unwrap(),
+    ]);
+    has_keys(
+        &v,
+        &["p_min_ph2_pu", "t_lim_s", "solver_status", "iterations"],
+    );
+    assert_eq!(v["solver_status"], "Solved");
+    let csv = std::fs::read_to_string(&path).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t_s,p_poi_pu,i2_mag_pu,vc_mag_pu,vc_angle_rad,phase"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert!(
+        rows.windows(2).all(|w| w[1][0] >= w[0][0]),
+        "time is non-decreasing"
+    );
+    let p_min = rows
+        .iter()
+        .filter(|r| r[5] == 2.0)
+        .map(|r| r[1])
+        .fold(f64::INFINITY, f64::min);
+    assert!(p_min <= v["p_min_ph2_pu"].as_f64().unwrap() + 1e-12);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn mono_json_status_values() {
+    let v = json(&["mono", "--step", "2e-4", "--format", "json"]);
+    has_keys(&v, &["i_mono_pu", "status"]);
+    assert_eq!(v["status"], "found");
+    let v = json(&["mono", "--dtheta", "25", "--format", "json"]);
+    assert_eq!(v["status"], "no_limiting_phase");
+    assert!(v["i_mono_pu"].is_null());
+}
+
+#[test]
+fn sweep_rows_carry_inputs_and_result() {
+    let out = run(&[
+        "sweep",
+        "--dtheta-list",
+        "-20,-25",
+        "--step",
+        "2e-4",
+        "--format",
+        "csv",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    for k in [
+        "dtheta_deg",
+        "i_th_pu",
+        "horizon_tau",
+        "scr",
+        "xr",
+        "p_pre_pu",
+        "i_mono_pu",
+        "status",
+    ] {
+        assert!(header.contains(&k), "missing column {k}");
+    }
+    assert_eq!(lines.count(), 2);
+    let v = json(&[
+        "sweep",
+        "--dtheta-list",
+        "-25",
+        "--step",
+        "2e-4",
+        "--i-max-list",
+        "1.3:1.5:0.1",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(v.as_array().unwrap().len(), 3);
+    has_keys(&v[0], &["i_max_pu", "p_min_ph2_pu", "solver_status"]);
+}
+
+#[test]
+fn bad_input_exits_2_naming_the_flag() {
+    for (args, needle) in [
+        (vec!["dip", "--scr", "0"], "scr"),
+        (vec!["dip", "--dtheta", "200"], "dtheta"),
+        (vec!["bound", "--i-max", "1.0"], "i-max"),
+        (vec!["bound", "--i-max", "1.3", "--step=-1"], "step"),
+        (vec!["mono", "--p-pre", "9", "--scr", "1"], "P_pre"),
+        (vec!["sweep", "--dtheta-list", "-25,abc"], "--dtheta-list"),
+        (vec!["dip", "--no-such-flag"], "no-such-flag"),
+        (vec!["dip", "--xr", "NaN"], "xr"),
+    ] {
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(needle),
+            "{args:?}: stderr does not name {needle}: {err}"
+        );
+    }
+}
