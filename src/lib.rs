@@ -13,6 +13,22 @@
 //! s.t.    di2/dt = A_g i2 + (ωb/Lt)(vc − vg),  i2(0) = i2(t_lim),  |i2| ≤ I_max,  |vc| ≤ V_max
 //! ```
 //!
+//! ```
+//! use gfmcheck::{bound::BoundSettings, conditions::TestConditions, mono, plant::Plant};
+//! // The paper's base case: −25°, SCR 3, X/R 6, L2 0.15 pu, P_pre 1 pu.
+//! let plant = Plant::new(&TestConditions::new())?;
+//! let dip = gfmcheck::dip::proposition1(&plant);
+//! assert!((dip.gamma - 0.15 / (0.15 + 1.0 / 3.0)).abs() < 1e-12);
+//! let coarse = BoundSettings { step_s: 2e-4, ..BoundSettings::default() };
+//! let m = mono::search(&plant, &coarse, &mono::MonoSettings::default())?;
+//! assert_eq!(m.status, mono::MonoStatus::Found);
+//! // Bad conditions are errors, not numbers:
+//! let mut bad = TestConditions::new();
+//! bad.scr = 0.0;
+//! assert!(Plant::new(&bad).is_err());
+//! # Ok::<(), gfmcheck::Error>(())
+//! ```
+//!
 //! Conventions: per unit on the plant rating, time in seconds, angles in radians inside the
 //! library (degrees only at the command-line edge), dq frame rotating at ω0 = 2π f_nom with
 //! `d` on the infinite-bus voltage, generator sign convention.
