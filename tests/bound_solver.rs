@@ -3,7 +3,7 @@
 //! and the objective against quadrature of eq. (ocp)'s integrals.
 
 mod common;
-use common::{base, close};
+use common::{base, close, rk4_held_voltage};
 use gfmcheck::bound::formulation::{i2_index, vc_index, Cone, Phase2Problem, Qp};
 use gfmcheck::bound::{self, solve::solve, BoundOutcome, BoundSettings, Setup};
 use gfmcheck::conditions::PqReference;
@@ -61,28 +61,17 @@ fn exact_zoh_matches_rk4_of_the_continuous_dynamics() {
     let p = base(-25.0, PqReference::Poi);
     let prob = setup(&p, &coarse(), Some(1.3));
     let x = solve(&prob.formulate(), 1.3).unwrap().x;
-    let (s, w, g) = (p.sigma_per_s(), p.omega_b_rad_s, p.grid_side_gain());
-    let mut i = prob.i2_0_pu;
+    let mut start = prob.i2_0_pu;
     for (k, &h) in prob.hs.iter().enumerate() {
         let vc = Dq::new(x[vc_index(k)], x[vc_index(k) + 1]);
-        let u = (vc - p.steady.vg_pu) * g;
-        let f = |i: Dq| Dq::new(-s * i.x + w * i.y, -w * i.x - s * i.y) + u;
-        let n = 200;
-        let dt = h / n as f64;
-        for _ in 0..n {
-            let k1 = f(i);
-            let k2 = f(i + k1 * (dt / 2.0));
-            let k3 = f(i + k2 * (dt / 2.0));
-            let k4 = f(i + k3 * dt);
-            i += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
-        }
+        let i = rk4_held_voltage(&p, start, vc, h, 200);
         let sol = Dq::new(x[i2_index(k + 1)], x[i2_index(k + 1) + 1]);
         assert!(
             (i - sol).norm() < 1e-7,
             "interval {k}: {:e}",
             (i - sol).norm()
         );
-        i = sol;
+        start = sol;
     }
 }
 

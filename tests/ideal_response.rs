@@ -2,27 +2,14 @@
 //! against a fine RK4 integration of eq. (i2_frozen), and its peak and t_lim against brute force.
 
 mod common;
-use common::{base, close};
+use common::{base, close, rk4_held_voltage};
 use gfmcheck::conditions::PqReference;
 use gfmcheck::dq::{rot, Dq};
 use gfmcheck::ideal::IdealResponse;
 use gfmcheck::plant::Plant;
 
-/// RK4 of di2/dt = A_g i2 + (ωb/Lt)(vc − vg) with vc frozen at vc(0+).
 fn rk4(p: &Plant, r: &IdealResponse, t_end: f64, n: usize) -> Dq {
-    let (s, w, g) = (p.sigma_per_s(), p.omega_b_rad_s, p.grid_side_gain());
-    let u = (r.vc_0plus_pu - p.steady.vg_pu) * g;
-    let f = |i: Dq| Dq::new(-s * i.x + w * i.y, -w * i.x - s * i.y) + u;
-    let h = t_end / n as f64;
-    let mut i = r.i2_0plus_pu;
-    for _ in 0..n {
-        let k1 = f(i);
-        let k2 = f(i + k1 * (h / 2.0));
-        let k3 = f(i + k2 * (h / 2.0));
-        let k4 = f(i + k3 * h);
-        i += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
-    }
-    i
+    rk4_held_voltage(p, r.i2_0plus_pu, r.vc_0plus_pu, t_end, n)
 }
 
 #[test]

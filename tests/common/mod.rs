@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 use gfmcheck::conditions::{PqReference, TestConditions};
+use gfmcheck::dq::Dq;
 use gfmcheck::plant::Plant;
 
 /// The paper's base case (SCR 3, X/R 6, L2 0.15, P_pre 1, Q_pre 0) at `dtheta_deg`, with the
@@ -19,4 +20,22 @@ pub fn close(what: &str, a: f64, b: f64, tol: f64) {
         "{what}: {a} vs {b} (|diff| = {:e} > {tol:e})",
         (a - b).abs()
     );
+}
+
+/// RK4 integration of eq. (i2_frozen), `di2/dt = A_g i2 + (ωb/Lt)(vc − vg)`, with `vc` held,
+/// from `i0` over `t_s` seconds in `n` steps: the independent reference for closed forms.
+pub fn rk4_held_voltage(p: &Plant, i0: Dq, vc: Dq, t_s: f64, n: usize) -> Dq {
+    let (s, w, g) = (p.sigma_per_s(), p.omega_b_rad_s, p.grid_side_gain());
+    let u = (vc - p.steady.vg_pu) * g;
+    let f = |i: Dq| Dq::new(-s * i.x + w * i.y, -w * i.x - s * i.y) + u;
+    let h = t_s / n as f64;
+    let mut i = i0;
+    for _ in 0..n {
+        let k1 = f(i);
+        let k2 = f(i + k1 * (h / 2.0));
+        let k3 = f(i + k2 * (h / 2.0));
+        let k4 = f(i + k3 * h);
+        i += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+    }
+    i
 }
