@@ -196,3 +196,42 @@ fn positive_jump_has_no_limiting_phase() {
         BoundOutcome::NoLimitingPhase { .. }
     ));
 }
+
+#[test]
+fn a_limit_above_the_current_ceiling_is_the_unconstrained_problem() {
+    // A huge radius would degrade Clarabel's scaling (AlmostSolved); above the ceiling the
+    // cone is dropped and the answer is the unconstrained one, Solved.
+    let p = base(-25.0, PqReference::Poi);
+    let s = coarse();
+    let get = |i: Option<f64>| match bound::compute(&p, &s, i).unwrap() {
+        BoundOutcome::Limited(b) => b,
+        BoundOutcome::NoLimitingPhase { .. } => panic!("limited"),
+    };
+    let (huge, free) = (get(Some(1e9)), get(None));
+    assert_eq!(huge.solver_status, gfmcheck::bound::SolveStatus::Solved);
+    close("P_min", huge.p_min_ph2_pu, free.p_min_ph2_pu, 1e-9);
+}
+
+proptest::proptest! {
+    #[test]
+    fn no_admissible_voltage_drives_the_current_past_the_ceiling(
+        seed in 0u64..1000, scr in 1.5f64..10.0, xr in 1.0f64..15.0,
+    ) {
+        let mut c = gfmcheck::conditions::TestConditions::new();
+        c.scr = scr;
+        c.xr = xr;
+        let Ok(p) = Plant::new(&c) else { return Ok(()) };
+        let g = gfmcheck::bound::zoh::GridSide::of(&p);
+        let v_max = 1.3;
+        let mut i = p.steady.i2_pu;
+        let ceiling = bound::current_ceiling_pu(&p, i.norm(), v_max);
+        let mut s = seed;
+        for _ in 0..400 {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let ang = (s >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU;
+            // worst case pushes with full magnitude; random angles, held for 0.2 ms
+            i = g.advance(i, Dq::new(ang.cos(), ang.sin()) * v_max, 2e-4);
+            proptest::prop_assert!(i.norm() <= ceiling + 1e-12);
+        }
+    }
+}

@@ -113,6 +113,15 @@ pub fn terminal_matrix(i2_ss: Dq, q_radial: f64, q_tangential: f64) -> Matrix2<f
     er * er.transpose() * q_radial + et * et.transpose() * (q_tangential / (m * m))
 }
 
+/// A current no Phase-2 trajectory can exceed: with `|vc| ≤ V_max`, `|vc − vg| ≤ V_max + 1`
+/// and, because `e^{A_g t}` is `e^{−σt}` times a rotation,
+/// `|i2(t)| ≤ e^{−σt}|i2(0)| + (1 − e^{−σt})(V_max + 1)/Rt ≤ max(|i2(0)|, (V_max + 1)/Rt)`.
+/// A limit at or above it can never bind, so its cones are dropped rather than written with a
+/// huge radius (which would only degrade Clarabel's scaling).
+pub fn current_ceiling_pu(plant: &Plant, i2_0_pu: f64, v_max_pu: f64) -> f64 {
+    i2_0_pu.max((v_max_pu + 1.0) / plant.rt_pu())
+}
+
 /// A Phase-2 problem ready to formulate, or the reason there is none.
 #[derive(Debug, Clone)]
 pub enum Setup {
@@ -152,6 +161,8 @@ pub fn problem(plant: &Plant, settings: &BoundSettings, i_max_pu: Option<f64>) -
     let Some(t_lim) = ideal.t_lim_s(s.i_th_pu) else {
         return Ok(Setup::NoLimitingPhase(ideal.peak().0));
     };
+    let i2_0 = ideal.i2_at(t_lim);
+    let ceiling = current_ceiling_pu(plant, i2_0.norm(), s.v_max_pu);
     let ref_age_s = match s.ref_origin {
         RefOrigin::Tlim => 0.0,
         RefOrigin::Jump => t_lim,
@@ -159,13 +170,13 @@ pub fn problem(plant: &Plant, settings: &BoundSettings, i_max_pu: Option<f64>) -
     let p = Phase2Problem {
         grid: GridSide::of(plant),
         hs: mesh::graded(s.horizon(), s.step_s, s.grading_s),
-        i2_0_pu: ideal.i2_at(t_lim),
+        i2_0_pu: i2_0,
         vc_0plus_pu: ideal.vc_0plus_pu,
         vc_ss_pu: vc_ss,
         i2_ss_pu: plant.steady.i2_pu,
         tau_sync_s: s.tau_sync_s,
         ref_age_s,
-        i_max_pu,
+        i_max_pu: i_max_pu.filter(|&i| i < ceiling),
         v_max_pu: Some(s.v_max_pu),
         w_t: s.w_t,
         w_r: s.w_r,
