@@ -82,6 +82,10 @@ pub struct Mono {
     pub t_lim_s: Option<f64>,
     /// Frozen-voltage peak current when there is no limiting phase (pu).
     pub i_max_ideal_pu: Option<f64>,
+    /// Whether the limiter engages before the geometric dip is over (convention-sensitive).
+    pub limits_during_geometric_dip: Option<bool>,
+    /// Notes of the deciding bound (e.g. limiting during the geometric dip).
+    pub notes: Vec<String>,
     /// Every (I_max, P_min^ph2) evaluated, in order (pu).
     pub evaluations: Vec<(f64, f64)>,
 }
@@ -132,6 +136,8 @@ pub fn search(plant: &Plant, settings: &BoundSettings, ms: &MonoSettings) -> Res
         p_pre_pu: b.map(|b| b.p_pre_pu),
         t_lim_s: b.map(|b| b.t_lim_s),
         i_max_ideal_pu: None,
+        limits_during_geometric_dip: b.map(|b| b.limits_during_geometric_dip),
+        notes: b.map(|b| b.notes.clone()).unwrap_or_default(),
         evaluations: log,
     };
     let ideal = IdealResponse::new(plant);

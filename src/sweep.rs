@@ -111,6 +111,8 @@ pub struct MonoRow {
     pub status: String,
     /// t_lim (s) when there is a limiting phase.
     pub t_lim_s: Option<f64>,
+    /// Whether the limiter engages before the geometric dip is over (result convention-sensitive).
+    pub limits_during_geometric_dip: Option<bool>,
     /// Number of OCP solves the search took.
     pub solves: usize,
     /// The error message for status `error`.
@@ -156,6 +158,7 @@ pub fn mono_sweep(
                     i_mono_pu: m.i_mono_pu,
                     status: m.status.as_str().into(),
                     t_lim_s: m.t_lim_s,
+                    limits_during_geometric_dip: m.limits_during_geometric_dip,
                     solves: m.evaluations.len(),
                     error: None,
                 },
@@ -164,6 +167,7 @@ pub fn mono_sweep(
                     i_mono_pu: None,
                     status: "error".into(),
                     t_lim_s: None,
+                    limits_during_geometric_dip: None,
                     solves: 0,
                     error: Some(e.to_string()),
                 },

@@ -101,3 +101,20 @@ fn literal_window_counts_the_geometric_dip_at_large_jumps() {
     assert_eq!(m.status, MonoStatus::NoneInRange);
     assert!(m.i_mono_pu.is_none());
 }
+
+#[test]
+fn overlap_of_limiting_and_geometric_dip_is_flagged() {
+    let s = BoundSettings {
+        step_s: 2e-4,
+        ..BoundSettings::default()
+    };
+    let flag = |deg: f64| {
+        search(&base(deg, PqReference::Poi), &s, &MonoSettings::default())
+            .unwrap()
+            .limits_during_geometric_dip
+            .unwrap()
+    };
+    // −25°: t_lim 0.84 ms after the frozen response recovered (0.46 ms); −40°: t_lim first.
+    assert!(!flag(-25.0));
+    assert!(flag(-40.0));
+}

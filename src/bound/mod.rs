@@ -79,6 +79,11 @@ pub struct Bound {
     pub window_end_s: f64,
     /// First time P_poi is back at P_pre (s); `None` if it never is within the horizon.
     pub recovery_s: Option<f64>,
+    /// First time the frozen-voltage P_poi is back at P_pre (s): the end of the geometric dip.
+    pub ideal_recovery_s: Option<f64>,
+    /// Whether t_lim comes before `ideal_recovery_s`: the geometric and Phase-2 dips overlap
+    /// and P_min^ph2 is convention-sensitive (see the note).
+    pub limits_during_geometric_dip: bool,
     /// Whether P_min^ph2 < P_pre − dip_tol (a Phase-2 dip).
     pub dip: bool,
     /// Accepted solver status.
@@ -212,6 +217,16 @@ pub fn compute(
     if out.status == SolveStatus::AlmostSolved {
         notes.push("Clarabel returned AlmostSolved: numbers hold to reduced tolerances (gap 5e-5, feasibility 1e-4)".into());
     }
+    let ideal_recovery_s = trajectory::recovery_time(&ideal, p_pre, ideal_search_end(&ideal), &[]);
+    let limits_during_geometric_dip = ideal_recovery_s.is_none_or(|t| t > t_lim);
+    if limits_during_geometric_dip {
+        notes.push(format!(
+            "the limiter engages (t_lim = {:.3} ms) before the frozen-voltage P_poi has recovered from the \
+             Proposition-1 dip: the Phase-2 dip and the geometric dip overlap, P_min^ph2 depends on the \
+             --window-start convention, and a near-tie with P_pre can flip with --step",
+            t_lim * 1e3
+        ));
+    }
     let window_start_s = match settings.window_start {
         WindowStart::Tlim => t_lim,
         WindowStart::Recovery => match recovery_s {
@@ -224,26 +239,28 @@ pub fn compute(
                 t_lim
             }
         },
-        WindowStart::IdealRecovery => {
-            match trajectory::recovery_time(&ideal, p_pre, ideal_search_end(&ideal), &[]) {
-                Some(t) => t.max(t_lim),
-                None => {
-                    notes.push(
-                        "the frozen-voltage P_poi never returns to P_pre: window starts at t_lim"
-                            .into(),
-                    );
-                    t_lim
-                }
+        WindowStart::IdealRecovery => match ideal_recovery_s {
+            Some(t) => t.max(t_lim),
+            None => {
+                notes.push(
+                    "the frozen-voltage P_poi never returns to P_pre: window starts at t_lim"
+                        .into(),
+                );
+                t_lim
             }
-        }
+        },
     };
     let window_end_s = t_lim + settings.horizon() - settings.window_tail_s;
+    let edges = [window_start_s, window_end_s]
+        .map(|t| trajectory::phase2_at(plant, &prob, &out.x, t_lim, t));
     let (p_min, t_p_min) =
-        trajectory::window_min(&ph2, window_start_s, window_end_s).ok_or(Error::Settings {
-            field: "window-tail",
-            value: settings.window_tail_s,
-            reason: "leaves an empty P_min window; shorten it or lengthen --horizon".into(),
-        })?;
+        trajectory::window_min(ph2.iter().chain(&edges), window_start_s, window_end_s).ok_or(
+            Error::Settings {
+                field: "window-tail",
+                value: settings.window_tail_s,
+                reason: "leaves an empty P_min window; shorten it or lengthen --horizon".into(),
+            },
+        )?;
     let residuals = residuals(&prob, &out.x);
     let i2_peak_pu = ph2.iter().map(|s| s.i2_mag_pu).fold(0.0, f64::max);
     let v_max_active = ph2.iter().any(|s| s.vc_mag_pu > settings.v_max_pu - 1e-6);
@@ -261,6 +278,8 @@ pub fn compute(
         window_start_s,
         window_end_s,
         recovery_s,
+        ideal_recovery_s,
+        limits_during_geometric_dip,
         dip: p_min < p_pre - settings.dip_tol_pu,
         solver_status: out.status,
         iterations: out.iterations,

@@ -78,6 +78,35 @@ pub fn phase2(plant: &Plant, problem: &Phase2Problem, x: &[f64], t_lim_s: f64) -
     out
 }
 
+/// The exact Phase-2 sample at `t_s` after the jump (`t_lim ≤ t_s ≤ t_lim + T`, clamped):
+/// the current follows the exact ZOH solution inside its interval, so a window boundary that
+/// falls between samples is evaluated where it is, not at the next sample.
+pub fn phase2_at(
+    plant: &Plant,
+    problem: &Phase2Problem,
+    x: &[f64],
+    t_lim_s: f64,
+    t_s: f64,
+) -> Sample {
+    let at = |j: usize| Dq::new(x[j], x[j + 1]);
+    let tau = (t_s - t_lim_s).max(0.0);
+    let (mut k, mut start, mut i_k) = (0, 0.0, problem.i2_0_pu);
+    while k + 1 < problem.intervals() && tau >= start + problem.hs[k] {
+        start += problem.hs[k];
+        i_k = at(i2_index(k + 1));
+        k += 1;
+    }
+    let dt = (tau - start).min(problem.hs[k]);
+    let vc = at(vc_index(k));
+    sample(
+        plant,
+        t_lim_s + start + dt,
+        vc,
+        problem.grid.advance(i_k, vc, dt),
+        2,
+    )
+}
+
 /// First time after the jump at which P_poi is back at `p_pre_pu`; Phase 1 is searched on
 /// its closed form (bisection to 1e-12 s), Phase 2 on its samples (linear interpolation).
 pub fn recovery_time(
@@ -123,9 +152,13 @@ pub fn recovery_time(
 }
 
 /// Minimum of P_poi over samples with `start_s ≤ t ≤ end_s`: `(P_min, t at P_min)`.
-pub fn window_min(samples: &[Sample], start_s: f64, end_s: f64) -> Option<(f64, f64)> {
+pub fn window_min<'s>(
+    samples: impl IntoIterator<Item = &'s Sample>,
+    start_s: f64,
+    end_s: f64,
+) -> Option<(f64, f64)> {
     samples
-        .iter()
+        .into_iter()
         .filter(|s| s.t_s >= start_s - 1e-15 && s.t_s <= end_s + 1e-15)
         .map(|s| (s.p_poi_pu, s.t_s))
         .min_by(|a, b| a.0.total_cmp(&b.0))
