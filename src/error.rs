@@ -47,6 +47,9 @@ pub enum Error {
         /// What the status means and what to try.
         hint: String,
     },
+    /// A result could not be rendered (serialisation failure; a bug, never user input).
+    #[error("cannot render the result: {0}")]
+    Render(String),
     /// Clarabel rejected the problem data itself (a bug in the formulation, never user input).
     #[error("Clarabel rejected the problem: {0}")]
     SolverSetup(String),

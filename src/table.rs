@@ -6,6 +6,7 @@
 //! numbers rounded for reading (JSON and CSV keep full precision). This module makes no
 //! decisions about content.
 
+use crate::error::{Error, Result};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -68,20 +69,20 @@ fn format_sig(x: f64) -> String {
     }
 }
 
-fn rows_of<T: Serialize>(rows: &[T]) -> serde_json::Result<Vec<Vec<(String, Value)>>> {
+fn rows_of<T: Serialize>(rows: &[T]) -> Result<Vec<Vec<(String, Value)>>> {
     rows.iter()
         .map(|r| {
             let mut out = Vec::new();
-            flatten("", &serde_json::to_value(r)?, &mut out);
+            flatten("", &serde_json::to_value(r).map_err(render)?, &mut out);
             Ok(out)
         })
         .collect()
 }
 
 /// Renders one record.
-pub fn record<T: Serialize>(value: &T, format: Format) -> serde_json::Result<String> {
+pub fn record<T: Serialize>(value: &T, format: Format) -> Result<String> {
     match format {
-        Format::Json => Ok(serde_json::to_string_pretty(value)? + "\n"),
+        Format::Json => Ok(serde_json::to_string_pretty(value).map_err(render)? + "\n"),
         Format::Csv => rows(std::slice::from_ref(value), Format::Csv),
         Format::Text => {
             let fields = rows_of(std::slice::from_ref(value))?
@@ -97,9 +98,9 @@ pub fn record<T: Serialize>(value: &T, format: Format) -> serde_json::Result<Str
 }
 
 /// Renders rows that share keys.
-pub fn rows<T: Serialize>(rows: &[T], format: Format) -> serde_json::Result<String> {
+pub fn rows<T: Serialize>(rows: &[T], format: Format) -> Result<String> {
     if format == Format::Json {
-        return Ok(serde_json::to_string_pretty(rows)? + "\n");
+        return Ok(serde_json::to_string_pretty(rows).map_err(render)? + "\n");
     }
     let flat = rows_of(rows)?;
     let header: Vec<String> = flat
@@ -115,18 +116,7 @@ pub fn rows<T: Serialize>(rows: &[T], format: Format) -> serde_json::Result<Stri
         })
         .collect();
     if format == Format::Csv {
-        let mut w = csv::Writer::from_writer(Vec::new());
-        let mut out = Ok(());
-        for rec in std::iter::once(&header).chain(body.iter()) {
-            out = out.and(w.write_record(rec));
-        }
-        let bytes = out.and_then(|_| w.into_inner().map_err(|e| e.into_error().into()));
-        return Ok(String::from_utf8_lossy(
-            &bytes
-                .map_err(std::io::Error::other)
-                .map_err(serde_json::Error::io)?,
-        )
-        .into_owned());
+        return csv_text(&header, &body);
     }
     let widths: Vec<usize> = (0..header.len())
         .map(|c| {
@@ -151,6 +141,20 @@ pub fn rows<T: Serialize>(rows: &[T], format: Format) -> serde_json::Result<Stri
     Ok(std::iter::once(line(&header))
         .chain(body.iter().map(|r| line(r)))
         .collect())
+}
+
+fn render(e: impl std::fmt::Display) -> Error {
+    Error::Render(e.to_string())
+}
+
+/// CSV text of a header and rows (RFC 4180 quoting by the csv crate).
+fn csv_text(header: &[String], body: &[Vec<String>]) -> Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for rec in std::iter::once(header).chain(body.iter().map(Vec::as_slice)) {
+        w.write_record(rec).map_err(render)?;
+    }
+    let bytes = w.into_inner().map_err(render)?;
+    String::from_utf8(bytes).map_err(render)
 }
 
 /// A JSON object from key/value pairs, for command outputs assembled from several results.
