@@ -59,6 +59,41 @@ pub enum Command {
         #[command(flatten)]
         search: SearchArgs,
     },
+    /// What a trace file holds: format, channels with units, sample rates, duration, and the
+    /// proposed channel mapping. Exit 0 when every file reads, 2 when one does not.
+    Inspect {
+        /// Trace files (PSCAD: the .inf; COMTRADE: the .cfg or .cff).
+        #[arg(required = true, value_name = "FILE")]
+        files: Vec<PathBuf>,
+        /// Reader flags.
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
+    /// Check one vendor trace: measurements, the bound at the declared I_max, I_mono, the rule
+    /// pack's criteria and the verdict class, rendered as Markdown, HTML or JSON.
+    ///
+    /// Exit codes: 0 compliant, or physical_limitation with no failed criterion; 1 a finding
+    /// (insufficient_margin, control_deficiency, data_inconsistent, or any criterion failed);
+    /// 2 bad input or usage; 3 inconclusive.
+    Check(Box<CheckArgs>),
+    /// Rule packs: list the built-in ones, show one, validate files.
+    Rules {
+        /// What to do.
+        #[command(subcommand)]
+        command: RulesCommand,
+    },
+    /// Runs `check` on the bundled example traces (one per verdict class) and writes their
+    /// reports (Markdown, HTML, JSON) to a folder.
+    Demo {
+        /// Folder for the reports (created).
+        #[arg(long, default_value = "gfmcheck-demo")]
+        out: PathBuf,
+    },
+    /// RTE DyCoV-style GFM phase-jump envelope (band of acceptable P_PCC) as CSV.
+    Envelope(EnvelopeArgs),
     /// I_mono (or P_min^ph2 with --i-max-list) over a grid of cases; default: the paper's sweep.
     Sweep {
         /// Shared flags.
@@ -90,6 +125,225 @@ pub enum Command {
         #[arg(long, value_name = "LIST")]
         i_max_list: Option<String>,
     },
+}
+
+/// `gfmcheck rules …`.
+#[derive(Debug, Subcommand)]
+pub enum RulesCommand {
+    /// The built-in packs.
+    List,
+    /// A pack's text (built-in id or file).
+    Show {
+        /// Built-in id (e.g. `two-tier`) or path.
+        pack: String,
+    },
+    /// Load and validate pack files; exit 2 on the first invalid one.
+    Validate {
+        /// Pack files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+}
+
+/// `gfmcheck check` flags. Every conditions-file field has a flag; flags override the file.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// The trace (PSCAD .inf/.out, CSV, COMTRADE .cfg/.cff, MCAP).
+    #[arg(value_name = "TRACE")]
+    pub trace: PathBuf,
+    /// Conditions file (TOML, schema gfmcheck.conditions/1; see docs/conditions.md).
+    #[arg(long = "conditions", value_name = "FILE")]
+    pub conditions_file: Option<PathBuf>,
+    /// Rule pack: a built-in id (two-tier, ercot-ags-esr, aemo-gfm, miso-bpm015,
+    /// rte-dycov-envelope) or a path [default: two-tier]
+    #[arg(long, value_name = "PACK")]
+    pub rules: Option<String>,
+    /// Report format.
+    #[arg(long, value_enum, default_value_t = gfmcheck::report::ReportFormat::Md)]
+    pub format: gfmcheck::report::ReportFormat,
+    /// Write the report here instead of standard output.
+    #[arg(short = 'o', long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Declared terminal current capability I_max (pu).
+    #[arg(long, value_name = "PU")]
+    pub i_max: Option<f64>,
+    /// Jump instant in trace time (s).
+    #[arg(long, value_name = "S")]
+    pub jump_time: Option<f64>,
+    /// Channel mapping KEY=EXPR (repeatable): p_poi, p_abc, p_dq, i2, i2_dq, i2_abc, time, angle.
+    #[arg(long = "map", value_name = "KEY=EXPR")]
+    pub map: Vec<String>,
+    /// First-order low-pass applied to P_poi and |i2| (ms).
+    #[arg(long, value_name = "MS")]
+    pub filter_ms: Option<f64>,
+    /// The vendor already filtered the data.
+    #[arg(long)]
+    pub vendor_filtered: bool,
+    /// Power unit when the file states none (MW, kW, W, pu).
+    #[arg(long)]
+    pub p_unit: Option<String>,
+    /// Current unit when the file states none (kA, A, pu).
+    #[arg(long)]
+    pub i_unit: Option<String>,
+    /// Power base (MW).
+    #[arg(long, value_name = "MW")]
+    pub p_base_mw: Option<f64>,
+    /// Current base, rated RMS unless --peak-base (kA).
+    #[arg(long, value_name = "KA")]
+    pub i_base_ka: Option<f64>,
+    /// The current base is a peak value.
+    #[arg(long)]
+    pub peak_base: bool,
+    /// A current-magnitude channel holds peak values.
+    #[arg(long)]
+    pub i_values_peak: bool,
+    /// Sign convention of the file's power.
+    #[arg(long, value_enum)]
+    pub sign: Option<gfmcheck::mapping::SignConvention>,
+    /// Test conditions.
+    #[command(flatten)]
+    pub conditions: ConditionArgs,
+    /// Bound conventions.
+    #[command(flatten)]
+    pub conventions: ConventionArgs,
+    /// Reader flags.
+    #[command(flatten)]
+    pub read: ReadArgs,
+    /// I_mono search flags.
+    #[command(flatten)]
+    pub search: SearchArgs,
+}
+
+/// Envelope parameters (defaults: DyCoV `PCS_RTE-IGFM1` values where DyCoV has one).
+#[derive(Debug, Args)]
+pub struct EnvelopeArgs {
+    /// Damping D of the reference swing equation (pu)
+    #[arg(long)]
+    pub d: f64,
+    /// Inertia constant H (s)
+    #[arg(long)]
+    pub h: f64,
+    /// Effective reactance Xeff of the unit (pu)
+    #[arg(long)]
+    pub xeff: f64,
+    /// Short-circuit ratio (Xgrid = 1/SCR)
+    #[arg(long)]
+    pub scr: f64,
+    /// Phase jump (degrees)
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub dtheta: f64,
+    /// Pre-event active power P0 (pu)
+    #[arg(long, allow_hyphen_values = true)]
+    pub p0: f64,
+    /// Lower ratio applied to (D, H) for the band
+    #[arg(long, default_value_t = 0.9)]
+    pub ratio_min: f64,
+    /// Upper ratio applied to (D, H) for the band
+    #[arg(long, default_value_t = 1.1)]
+    pub ratio_max: f64,
+    /// Upper margin
+    #[arg(long, default_value_t = 0.5)]
+    pub margin_high: f64,
+    /// Lower margin
+    #[arg(long, default_value_t = 0.5)]
+    pub margin_low: f64,
+    /// Final allowed tunnel (pu)
+    #[arg(long, default_value_t = 0.02)]
+    pub tunnel_pn: f64,
+    /// Final allowed tunnel as a fraction of the peak
+    #[arg(long, default_value_t = 0.05)]
+    pub tunnel_variation: f64,
+    /// Lower clip of P (pu)
+    #[arg(long, default_value_t = -1.0, allow_hyphen_values = true)]
+    pub p_min: f64,
+    /// Upper clip of P (pu)
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub p_max: f64,
+    /// Event (jump) time (s)
+    #[arg(long, default_value_t = 0.0)]
+    pub event_time: f64,
+    /// EMT measurement delay (s); 0 = RMS model
+    #[arg(long, default_value_t = gfmcheck::envelope::DYCOV_EMT_DELAY_S)]
+    pub emt_delay: f64,
+    /// Base angular frequency ωb (rad/s) [DyCoV uses 314]
+    #[arg(long, default_value_t = gfmcheck::envelope::DYCOV_WB_RAD_S)]
+    pub wb: f64,
+    /// End time (s)
+    #[arg(long, default_value_t = 1.0)]
+    pub t_end: f64,
+    /// Time step (s)
+    #[arg(long, default_value_t = 0.005)]
+    pub dt: f64,
+    /// `physical` (time from the event, swing-equation response) or `dycov-0d1f7f26` (that DyCoV version, quirks included)
+    #[arg(long, value_enum, default_value_t = gfmcheck::envelope::Compat::Physical)]
+    pub compat: gfmcheck::envelope::Compat,
+    /// Output format
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    pub format: Format,
+}
+
+impl EnvelopeArgs {
+    /// The library parameters (degrees converted here).
+    pub fn params(&self) -> gfmcheck::envelope::EnvelopeParams {
+        gfmcheck::envelope::EnvelopeParams {
+            d: self.d,
+            h_s: self.h,
+            xeff_pu: self.xeff,
+            scr: self.scr,
+            dtheta_rad: self.dtheta.to_radians(),
+            p0_pu: self.p0,
+            ratio_min: self.ratio_min,
+            ratio_max: self.ratio_max,
+            margin_high: self.margin_high,
+            margin_low: self.margin_low,
+            tunnel_pn_pu: self.tunnel_pn,
+            tunnel_variation: self.tunnel_variation,
+            p_min_pu: self.p_min,
+            p_max_pu: self.p_max,
+            event_time_s: self.event_time,
+            emt_delay_s: self.emt_delay,
+            wb_rad_s: self.wb,
+            u0_pu: gfmcheck::envelope::DEFAULT_U0_PU,
+            ugr_pu: gfmcheck::envelope::DEFAULT_UGR_PU,
+        }
+    }
+}
+
+/// How to read trace files.
+#[derive(Debug, Args)]
+pub struct ReadArgs {
+    /// Input format, overriding detection from extension and magic bytes
+    #[arg(long, value_enum, value_name = "FORMAT")]
+    pub input_format: Option<gfmcheck::trace::Format>,
+    /// MCAP: message field holding simulation time in seconds (default: log_time)
+    #[arg(long, value_name = "FIELD")]
+    pub mcap_time_field: Option<String>,
+    /// On repeated time stamps keep the last sample instead of failing
+    #[arg(long)]
+    pub dedupe_time: bool,
+    /// Keep only this channel (repeatable; e.g. an MCAP `/topic.field`); the others are not
+    /// retained in memory
+    #[arg(long, value_name = "CHANNEL")]
+    pub keep: Vec<String>,
+}
+
+impl ReadArgs {
+    /// Reader options from these flags.
+    pub fn resolve(&self) -> gfmcheck::trace::ReadOptions {
+        let mut o = gfmcheck::trace::ReadOptions::default();
+        self.apply(&mut o);
+        o
+    }
+
+    /// Applies the flags that were given onto `o`.
+    pub fn apply(&self, o: &mut gfmcheck::trace::ReadOptions) {
+        o.format = self.input_format.or(o.format);
+        o.mcap_time_field = self.mcap_time_field.clone().or(o.mcap_time_field.take());
+        o.dedupe_time |= self.dedupe_time;
+        if !self.keep.is_empty() {
+            o.keep = Some(self.keep.clone());
+        }
+    }
 }
 
 /// On/off switch.
@@ -237,8 +491,14 @@ impl ConditionArgs {
     /// The conditions these flags declare, over the paper's base case.
     pub fn resolve(&self) -> TestConditions {
         let mut c = TestConditions::new();
+        self.apply(&mut c);
+        c
+    }
+
+    /// Applies the flags that were given onto `c`.
+    pub fn apply(&self, c: &mut TestConditions) {
         if let Some(d) = self.dtheta {
-            c = c.with_dtheta_deg(d);
+            c.dtheta_rad = d.to_radians();
         }
         set(&mut c.scr, self.scr);
         set(&mut c.xr, self.xr);
@@ -257,7 +517,6 @@ impl ConditionArgs {
                 rf_pu: self.rf.unwrap_or(0.0),
             });
         }
-        c
     }
 }
 
@@ -265,6 +524,12 @@ impl ConventionArgs {
     /// The bound settings these flags declare, over the defaults.
     pub fn resolve(&self) -> BoundSettings {
         let mut s = BoundSettings::default();
+        self.apply(&mut s);
+        s
+    }
+
+    /// Applies the flags that were given onto `s`.
+    pub fn apply(&self, s: &mut BoundSettings) {
         set(&mut s.i_th_pu, self.i_th);
         if let Some(a) = self.rate_anchor {
             s.rate_anchor = a == OnOff::On;
@@ -282,7 +547,6 @@ impl ConventionArgs {
         set(&mut s.q_radial, self.q_radial);
         set(&mut s.q_tangential, self.q_tangential);
         set(&mut s.dip_tol_pu, self.dip_tol);
-        s
     }
 }
 

@@ -11,8 +11,17 @@ use gfmcheck::{dip, mono};
 use serde_json::{json, Value};
 use std::path::Path;
 
-/// Runs `cmd`, returning what to print on stdout.
-pub fn run(cmd: &Command) -> Result<String> {
+/// Runs `cmd`, returning what to print on stdout and the exit code.
+pub fn run(cmd: &Command) -> Result<(String, u8)> {
+    match cmd {
+        Command::Check(a) => check(a),
+        Command::Demo { out } => demo(out),
+        other => run_simple(other).map(|s| (s, 0)),
+    }
+}
+
+/// Commands whose success is always exit 0.
+fn run_simple(cmd: &Command) -> Result<String> {
     match cmd {
         Command::Dip(c) => {
             let plant = plant(c)?;
@@ -47,6 +56,24 @@ pub fn run(cmd: &Command) -> Result<String> {
                     + &table::rows(&evals, Format::Text)?);
             }
             render(&m, common.format)
+        }
+        Command::Inspect {
+            files,
+            read,
+            format,
+        } => inspect(files, &read.resolve(), *format),
+        Command::Rules { command } => rules_cmd(command),
+        Command::Check(a) => check(a).map(|(s, _)| s),
+        Command::Demo { out } => demo(out).map(|(s, _)| s),
+        Command::Envelope(a) => {
+            let env = gfmcheck::envelope::compute(&a.params(), a.t_end, a.dt, a.compat)?;
+            if a.format == Format::Csv {
+                return Ok(env.to_csv());
+            }
+            let rows: Vec<Value> = (0..env.time_s.len())
+                .map(|k| json!({"time_s": env.time_s[k], "p_pcc_pu": env.p_pcc_pu[k], "p_down_pu": env.p_down_pu[k], "p_up_pu": env.p_up_pu[k]}))
+                .collect();
+            Ok(table::rows(&rows, a.format)?)
         }
         Command::Sweep {
             common,
@@ -212,4 +239,289 @@ fn parse_list(s: &str) -> Result<Vec<f64>> {
         }
         _ => bail!("expected `a,b,c` or `start:stop:step`"),
     }
+}
+
+/// One record per file; a file that does not read is reported on stderr and makes the
+/// command fail (exit 2) after the others are printed.
+fn inspect(
+    files: &[std::path::PathBuf],
+    opts: &gfmcheck::trace::ReadOptions,
+    format: Format,
+) -> Result<String> {
+    let mut records = Vec::new();
+    let mut failed = Vec::new();
+    for f in files {
+        match gfmcheck::trace::read(f, opts) {
+            Ok(t) => records.push(inspect_record(&t)),
+            Err(e) => failed.push(e.to_string()),
+        }
+    }
+    let out = match (format, records.len()) {
+        (Format::Json, 1) => table::record(&records[0], format)?,
+        (Format::Json, _) => table::rows(&records, format)?,
+        _ => records
+            .iter()
+            .map(|r| table::record(r, Format::Text))
+            .collect::<gfmcheck::Result<Vec<_>>>()?
+            .join("\n"),
+    };
+    if failed.is_empty() {
+        return Ok(out);
+    }
+    print!("{out}");
+    bail!("{}", failed.join("\n"))
+}
+
+fn inspect_record(t: &gfmcheck::trace::Trace) -> Value {
+    let propose = |k| json!(gfmcheck::mapping::propose(t, k));
+    json!({
+        "format": t.meta.revision.split_whitespace().next().unwrap_or("").to_ascii_lowercase(),
+        "revision": t.meta.revision,
+        "files": t.meta.files,
+        "samples": t.samples(),
+        "t_start_s": t.time_s.first(),
+        "t_end_s": t.time_s.last(),
+        "sample_rates_hz": t.meta.sample_rates_hz,
+        "channels": t.channels.iter().map(|c| json!({"name": c.name, "unit": c.unit})).collect::<Vec<_>>(),
+        "proposed_mapping": {"p_poi": propose("p_poi"), "i2": propose("i2")},
+        "warnings": t.meta.warnings,
+    })
+}
+
+/// `gfmcheck check`: file, then flags, then defaults; returns the rendered report and the
+/// exit code.
+pub fn check(a: &crate::cli::CheckArgs) -> Result<(String, u8)> {
+    use gfmcheck::declaration::Declaration;
+    let decl = match &a.conditions_file {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read conditions file {}", p.display()))?;
+            Declaration::parse(&p.display().to_string(), &text)?
+        }
+        None => Declaration::default(),
+    };
+    let mut conditions = gfmcheck::conditions::TestConditions::new();
+    decl.apply_conditions(&mut conditions);
+    a.conditions.apply(&mut conditions);
+    let mut bound = gfmcheck::bound::BoundSettings::default();
+    decl.apply_bound(&mut bound);
+    a.conventions.apply(&mut bound);
+    let mut read = gfmcheck::trace::ReadOptions::default();
+    decl.apply_read(&mut read);
+    a.read.apply(&mut read);
+    let mut mapping = gfmcheck::mapping::MappingSpec::default();
+    decl.apply_mapping(&mut mapping);
+    for m in &a.map {
+        let (k, v) = m
+            .split_once('=')
+            .with_context(|| format!("--map {m}: expected KEY=EXPR, e.g. --map p_poi=P_POI"))?;
+        mapping
+            .map
+            .push((k.trim().to_string(), v.trim().to_string()));
+    }
+    mapping.filter_ms = a.filter_ms.or(mapping.filter_ms);
+    mapping.vendor_filtered |= a.vendor_filtered;
+    mapping.p_unit = a.p_unit.clone().or(mapping.p_unit.take());
+    mapping.i_unit = a.i_unit.clone().or(mapping.i_unit.take());
+    mapping.p_base_mw = a.p_base_mw.or(mapping.p_base_mw);
+    mapping.i_base_ka = a.i_base_ka.or(mapping.i_base_ka);
+    mapping.peak_base |= a.peak_base;
+    mapping.i_values_peak |= a.i_values_peak;
+    if let Some(s) = a.sign {
+        mapping.sign = s;
+    }
+    mapping.jump_time_s = a.jump_time.or(mapping.jump_time_s);
+    let i_max_pu = a.i_max.or(decl.test.i_max_pu).context(
+        "no declared I_max: pass --i-max PU or set [test] i_max_pu in the conditions file",
+    )?;
+    let pack_arg = a
+        .rules
+        .clone()
+        .unwrap_or_else(|| gfmcheck::rules::DEFAULT_PACK.to_string());
+    let pack = gfmcheck::rules::RulePack::resolve(&pack_arg).map_err(gfmcheck::Error::from)?;
+    let pack_source = if std::path::Path::new(&pack_arg).is_file() {
+        pack_arg.clone()
+    } else {
+        format!("builtin:{}", pack.id())
+    };
+    let input = gfmcheck::check::CheckInput {
+        trace_path: a.trace.clone(),
+        read,
+        mapping,
+        conditions,
+        bound,
+        mono: a.search.resolve(),
+        i_max_pu,
+        pack,
+        pack_source,
+        conditions_path: a.conditions_file.clone(),
+    };
+    let report = gfmcheck::check::run(&input)?;
+    let text = gfmcheck::report::render(&report, a.format)?;
+    let code = report.exit_code();
+    let summary = format!(
+        "gfmcheck: {} ({}): {}",
+        report.class.as_str(),
+        a.trace.display(),
+        report.reasons.first().map(String::as_str).unwrap_or("")
+    );
+    match &a.output {
+        Some(path) => {
+            write_file(path, &text)?;
+            eprintln!("{summary}\ngfmcheck: report written to {}", path.display());
+            Ok((String::new(), code))
+        }
+        None => {
+            eprintln!("{summary}");
+            Ok((text, code))
+        }
+    }
+}
+
+/// `gfmcheck rules list|show|validate`.
+fn rules_cmd(cmd: &crate::cli::RulesCommand) -> Result<String> {
+    use crate::cli::RulesCommand;
+    use gfmcheck::rules::{builtin, builtin_list, RulePack};
+    match cmd {
+        RulesCommand::List => {
+            let rows: Vec<Value> = builtin_list()
+                .into_iter()
+                .filter_map(|id| RulePack::resolve(id).ok())
+                .map(|p| json!({"id": p.id(), "name": p.name(), "version": p.version(), "criteria": p.criteria().len()}))
+                .collect();
+            Ok(table::rows(&rows, Format::Text)?)
+        }
+        RulesCommand::Show { pack } => match builtin(pack.trim_end_matches(".toml")) {
+            Some((_, text)) => Ok(text.to_string()),
+            None => {
+                let p =
+                    RulePack::load(std::path::Path::new(pack)).map_err(gfmcheck::Error::from)?;
+                Ok(serde_json::to_string_pretty(&p.document())? + "\n")
+            }
+        },
+        RulesCommand::Validate { files } => {
+            let mut out = String::new();
+            for f in files {
+                let p = RulePack::load(f).map_err(gfmcheck::Error::from)?;
+                out.push_str(&format!(
+                    "{}: ok ({} {} , {} criteria)\n",
+                    f.display(),
+                    p.id(),
+                    p.version(),
+                    p.criteria().len()
+                ));
+            }
+            Ok(out)
+        }
+    }
+}
+
+/// The bundled demo cases: (name, trace file name, trace bytes, conditions TOML, rule pack).
+const DEMO: &[(&str, &str, &[u8], &str, &str)] = &[
+    (
+        "compliant",
+        "compliant.csv",
+        include_bytes!("../fixtures/demo/compliant.csv"),
+        include_str!("../fixtures/demo/compliant.toml"),
+        "two-tier",
+    ),
+    (
+        "physical_limitation",
+        "physical_limitation.csv",
+        include_bytes!("../fixtures/demo/physical_limitation.csv"),
+        include_str!("../fixtures/demo/physical_limitation.toml"),
+        "strict-direction.toml",
+    ),
+    (
+        "insufficient_margin",
+        "insufficient_margin.csv",
+        include_bytes!("../fixtures/demo/insufficient_margin.csv"),
+        include_str!("../fixtures/demo/insufficient_margin.toml"),
+        "two-tier",
+    ),
+    (
+        "control_deficiency",
+        "control_deficiency.csv",
+        include_bytes!("../fixtures/demo/control_deficiency.csv"),
+        include_str!("../fixtures/demo/control_deficiency.toml"),
+        "two-tier",
+    ),
+    (
+        "data_inconsistent",
+        "data_inconsistent.csv",
+        include_bytes!("../fixtures/demo/data_inconsistent.csv"),
+        include_str!("../fixtures/demo/data_inconsistent.toml"),
+        "two-tier",
+    ),
+    (
+        "inconclusive",
+        "inconclusive.csv",
+        include_bytes!("../fixtures/demo/inconclusive.csv"),
+        include_str!("../fixtures/demo/inconclusive.toml"),
+        "two-tier",
+    ),
+];
+
+/// The demo's extra rule pack (a strict, non-exempting direction criterion).
+const DEMO_STRICT_PACK: &str = include_str!("../fixtures/demo/strict-direction.toml");
+
+/// `gfmcheck demo`: writes the bundled inputs and their reports into `out`.
+pub fn demo(out: &Path) -> Result<(String, u8)> {
+    let inputs = out.join("inputs");
+    std::fs::create_dir_all(&inputs)
+        .with_context(|| format!("cannot create {}", inputs.display()))?;
+    write_file(&inputs.join("strict-direction.toml"), DEMO_STRICT_PACK)?;
+    let mut rows = Vec::new();
+    for (name, trace_name, bytes, conditions, pack) in DEMO {
+        let trace = inputs.join(trace_name);
+        std::fs::write(&trace, bytes)
+            .with_context(|| format!("cannot write {}", trace.display()))?;
+        let cond = inputs.join(format!("{name}.toml"));
+        write_file(&cond, conditions)?;
+        let pack = if pack.ends_with(".toml") {
+            inputs.join(pack).display().to_string()
+        } else {
+            pack.to_string()
+        };
+        let mut classes = Vec::new();
+        for format in [
+            gfmcheck::report::ReportFormat::Md,
+            gfmcheck::report::ReportFormat::Html,
+            gfmcheck::report::ReportFormat::Json,
+        ] {
+            let ext = match format {
+                gfmcheck::report::ReportFormat::Md => "md",
+                gfmcheck::report::ReportFormat::Html => "html",
+                gfmcheck::report::ReportFormat::Json => "json",
+            };
+            let args = [
+                "gfmcheck",
+                "check",
+                &trace.display().to_string(),
+                "--conditions",
+                &cond.display().to_string(),
+                "--rules",
+                &pack,
+                "--format",
+                ext,
+                "-o",
+                &out.join(format!("{name}.{ext}")).display().to_string(),
+            ];
+            let parsed = <crate::cli::Cli as clap::Parser>::try_parse_from(args)?;
+            let crate::cli::Command::Check(a) = parsed.command else {
+                bail!("internal: demo arguments did not parse as check")
+            };
+            let (_, code) = check(&a)?;
+            classes.push(code);
+        }
+        rows.push(json!({"case": name, "exit_code": classes[0], "report": out.join(format!("{name}.html")).display().to_string()}));
+    }
+    let table = table::rows(&rows, Format::Text)?;
+    Ok((
+        format!(
+            "{table}\ngfmcheck demo: reports written to {}\n",
+            out.display()
+        ),
+        0,
+    ))
 }

@@ -47,6 +47,15 @@ pub enum Error {
         /// What the status means and what to try.
         hint: String,
     },
+    /// A trace file could not be read (names the file, the place and the fix).
+    #[error(transparent)]
+    Trace(#[from] crate::trace::TraceError),
+    /// A rule pack could not be loaded (names the file, the key and the fix).
+    #[error(transparent)]
+    Rules(#[from] crate::rules::RulesError),
+    /// A conditions file could not be read.
+    #[error(transparent)]
+    Declaration(#[from] crate::declaration::DeclarationError),
     /// A result could not be rendered (serialisation failure; a bug, never user input).
     #[error("cannot render the result: {0}")]
     Render(String),

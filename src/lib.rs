@@ -35,14 +35,24 @@
 #![deny(missing_docs)]
 
 pub mod bound;
+pub mod check;
 pub mod conditions;
+pub mod declaration;
 pub mod dip;
 pub mod dq;
+pub mod envelope;
 pub mod error;
 pub mod ideal;
+pub mod mapping;
+pub mod measure;
 pub mod mono;
 pub mod plant;
+pub mod report;
+pub mod rules;
 pub mod sweep;
+pub mod synth;
 pub mod table;
+pub mod trace;
+pub mod verdict;
 
 pub use error::{Error, Result};

@@ -56,16 +56,18 @@ fn cell(v: &Value, rounded: bool) -> String {
 
 /// Six significant digits, without exponent for ordinary magnitudes.
 fn format_sig(x: f64) -> String {
-    if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
-        let digits = (5 - x.abs().log10().floor() as i32).clamp(0, 9) as usize;
-        let s = format!("{x:.digits$}");
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
+    if x == 0.0 {
+        return "0".into();
+    }
+    if !(1e-4..1e6).contains(&x.abs()) {
+        return format!("{x:.5e}");
+    }
+    let digits = (5 - x.abs().log10().floor() as i32).clamp(0, 9) as usize;
+    let s = format!("{x:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
-        format!("{x:.5e}")
+        s
     }
 }
 

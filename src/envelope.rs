@@ -1,0 +1,903 @@
+//! RTE DyCoV grid-forming phase-jump envelope: the nominal active-power response to a grid
+//! phase jump and the band `[P_down, P_up]` around it.
+//!
+//! What it does: for a GFM unit described by its swing-equation parameters (damping `D`,
+//! inertia `H`, effective reactance `Xeff`) on a grid of short-circuit ratio `SCR`, it computes
+//! the nominal response `P_PCC(t)` to a grid phase jump `Δθ` at `te`, and the envelope built
+//! from it the way RTE's DyCoV tool does (reference note `envelopes-rte-dycov.md` §1): the min
+//! and max of five curves (nominal, the `(D·r, H/r)` pairs for `r` = RatioMin and RatioMax, and
+//! two margin curves), widened by a time tunnel, offset by `P0` with the sign of `Δθ` and
+//! clipped. [`check`] then compares a measured trace with the band, using **gfmcheck's own**
+//! pass rule: DyCoV defines none (note §4).
+//!
+//! Two modes ([`Compat`]):
+//! - [`Compat::Physical`] (default) is the physically consistent form. Every correction of
+//!   DyCoV is listed on that variant.
+//! - [`Compat::Dycov0d1f7f26`] reproduces DyCoV at commit `0d1f7f26`, quirks included. It
+//!   matches DyCoV's test resource `Underdamped_PhaseJump_DeltaP_event.csv` to 1e-3 on every
+//!   row (note §2; see `tests/envelope.rs`). No "DyCoV-compatible" claim is made for any
+//!   other DyCoV version (note §5 lists how later versions differ).
+//!
+//! What it does not do: it does not run DyCoV's hybrid mode (two D/H pairs, note §1,
+//! "Production timing"), read Producer.ini or PCS files, derive `Δθ` from a PCS expression
+//! such as `0.3(Xeff + Xgrid)` (note §3: the caller passes the angle), model the other GFM
+//! tests (RoCoF, SCR jump, amplitude step), or plot anything. It is a small-signal envelope:
+//! it gives no verdict on current limiting (see [`crate::bound`] for that).
+//!
+//! ```
+//! use gfmcheck::envelope::{self, Compat, EnvelopeParams};
+//! // D 200, H 10 s, Xeff 0.06 pu, SCR 10 (X = 0.16 pu); an RTE-IGFM1-style jump of
+//! // −0.3·X rad, so ppk = |Δθ|·U0·Ugr/X = 0.3 pu (note §3).
+//! let p = EnvelopeParams {
+//!     d: 200.0, h_s: 10.0, xeff_pu: 0.06, scr: 10.0, dtheta_rad: -0.3 * 0.16,
+//!     p0_pu: 0.5, ratio_min: 0.9, ratio_max: 1.1, margin_high: 0.5, margin_low: 0.5,
+//!     tunnel_pn_pu: 0.02, tunnel_variation: 0.05, p_min_pu: -1.0, p_max_pu: 1.0,
+//!     event_time_s: 0.2, emt_delay_s: 0.02, wb_rad_s: envelope::DYCOV_WB_RAD_S,
+//!     u0_pu: envelope::DEFAULT_U0_PU, ugr_pu: envelope::DEFAULT_UGR_PU,
+//! };
+//! let env = envelope::compute(&p, 1.0, 0.005, Compat::Physical)?;
+//! // A negative jump makes P rise: P0 + ppk at te + EMT delay = 0.22 s, flat before.
+//! let k = env.time_s.iter().position(|&t| t >= 0.22 - 1e-9).unwrap();
+//! assert!((env.p_pcc_pu[k - 1] - 0.5).abs() < 1e-12);
+//! assert!((env.p_pcc_pu[k] - 0.8).abs() < 1e-9);
+//! let start = envelope::default_check_start_s(&p);
+//! let verdict = envelope::check(&env, &env.time_s, &env.p_pcc_pu, start, 0.0)?;
+//! assert!(verdict.pass);
+//! # Ok::<(), gfmcheck::Error>(())
+//! ```
+
+use crate::error::{Error, Result};
+use serde::Serialize;
+
+/// Base angular frequency DyCoV uses for RTE (rad/s): `Wb = 314` in PCS_RTE-IGFM1 and in the
+/// test resource (note §2, §3). It is 314 exactly, not 2π·50 = 314.159…
+pub const DYCOV_WB_RAD_S: f64 = 314.0;
+/// Default converter-voltage magnitude `U0` (pu), as in DyCoV's tests (note §2).
+pub const DEFAULT_U0_PU: f64 = 1.0;
+/// Default grid-voltage magnitude `Ugr` (pu), as in DyCoV's tests and PCS (note §2, §3).
+pub const DEFAULT_UGR_PU: f64 = 1.0;
+/// DyCoV's EMT delay (s): `emt_delay` in Producer.ini, `EMT_DELAY_S` in constants (note §1, §5).
+pub const DYCOV_EMT_DELAY_S: f64 = 0.02;
+/// Delay of the margin curves (s), DyCoV's `*_DELAY_S` (note §1 curves 4–5, §5).
+pub const MARGIN_DELAY_S: f64 = 0.01;
+/// Start offset of the time tunnel (s), DyCoV's `TIME_TUNNEL_START_OFFSET` (note §1, §5).
+pub const TUNNEL_START_OFFSET_S: f64 = 0.02;
+/// Time constant of the time tunnel (s), DyCoV's `TIME_TUNNEL_EXP_TAU` (note §1, §5).
+pub const TUNNEL_TAU_S: f64 = 0.3;
+/// Largest time axis [`compute`] builds (samples); a finer `dt` is rejected, not allocated.
+pub const MAX_SAMPLES: usize = 20_000_000;
+
+/// Relative guard on time comparisons (a fraction of `dt`), so that e.g. the sample at
+/// 40·0.005 s counts as "at te = 0.2 s" whatever the rounding of `40·dt`.
+const TIME_GUARD: f64 = 1e-9;
+/// In compat mode, `wd/wn` below this uses the critically damped limit instead of DyCoV's
+/// overdamped formula, which divides by `b − a = −2 wd`.
+const COMPAT_CRITICAL_WD: f64 = 1e-6;
+
+/// Inputs of the envelope, per unit on the plant rating (`Snom`), angles in radians, time in
+/// seconds. Names follow DyCoV's `[GFM Parameters]` and PCS keys (note §1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EnvelopeParams {
+    /// Damping constant `D` (pu power per pu frequency), ≥ 0.
+    pub d: f64,
+    /// Inertia constant `H` (s), > 0.
+    pub h_s: f64,
+    /// Effective reactance of the unit `Xeff` (pu), ≥ 0.
+    pub xeff_pu: f64,
+    /// Short-circuit ratio of the grid; `Xgrid = 1/SCR`. > 0.
+    pub scr: f64,
+    /// Grid phase jump `Δθ` (rad), non-zero, `|Δθ| ≤ π`. The command line takes degrees.
+    /// A positive jump makes the active power drop first, a negative one makes it rise
+    /// (note §1, "Sign, P0, clipping").
+    pub dtheta_rad: f64,
+    /// Pre-event active power `P0` (pu), within `[p_min_pu, p_max_pu]`.
+    pub p0_pu: f64,
+    /// `RatioMin`: the curve with `(D·RatioMin, H/RatioMin)` bounds the band. > 0.
+    pub ratio_min: f64,
+    /// `RatioMax`: the curve with `(D·RatioMax, H/RatioMax)` bounds the band. > 0.
+    pub ratio_max: f64,
+    /// `MarginHigh` (fraction), ≥ 0.
+    pub margin_high: f64,
+    /// `MarginLow` (fraction), ≥ 0.
+    pub margin_low: f64,
+    /// `FinalAllowedTunnelPn` (pu), ≥ 0.
+    pub tunnel_pn_pu: f64,
+    /// `FinalAllowedTunnelVariation` (fraction of the peak power step), ≥ 0.
+    pub tunnel_variation: f64,
+    /// Lower power limit `Pmin` (pu), e.g. `p_min_injection/Snom`.
+    pub p_min_pu: f64,
+    /// Upper power limit `Pmax` (pu), > `p_min_pu`.
+    pub p_max_pu: f64,
+    /// Event time `te` (s), ≥ 0 (the time axis starts at 0 s).
+    pub event_time_s: f64,
+    /// EMT delay (s), ≥ 0; 0 is DyCoV's RMS mode (`EMT = False`), DyCoV uses
+    /// [`DYCOV_EMT_DELAY_S`] in EMT mode.
+    pub emt_delay_s: f64,
+    /// Base angular frequency `Wb` (rad/s), > 0; DyCoV/RTE use [`DYCOV_WB_RAD_S`].
+    pub wb_rad_s: f64,
+    /// Converter voltage `U0` (pu), > 0; default [`DEFAULT_U0_PU`].
+    pub u0_pu: f64,
+    /// Grid voltage `Ugr` (pu), > 0; default [`DEFAULT_UGR_PU`].
+    pub ugr_pu: f64,
+}
+
+impl EnvelopeParams {
+    /// Checks every field; the error names the field as spelled on the command line.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &'static str, value: f64, reason: &str| -> Result<()> {
+            Err(Error::Settings {
+                field,
+                value,
+                reason: reason.to_string(),
+            })
+        };
+        let finite = [
+            ("d", self.d),
+            ("h", self.h_s),
+            ("xeff", self.xeff_pu),
+            ("scr", self.scr),
+            ("dtheta", self.dtheta_rad),
+            ("p0", self.p0_pu),
+            ("ratio-min", self.ratio_min),
+            ("ratio-max", self.ratio_max),
+            ("margin-high", self.margin_high),
+            ("margin-low", self.margin_low),
+            ("tunnel-pn", self.tunnel_pn_pu),
+            ("tunnel-variation", self.tunnel_variation),
+            ("p-min", self.p_min_pu),
+            ("p-max", self.p_max_pu),
+            ("event-time", self.event_time_s),
+            ("emt-delay", self.emt_delay_s),
+            ("wb", self.wb_rad_s),
+            ("u0", self.u0_pu),
+            ("ugr", self.ugr_pu),
+        ];
+        for (field, value) in finite {
+            if !value.is_finite() {
+                return bad(field, value, "must be a finite number");
+            }
+        }
+        let positive = [
+            ("h", self.h_s, "the inertia constant H must be > 0 s"),
+            ("scr", self.scr, "the short-circuit ratio must be > 0"),
+            (
+                "ratio-min",
+                self.ratio_min,
+                "must be > 0 (it scales D and divides H)",
+            ),
+            (
+                "ratio-max",
+                self.ratio_max,
+                "must be > 0 (it scales D and divides H)",
+            ),
+            (
+                "wb",
+                self.wb_rad_s,
+                "the base angular frequency must be > 0 rad/s",
+            ),
+            ("u0", self.u0_pu, "the converter voltage must be > 0 pu"),
+            ("ugr", self.ugr_pu, "the grid voltage must be > 0 pu"),
+        ];
+        for (field, value, reason) in positive {
+            if value <= 0.0 {
+                return bad(field, value, reason);
+            }
+        }
+        let non_negative = [
+            ("d", self.d, "the damping constant D must be ≥ 0"),
+            (
+                "xeff",
+                self.xeff_pu,
+                "the effective reactance must be ≥ 0 pu",
+            ),
+            ("margin-high", self.margin_high, "must be ≥ 0"),
+            ("margin-low", self.margin_low, "must be ≥ 0"),
+            ("tunnel-pn", self.tunnel_pn_pu, "must be ≥ 0 pu"),
+            ("tunnel-variation", self.tunnel_variation, "must be ≥ 0"),
+            (
+                "event-time",
+                self.event_time_s,
+                "must be ≥ 0 s (the time axis starts at 0 s)",
+            ),
+            (
+                "emt-delay",
+                self.emt_delay_s,
+                "must be ≥ 0 s (0 = RMS, no delay)",
+            ),
+        ];
+        for (field, value, reason) in non_negative {
+            if value < 0.0 {
+                return bad(field, value, reason);
+            }
+        }
+        if self.dtheta_rad == 0.0 || self.dtheta_rad.abs() > std::f64::consts::PI {
+            return bad(
+                "dtheta",
+                self.dtheta_rad,
+                "the phase jump must be non-zero and within ±π rad (±180°); the library takes radians",
+            );
+        }
+        if self.p_max_pu <= self.p_min_pu {
+            return Err(Error::Settings {
+                field: "p-max",
+                value: self.p_max_pu,
+                reason: format!("must be > p-min = {}", self.p_min_pu),
+            });
+        }
+        if self.p0_pu < self.p_min_pu || self.p0_pu > self.p_max_pu {
+            return Err(Error::Settings {
+                field: "p0",
+                value: self.p0_pu,
+                reason: format!(
+                    "the pre-event power must lie within [p-min, p-max] = [{}, {}]",
+                    self.p_min_pu, self.p_max_pu
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Total reactance `X = Xeff + 1/SCR` (pu).
+    pub fn x_total_pu(&self) -> f64 {
+        self.xeff_pu + 1.0 / self.scr
+    }
+
+    /// Peak power step `ppk = |Δθ|·U0·Ugr/X` (pu), the jump of `P_PCC` at the event.
+    pub fn p_peak_pu(&self) -> f64 {
+        self.dtheta_rad.abs() * self.u0_pu * self.ugr_pu / self.x_total_pu()
+    }
+
+    /// Static tunnel `tv = max(FinalAllowedTunnelPn, FinalAllowedTunnelVariation·ppk)` (pu).
+    pub fn tunnel_pu(&self) -> f64 {
+        self.tunnel_pn_pu
+            .max(self.tunnel_variation * self.p_peak_pu())
+    }
+}
+
+/// Which semantics [`compute`] follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+pub enum Compat {
+    /// Physically consistent form (default). Corrections of DyCoV 0d1f7f26 (note §1):
+    /// 1. Time is measured from the event, `τ = t − te` (DyCoV evaluates at absolute `t`, so
+    ///    a non-zero `te` shows the te = 0 response cut at `te`).
+    /// 2. Underdamped response `e^{−sτ}[cos(ωd τ) + (s/ωd) sin(ωd τ)]`, the solution of the
+    ///    swing equation with zero initial slope (DyCoV has `(s − 1)/ωd`).
+    /// 3. `eps = 1` uses the critically damped limit `e^{−sτ}(1 + sτ)`; the overdamped and
+    ///    underdamped forms are evaluated so that they are continuous there (DyCoV divides by
+    ///    zero), and `eps = 1` takes the overdamped margin family, as DyCoV's comment intends
+    ///    (its code sends `eps = 1` to the underdamped branch).
+    /// 4. Overdamped "min" margin curve `(1 − MarginLow)·ΔP` (DyCoV: `1 + MarginLow`), and
+    ///    overdamped "max" margin curve `(1 + MarginHigh)·ΔP` delayed (DyCoV: `MarginHigh·ΔP`,
+    ///    which lies below the nominal curve, unlike its underdamped counterpart
+    ///    `(1 + MarginHigh)·ppk·e^{−sτ}`).
+    /// 5. The time tunnel runs on `τ` and is never negative:
+    ///    `tv·max(0, 1 − e^{(0.02 − τ)/0.3})` (DyCoV's is negative for `t < 0.02 s` and then
+    ///    narrows the band inside the min/max of the curves).
+    /// 6. Both bounds are clipped to `[Pmin, Pmax]` and ordered sample by sample (DyCoV clips
+    ///    one of them to `±(1 − tv)`, which depends on the sign of `Δθ` and can exclude the
+    ///    pre-event operating point, then swaps them by their last sample).
+    /// 7. Delays (EMT and the 10 ms margin delay) are exact time shifts on any grid
+    ///    (DyCoV shifts by `max(1, int(τ/dt))` samples, so one sample even when the delay is 0
+    ///    or shorter than `dt`).
+    ///
+    /// Kept as in DyCoV: the `(D·r, H/r)` ratio pairs (a3044557 uses `H·r`, note §5), each
+    /// pair's own `eps` for its regime, the nominal `eps` for the margin family, the margin
+    /// heads (0, except the underdamped "max" curve which holds `(1 + MarginHigh)·ppk`), the
+    /// static tunnel `tv`, and the clip of `P_PCC` to `[Pmin, Pmax]`.
+    #[default]
+    #[value(name = "physical")]
+    Physical,
+    /// DyCoV at commit `0d1f7f26` exactly, quirks included (note §1, §5): absolute time, the
+    /// `(s − 1)/ωd` term, sample shifts of `max(1, int(τ/dt))`, `(1 + MarginLow)·ΔP` and
+    /// `MarginHigh·ΔP` overdamped margins, the `±(1 − tv)` clip of one bound, the swap on the
+    /// last sample, the fixed 10 ms margin delay and tunnel constants. Departures, all where
+    /// DyCoV has no usable answer: at `eps = 1` DyCoV's code takes its underdamped branch (the
+    /// test is `eps > 1`) with `ωd = 0` and divides by zero; `sin(ωd t)/ωd` is replaced by its
+    /// limit `t`. Just above 1 (`ωd/ωn < 1e-6`) its overdamped formula (`A = 1/(b − a)`)
+    /// loses all precision and its critically damped limit `e^{−st}(1 + st)` is used. Time
+    /// comparisons (`t < te`, `int(τ/dt)`) carry a 1e-9·dt guard against rounding. The EMT
+    /// delay is the parameter `emt_delay_s` (DyCoV hard-codes 0.02 s; 0 means `EMT = False`).
+    #[value(name = "dycov-0d1f7f26")]
+    Dycov0d1f7f26,
+}
+
+impl Compat {
+    /// The name used on the command line (`physical`, `dycov-0d1f7f26`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Compat::Physical => "physical",
+            Compat::Dycov0d1f7f26 => "dycov-0d1f7f26",
+        }
+    }
+}
+
+impl std::fmt::Display for Compat {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Compat {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "physical" => Ok(Compat::Physical),
+            "dycov-0d1f7f26" | "0d1f7f26" => Ok(Compat::Dycov0d1f7f26),
+            other => Err(format!(
+                "unknown compat mode '{other}': use 'physical' or 'dycov-0d1f7f26'"
+            )),
+        }
+    }
+}
+
+/// Damping regime of a (D, H) pair.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Regime {
+    /// `eps < 1`: oscillating response.
+    Underdamped,
+    /// `eps = 1` exactly.
+    Critical,
+    /// `eps > 1`.
+    Overdamped,
+}
+
+impl Regime {
+    fn of(eps: f64) -> Regime {
+        if eps < 1.0 {
+            Regime::Underdamped
+        } else if eps == 1.0 {
+            Regime::Critical
+        } else {
+            Regime::Overdamped
+        }
+    }
+}
+
+/// Derived quantities of an envelope (note §1, "Common terms").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EnvelopeSummary {
+    /// Total reactance `X = Xeff + 1/SCR` (pu).
+    pub x_pu: f64,
+    /// Damping ratio `eps = D/2·sqrt(X/(2 H Wb U0 Ugr))` of the nominal pair.
+    pub epsilon: f64,
+    /// `eps` of the `(D·RatioMin, H/RatioMin)` pair.
+    pub epsilon_ratio_min: f64,
+    /// `eps` of the `(D·RatioMax, H/RatioMax)` pair.
+    pub epsilon_ratio_max: f64,
+    /// Natural angular frequency `wn = sqrt(Wb U0 Ugr/(2 H X))` (rad/s).
+    pub omega_n_rad_s: f64,
+    /// Decay rate `s = eps·wn = D/(4H)` (1/s).
+    pub sigma_per_s: f64,
+    /// Peak power step `ppk = |Δθ| U0 Ugr/X` (pu).
+    pub p_peak_pu: f64,
+    /// Static tunnel `tv` (pu).
+    pub tunnel_pu: f64,
+    /// Regime of the nominal pair. It also picks the margin-curve family: `eps > 1` gives the
+    /// overdamped margins in compat mode (DyCoV's test), `eps ≥ 1` in physical mode (DyCoV's
+    /// comment: "critically damped systems are grouped with overdamped").
+    pub regime: Regime,
+}
+
+/// The envelope on a uniform time axis `t_i = i·dt`, `0 ≤ t_i ≤ t_end`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Envelope {
+    /// Time axis (s), absolute (the event is at `event_time_s` on this axis).
+    pub time_s: Vec<f64>,
+    /// Nominal active power at the PCC (pu).
+    pub p_pcc_pu: Vec<f64>,
+    /// Lower bound of the band (pu).
+    pub p_down_pu: Vec<f64>,
+    /// Upper bound of the band (pu).
+    pub p_up_pu: Vec<f64>,
+    /// Semantics used.
+    pub compat: Compat,
+    /// Derived quantities.
+    pub summary: EnvelopeSummary,
+}
+
+impl Envelope {
+    /// CSV text with header `time_s,p_pcc_pu,p_down_pu,p_up_pu`, one row per sample, numbers
+    /// in Rust's shortest round-trip form, `\n` line endings.
+    pub fn to_csv(&self) -> String {
+        let mut out = String::with_capacity(32 + self.time_s.len() * 64);
+        out.push_str("time_s,p_pcc_pu,p_down_pu,p_up_pu\n");
+        for i in 0..self.time_s.len() {
+            out.push_str(&format!(
+                "{},{},{},{}\n",
+                self.time_s[i], self.p_pcc_pu[i], self.p_down_pu[i], self.p_up_pu[i]
+            ));
+        }
+        out
+    }
+}
+
+/// One (D, H) pair's swing-equation constants.
+#[derive(Debug, Clone, Copy)]
+struct Pair {
+    eps: f64,
+    wn: f64,
+    /// `eps·wn` (DyCoV's form; equal to D/(4H) up to rounding).
+    s: f64,
+    ppk: f64,
+}
+
+impl Pair {
+    fn new(p: &EnvelopeParams, d: f64, h: f64) -> Pair {
+        let x = p.x_total_pu();
+        let u = p.u0_pu * p.ugr_pu;
+        let eps = d / 2.0 * (x / (2.0 * h * p.wb_rad_s * u)).sqrt();
+        let wn = (p.wb_rad_s * u / (2.0 * h * x)).sqrt();
+        Pair {
+            eps,
+            wn,
+            s: eps * wn,
+            ppk: p.p_peak_pu(),
+        }
+    }
+
+    /// Physical response `ΔP(τ)` for `τ ≥ 0`: the swing-equation solution with `ΔP(0) = ppk`,
+    /// `ΔP'(0) = 0`, i.e. `ΔP'' + 2 s ΔP' + wn² ΔP = 0`. Evaluated without cancellation for
+    /// every `eps` (continuous across `eps = 1`).
+    fn physical(&self, tau: f64) -> f64 {
+        let (s, wn, eps) = (self.s, self.wn, self.eps);
+        let shape = match Regime::of(eps) {
+            Regime::Underdamped => {
+                let wd = wn * (1.0 - eps * eps).sqrt();
+                let x = wd * tau;
+                let sinc = if x == 0.0 { 1.0 } else { x.sin() / x };
+                (-s * tau).exp() * (x.cos() + s * tau * sinc)
+            }
+            Regime::Critical => (-s * tau).exp() * (1.0 + s * tau),
+            Regime::Overdamped => {
+                // Roots a = wn(eps + r), b = wn/(eps + r) = wn(eps − r), r = sqrt(eps² − 1).
+                let r = (eps * eps - 1.0).sqrt();
+                let wd = wn * r;
+                let a = wn * (eps + r);
+                let b = wn / (eps + r);
+                // e^{−sτ} cosh(wd τ) + s e^{−sτ} sinh(wd τ)/wd, with
+                // e^{−sτ} sinh(wd τ)/wd = τ e^{−bτ} (1 − e^{−2 wd τ})/(2 wd τ).
+                let y = 2.0 * wd * tau;
+                let g = if y == 0.0 { 1.0 } else { -(-y).exp_m1() / y };
+                0.5 * ((-b * tau).exp() + (-a * tau).exp()) + s * tau * (-b * tau).exp() * g
+            }
+        };
+        self.ppk * shape
+    }
+
+    /// DyCoV 0d1f7f26's `ΔP(t)` at absolute `t`, regime by `eps > 1` (note §1).
+    fn dycov(&self, t: f64, d: f64, h: f64) -> f64 {
+        let (s, wn, eps, ppk) = (self.s, self.wn, self.eps, self.ppk);
+        if eps > 1.0 {
+            let wd = wn * (eps * eps - 1.0).sqrt();
+            if wd < COMPAT_CRITICAL_WD * wn {
+                // DyCoV's formula is singular here (A = 1/(b − a)); its limit as wd → 0.
+                return ppk * (-s * t).exp() * (1.0 + s * t);
+            }
+            let (alpha, beta) = (s + wd, s - wd);
+            let a = 1.0 / (beta - alpha);
+            let b = -a;
+            let term1 = 2.0 * h * a * (1.0 - alpha * (-alpha * t).exp());
+            let term2 = 2.0 * h * b * (1.0 - beta * (-beta * t).exp());
+            let term3 = d * a * (-alpha * t).exp();
+            let term4 = d * b * (-beta * t).exp();
+            ppk / (2.0 * h) * (term1 + term2 + term3 + term4)
+        } else {
+            let wd = wn * (1.0 - eps * eps).sqrt();
+            // The "− 1" is DyCoV's (note §1); sin(wd t)/wd → t as wd → 0.
+            let sin_over_wd = if wd == 0.0 { t } else { (wd * t).sin() / wd };
+            (-s * t).exp() * ((wd * t).cos() - (s - 1.0) * sin_over_wd) * ppk
+        }
+    }
+}
+
+/// Number of samples on `[0, t_end]` with step `dt` (`t_end/dt` within 1e-9 of an integer
+/// counts as that integer).
+fn sample_count(t_end: f64, dt: f64) -> Result<usize> {
+    let r = t_end / dt;
+    let k = r.round();
+    let steps = if (r - k).abs() <= TIME_GUARD * r.max(1.0) {
+        k
+    } else {
+        r.floor()
+    };
+    if steps + 1.0 > MAX_SAMPLES as f64 {
+        return Err(Error::Settings {
+            field: "dt",
+            value: dt,
+            reason: format!(
+                "t-end/dt = {r:.3e} gives more than {MAX_SAMPLES} samples; use a larger dt"
+            ),
+        });
+    }
+    Ok(steps as usize + 1)
+}
+
+/// DyCoV's `_apply_delay`: `n` samples of `head` in front, cut back to the length.
+fn shift(signal: &[f64], n: usize, head: f64) -> Vec<f64> {
+    let len = signal.len();
+    let n = n.min(len);
+    let mut out = vec![head; n];
+    out.extend_from_slice(&signal[..len - n]);
+    out
+}
+
+/// DyCoV's delay sample count at 0d1f7f26: `max(1, int(τ/dt))` (guarded against rounding).
+fn dycov_delay_samples(tau: f64, dt: f64) -> usize {
+    ((tau / dt + TIME_GUARD).floor() as usize).max(1)
+}
+
+/// numpy's `minimum(maximum(x, lo), hi)`: never panics, `hi` wins if `lo > hi`.
+fn clip(x: f64, lo: f64, hi: f64) -> f64 {
+    x.max(lo).min(hi)
+}
+
+/// Computes the envelope on `t_i = i·dt`, `0 ≤ t_i ≤ t_end_s`.
+///
+/// Errors ([`Error::Settings`], naming the field): any parameter out of range (see
+/// [`EnvelopeParams::validate`]), `dt ≤ 0`, `t_end < event_time`, `dt > t_end` (fewer than
+/// two samples), or more than [`MAX_SAMPLES`] samples.
+pub fn compute(p: &EnvelopeParams, t_end_s: f64, dt_s: f64, compat: Compat) -> Result<Envelope> {
+    p.validate()?;
+    if !(dt_s.is_finite() && dt_s > 0.0) {
+        return Err(Error::Settings {
+            field: "dt",
+            value: dt_s,
+            reason: "the time step must be a finite number > 0 s".into(),
+        });
+    }
+    if !(t_end_s.is_finite() && t_end_s >= p.event_time_s) {
+        return Err(Error::Settings {
+            field: "t-end",
+            value: t_end_s,
+            reason: format!(
+                "must be a finite time ≥ the event time {} s",
+                p.event_time_s
+            ),
+        });
+    }
+    if dt_s > t_end_s {
+        return Err(Error::Settings {
+            field: "dt",
+            value: dt_s,
+            reason: format!("must be ≤ t-end = {t_end_s} s (at least two samples)"),
+        });
+    }
+    let n = sample_count(t_end_s, dt_s)?;
+    let time_s: Vec<f64> = (0..n).map(|i| i as f64 * dt_s).collect();
+
+    let nominal = Pair::new(p, p.d, p.h_s);
+    let pair_min = Pair::new(p, p.d * p.ratio_min, p.h_s / p.ratio_min);
+    let pair_max = Pair::new(p, p.d * p.ratio_max, p.h_s / p.ratio_max);
+    let summary = EnvelopeSummary {
+        x_pu: p.x_total_pu(),
+        epsilon: nominal.eps,
+        epsilon_ratio_min: pair_min.eps,
+        epsilon_ratio_max: pair_max.eps,
+        omega_n_rad_s: nominal.wn,
+        sigma_per_s: nominal.s,
+        p_peak_pu: nominal.ppk,
+        tunnel_pu: p.tunnel_pu(),
+        regime: Regime::of(nominal.eps),
+    };
+    let (p_pcc_pu, p_down_pu, p_up_pu) = match compat {
+        Compat::Physical => physical(p, &time_s, dt_s, [nominal, pair_min, pair_max]),
+        Compat::Dycov0d1f7f26 => dycov(p, &time_s, dt_s, [nominal, pair_min, pair_max]),
+    };
+    Ok(Envelope {
+        time_s,
+        p_pcc_pu,
+        p_down_pu,
+        p_up_pu,
+        compat,
+        summary,
+    })
+}
+
+/// Sign of the jump as DyCoV takes it: +1 for Δθ > 0, else −1.
+fn jump_sign(p: &EnvelopeParams) -> f64 {
+    if p.dtheta_rad > 0.0 {
+        1.0
+    } else {
+        -1.0
+    }
+}
+
+type Curves = (Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// Physical mode (see [`Compat::Physical`]): everything is a function of
+/// `τ = t − te − emt_delay`, zero (band = P0) for `τ < 0`.
+fn physical(p: &EnvelopeParams, time_s: &[f64], dt: f64, pairs: [Pair; 3]) -> Curves {
+    let [nominal, pair_min, pair_max] = pairs;
+    let guard = TIME_GUARD * dt;
+    let sigma = p.d / (4.0 * p.h_s);
+    let ppk = nominal.ppk;
+    let tv = p.tunnel_pu();
+    let overdamped_margins = nominal.eps >= 1.0;
+    let sgn = jump_sign(p);
+    let t0 = p.event_time_s + p.emt_delay_s;
+    let n = time_s.len();
+    let (mut pcc, mut down, mut up) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
+    for &t in time_s {
+        let tau = t - t0;
+        let (nom, lo, hi) = if tau < -guard {
+            (0.0, 0.0, 0.0)
+        } else {
+            let tau = tau.max(0.0);
+            let nom = nominal.physical(tau);
+            let delayed = tau - MARGIN_DELAY_S;
+            let after_delay = delayed >= -guard;
+            let delayed = delayed.max(0.0);
+            let (m_min, m_max) = if overdamped_margins {
+                let m_max = if after_delay {
+                    (1.0 + p.margin_high) * nominal.physical(delayed)
+                } else {
+                    0.0
+                };
+                ((1.0 - p.margin_low) * nom, m_max)
+            } else {
+                let decay = (-sigma * delayed).exp();
+                let m_min = if after_delay {
+                    ppk * (1.0 - p.margin_low) * decay
+                } else {
+                    0.0
+                };
+                (m_min, ppk * (1.0 + p.margin_high) * decay)
+            };
+            let curves = [
+                nom,
+                pair_min.physical(tau),
+                pair_max.physical(tau),
+                m_min,
+                m_max,
+            ];
+            let tunnel = tv * (1.0 - ((TUNNEL_START_OFFSET_S - tau) / TUNNEL_TAU_S).exp()).max(0.0);
+            let lo = curves.iter().copied().fold(f64::INFINITY, f64::min) - tunnel;
+            let hi = curves.iter().copied().fold(f64::NEG_INFINITY, f64::max) + tunnel;
+            (nom, lo, hi)
+        };
+        let (a, b) = (p.p0_pu - sgn * lo, p.p0_pu - sgn * hi);
+        pcc.push(clip(p.p0_pu - sgn * nom, p.p_min_pu, p.p_max_pu));
+        down.push(clip(a.min(b), p.p_min_pu, p.p_max_pu));
+        up.push(clip(a.max(b), p.p_min_pu, p.p_max_pu));
+    }
+    (pcc, down, up)
+}
+
+/// DyCoV 0d1f7f26 (see [`Compat::Dycov0d1f7f26`]), step by step as note §1 describes.
+fn dycov(p: &EnvelopeParams, time_s: &[f64], dt: f64, pairs: [Pair; 3]) -> Curves {
+    let [nominal, pair_min, pair_max] = pairs;
+    let te = p.event_time_s;
+    let guard = TIME_GUARD * dt;
+    let before = |t: f64| t < te - guard;
+    let zero_before = |v: Vec<f64>| -> Vec<f64> {
+        v.into_iter()
+            .zip(time_s)
+            .map(|(x, &t)| if before(t) { 0.0 } else { x })
+            .collect()
+    };
+    let dh = [
+        (nominal, p.d, p.h_s),
+        (pair_min, p.d * p.ratio_min, p.h_s / p.ratio_min),
+        (pair_max, p.d * p.ratio_max, p.h_s / p.ratio_max),
+    ];
+    // Curves 1–3, at absolute t, zeroed before te.
+    let mut curves: Vec<Vec<f64>> = dh
+        .iter()
+        .map(|(pair, d, h)| zero_before(time_s.iter().map(|&t| pair.dycov(t, *d, *h)).collect()))
+        .collect();
+    // Curves 4–5: the margin family of the nominal eps, shifted then zeroed before te.
+    let n_margin = dycov_delay_samples(MARGIN_DELAY_S, dt);
+    let ppk = nominal.ppk;
+    let raw_nominal: Vec<f64> = time_s
+        .iter()
+        .map(|&t| nominal.dycov(t, p.d, p.h_s))
+        .collect();
+    let (m_min, m_max) = if nominal.eps > 1.0 {
+        let m_min: Vec<f64> = raw_nominal
+            .iter()
+            .map(|x| (1.0 + p.margin_low) * x)
+            .collect();
+        let scaled: Vec<f64> = raw_nominal.iter().map(|x| p.margin_high * x).collect();
+        (m_min, shift(&scaled, n_margin, 0.0))
+    } else {
+        let sigma = p.d / (4.0 * p.h_s);
+        let low: Vec<f64> = time_s
+            .iter()
+            .map(|&t| ppk * (1.0 - p.margin_low) * (-sigma * t).exp())
+            .collect();
+        let high: Vec<f64> = time_s
+            .iter()
+            .map(|&t| ppk * (1.0 + p.margin_high) * (-sigma * t).exp())
+            .collect();
+        let head = high[0];
+        (shift(&low, n_margin, 0.0), shift(&high, n_margin, head))
+    };
+    curves.push(zero_before(m_min));
+    curves.push(zero_before(m_max));
+    // Time tunnel at absolute t (negative for t < 0.02 s), zero before te.
+    let tv = p.tunnel_pu();
+    let sgn = jump_sign(p);
+    let n = time_s.len();
+    let (mut pcc, mut a, mut b) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
+    for (i, &t) in time_s.iter().enumerate() {
+        let tunnel = if before(t) {
+            0.0
+        } else {
+            tv * (1.0 - ((TUNNEL_START_OFFSET_S - t) / TUNNEL_TAU_S).exp())
+        };
+        let lo = curves.iter().map(|c| c[i]).fold(f64::INFINITY, f64::min) - tunnel;
+        let hi = curves
+            .iter()
+            .map(|c| c[i])
+            .fold(f64::NEG_INFINITY, f64::max)
+            + tunnel;
+        pcc.push(clip(p.p0_pu - sgn * curves[0][i], p.p_min_pu, p.p_max_pu));
+        a.push(clip(p.p0_pu - sgn * lo, -1.0 + tv, 1.0 - tv));
+        b.push(clip(p.p0_pu - sgn * hi, p.p_min_pu, p.p_max_pu));
+    }
+    if p.emt_delay_s > 0.0 {
+        let n_emt = dycov_delay_samples(p.emt_delay_s, dt);
+        a = shift(&a, n_emt, a[0]);
+        b = shift(&b, n_emt, b[0]);
+        pcc = shift(&pcc, n_emt, pcc[0]);
+    }
+    // DyCoV names them p_down = A, p_up = B and swaps on the last sample.
+    if b[n - 1] < a[n - 1] {
+        std::mem::swap(&mut a, &mut b);
+    }
+    (pcc, a, b)
+}
+
+/// Outcome of [`check`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EnvelopeCheck {
+    /// `true` when at least one sample was checked and none violated the band.
+    pub pass: bool,
+    /// Time (s) of the first violating sample, in the order given.
+    pub first_violation_s: Option<f64>,
+    /// Largest distance outside `[p_down − tol, p_up + tol]` over the checked samples (pu);
+    /// 0 when all are inside. Non-finite measured values count as violations but not here.
+    pub worst_excursion_pu: f64,
+    /// Time (s) of the largest excursion, `None` when there is none.
+    pub worst_excursion_s: Option<f64>,
+    /// Measured samples inside the checked window.
+    pub samples_checked: usize,
+    /// Checked samples outside the band (or not finite).
+    pub violations: usize,
+    /// Measured samples not checked: before `start_s`, after the envelope's end, or with a
+    /// non-finite time.
+    pub samples_not_checked: usize,
+    /// Start of the checked window (s).
+    pub start_s: f64,
+    /// End of the checked window (s): the envelope's last time.
+    pub end_s: f64,
+    /// Tolerance used (pu).
+    pub tol_pu: f64,
+}
+
+/// The start of the check window gfmcheck recommends: `te + emt_delay`, the instant the band
+/// leaves its zero-width pre-event value `P0` (note §4). Pass a later start to tolerate the
+/// samples at the jump itself (an EMT trace sampled exactly at the jump may show the pre-jump
+/// value).
+pub fn default_check_start_s(p: &EnvelopeParams) -> f64 {
+    p.event_time_s + p.emt_delay_s
+}
+
+/// Checks a measured active power trace against the envelope.
+///
+/// **This is gfmcheck's own rule, not DyCoV's** (DyCoV issues no pass/fail verdict for GFM
+/// tests, note §4): every measured sample with `start_s ≤ t ≤ t_end` (the envelope's last
+/// time) must satisfy `p_down(t) − tol_pu ≤ p ≤ p_up(t) + tol_pu`, where the band is linearly
+/// interpolated between envelope samples onto the measured time. Envelope samples before
+/// `start_s` are not used: a measured sample between `start_s` and the first envelope sample
+/// at or after it takes that sample's band (so the zero-width pre-event band never leaks into
+/// the window through interpolation). A non-finite measured value in the window is a
+/// violation. Samples outside the window are counted, not checked. The verdict passes when at
+/// least one sample was checked and none violated. [`default_check_start_s`] gives the
+/// recommended `start_s`; `tol_pu` defaults to 0 on the command line.
+///
+/// Errors ([`Error::Settings`]): `time_s` and `p_pu` of different lengths (field `p`), a
+/// non-finite `start_s` (field `start`), a negative or non-finite `tol_pu` (field `tol`), or an
+/// envelope with fewer than two samples or columns of different lengths (field `envelope`).
+pub fn check(
+    env: &Envelope,
+    time_s: &[f64],
+    p_pu: &[f64],
+    start_s: f64,
+    tol_pu: f64,
+) -> Result<EnvelopeCheck> {
+    let m = env.time_s.len();
+    if m < 2 || env.p_down_pu.len() != m || env.p_up_pu.len() != m || env.p_pcc_pu.len() != m {
+        return Err(Error::Settings {
+            field: "envelope",
+            value: m as f64,
+            reason: "the envelope needs at least two samples and columns of equal length".into(),
+        });
+    }
+    if time_s.len() != p_pu.len() {
+        return Err(Error::Settings {
+            field: "p",
+            value: p_pu.len() as f64,
+            reason: format!(
+                "the measured power has {} samples but its time axis has {}",
+                p_pu.len(),
+                time_s.len()
+            ),
+        });
+    }
+    if !start_s.is_finite() {
+        return Err(Error::Settings {
+            field: "start",
+            value: start_s,
+            reason: "the check window start must be a finite time".into(),
+        });
+    }
+    if !(tol_pu.is_finite() && tol_pu >= 0.0) {
+        return Err(Error::Settings {
+            field: "tol",
+            value: tol_pu,
+            reason: "the tolerance must be a finite number ≥ 0 pu".into(),
+        });
+    }
+    let et = &env.time_s;
+    let end_s = et[m - 1];
+    // First envelope sample usable for interpolation (at or after start_s).
+    let first_used = et.partition_point(|&x| x < start_s);
+    let band_at = |t: f64| -> (f64, f64) {
+        let j = et.partition_point(|&x| x <= t); // et[j-1] ≤ t < et[j]
+        if j >= m {
+            return (env.p_down_pu[m - 1], env.p_up_pu[m - 1]);
+        }
+        if j == 0 || j - 1 < first_used {
+            return (env.p_down_pu[j], env.p_up_pu[j]);
+        }
+        let (t0, t1) = (et[j - 1], et[j]);
+        let w = (t - t0) / (t1 - t0);
+        let lerp = |v: &[f64]| v[j - 1] + w * (v[j] - v[j - 1]);
+        (lerp(&env.p_down_pu), lerp(&env.p_up_pu))
+    };
+    let mut out = EnvelopeCheck {
+        pass: false,
+        first_violation_s: None,
+        worst_excursion_pu: 0.0,
+        worst_excursion_s: None,
+        samples_checked: 0,
+        violations: 0,
+        samples_not_checked: 0,
+        start_s,
+        end_s,
+        tol_pu,
+    };
+    for (&t, &p) in time_s.iter().zip(p_pu) {
+        if !(t >= start_s && t <= end_s) {
+            out.samples_not_checked += 1;
+            continue;
+        }
+        out.samples_checked += 1;
+        let (lo, hi) = band_at(t);
+        let excursion = if p.is_finite() {
+            (lo - tol_pu - p).max(p - hi - tol_pu)
+        } else {
+            f64::INFINITY
+        };
+        if excursion > 0.0 {
+            out.violations += 1;
+            out.first_violation_s.get_or_insert(t);
+            if excursion.is_finite() && excursion > out.worst_excursion_pu {
+                out.worst_excursion_pu = excursion;
+                out.worst_excursion_s = Some(t);
+            }
+        }
+    }
+    out.pass = out.samples_checked > 0 && out.violations == 0;
+    Ok(out)
+}

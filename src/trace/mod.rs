@@ -1,0 +1,423 @@
+//! Trace ingestion: vendor EMT results in any supported format, read into one [`Trace`].
+//!
+//! A `Trace` is a strictly increasing time axis in seconds plus named channels (values in the
+//! unit the file states), with metadata saying what was read and what was odd about it. One
+//! module per format produces it: [`csv`] (generic, PowerFactory, PSCAD graph export),
+//! [`pscad`] (`.inf` + `.out` sets), [`comtrade`] (C37.111 1991/1999/2013, `.cfg`+`.dat` or
+//! `.cff`) and [`mcap`] (JSON and protobuf messages). Every reader has a byte-level entry
+//! point (`parse…`) used by the file-level [`read`] and by the fuzz targets.
+//!
+//! This module does not interpret channels (which one is P_poi, in which unit): that is
+//! [`crate::mapping`]. Inputs are opened read-only and never modified; a reader returns a
+//! [`TraceError`] naming the file, the place (line, record, byte or channel) and the fix, and
+//! never a shortened or silently repaired trace.
+
+pub mod comtrade;
+pub mod csv;
+pub mod mcap;
+pub mod pscad;
+
+use serde::Serialize;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A time series of named channels read from one test result.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Trace {
+    /// Time (s), strictly increasing.
+    pub time_s: Vec<f64>,
+    /// Channels, each with one value per time sample.
+    pub channels: Vec<Channel>,
+    /// What was read.
+    pub meta: TraceMeta,
+}
+
+/// One named channel.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Channel {
+    /// Name as the file spells it (PSCAD: `Group:Desc`; MCAP: `/topic.field`).
+    pub name: String,
+    /// Unit as the file states it (may be empty).
+    pub unit: String,
+    /// Values, one per time sample, in `unit`.
+    #[serde(skip)]
+    pub values: Vec<f64>,
+}
+
+/// Supported input formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Format {
+    /// Delimited text (generic, PowerFactory, PSCAD graph export).
+    Csv,
+    /// PSCAD legacy `.inf` + `.out` set.
+    Pscad,
+    /// IEEE C37.111 COMTRADE (`.cfg` + `.dat`, or `.cff`).
+    Comtrade,
+    /// MCAP container (JSON or protobuf messages).
+    Mcap,
+}
+
+/// Metadata of a read trace.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct TraceMeta {
+    /// Format and revision in words, e.g. `COMTRADE 1999 BINARY` or `CSV (';', decimal comma)`.
+    pub revision: String,
+    /// Every file that was read, in order.
+    pub files: Vec<PathBuf>,
+    /// Declared sample rates (Hz) where the format declares them; otherwise measured from the
+    /// time axis (distinct rates, rounded to 1e-6 relative).
+    pub sample_rates_hz: Vec<f64>,
+    /// Oddities that did not prevent reading (each says what was done about it).
+    pub warnings: Vec<String>,
+}
+
+/// Where in a file a problem is.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Location {
+    /// 1-based text line.
+    Line(usize),
+    /// 1-based data record (sample) number.
+    Record(usize),
+    /// 0-based byte offset.
+    Byte(u64),
+    /// A named channel or field.
+    Channel(String),
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Location::Line(n) => write!(f, "line {n}"),
+            Location::Record(n) => write!(f, "record {n}"),
+            Location::Byte(n) => write!(f, "byte {n}"),
+            Location::Channel(c) => write!(f, "channel '{c}'"),
+        }
+    }
+}
+
+/// A trace that could not be read: what, where, and how to fix it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TraceError {
+    /// The file (as given by the user).
+    pub file: String,
+    /// The place in the file, when there is one.
+    pub location: Option<Location>,
+    /// What is wrong.
+    pub message: String,
+    /// What to do about it.
+    pub hint: String,
+}
+
+impl fmt::Display for TraceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", sanitize(&self.file))?;
+        if let Some(l) = &self.location {
+            write!(f, ": {l}")?;
+        }
+        write!(f, ": {}", self.message)?;
+        if !self.hint.is_empty() {
+            write!(f, " (fix: {})", self.hint)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for TraceError {}
+
+/// Control characters in names and paths are shown escaped, so a hostile file name cannot
+/// rewrite the terminal.
+pub fn sanitize(s: &str) -> String {
+    s.chars()
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect()
+}
+
+impl TraceError {
+    /// A new error for `file` at `location`.
+    pub fn new(
+        file: &str,
+        location: Option<Location>,
+        message: impl Into<String>,
+        hint: impl Into<String>,
+    ) -> Self {
+        Self {
+            file: file.to_string(),
+            location,
+            message: message.into(),
+            hint: hint.into(),
+        }
+    }
+}
+
+/// Result of a reader.
+pub type TraceResult<T> = std::result::Result<T, TraceError>;
+
+/// What to read.
+#[derive(Debug, Clone, Default)]
+pub struct ReadOptions {
+    /// Force a format instead of detecting it from extension and magic bytes.
+    pub format: Option<Format>,
+    /// Keep only these channels (by name); `None` keeps all. Unknown names are an error.
+    pub keep: Option<Vec<String>>,
+    /// MCAP: the message field holding simulation time (s); `None` uses `log_time`.
+    pub mcap_time_field: Option<String>,
+    /// On repeated time stamps keep the last sample instead of failing.
+    pub dedupe_time: bool,
+}
+
+/// Detects the format of `path` from its extension, then its first bytes.
+pub fn detect(path: &Path, head: &[u8]) -> TraceResult<Format> {
+    let file = path.display().to_string();
+    if head.starts_with(b"\x89MCAP") {
+        return Ok(Format::Mcap);
+    }
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    match ext.as_str() {
+        "mcap" => Err(TraceError::new(&file, Some(Location::Byte(0)), "extension .mcap but no MCAP magic (\\x89MCAP0)", "the file is not MCAP or is damaged; re-export it")),
+        "cfg" | "cff" | "dat" => Ok(Format::Comtrade),
+        "inf" | "out" => Ok(Format::Pscad),
+        "csv" | "txt" | "tsv" => Ok(Format::Csv),
+        "psout" => Err(TraceError::new(&file, None, "PSCAD .psout is a closed binary format", "convert it with PSCAD's PSOUT Reader to .inf/.out, or export CSV (e.g. with mhi-psout on Windows)")),
+        _ if looks_textual(head) => Ok(Format::Csv),
+        _ => Err(TraceError::new(&file, Some(Location::Byte(0)), "unknown format: no known extension and binary content", "name the file .csv/.inf/.cfg/.cff/.mcap or pass --format")),
+    }
+}
+
+fn looks_textual(head: &[u8]) -> bool {
+    !head.is_empty()
+        && head
+            .iter()
+            .take(4096)
+            .all(|&b| b >= 0x20 || b == b'\n' || b == b'\r' || b == b'\t')
+}
+
+/// Reads a trace from `path` (for PSCAD the `.inf` or any of its `.out`; for COMTRADE the
+/// `.cfg` or `.cff`). Text formats are streamed, so only the kept channels stay in memory.
+pub fn read(path: &Path, opts: &ReadOptions) -> TraceResult<Trace> {
+    let file = path.display().to_string();
+    let format = match opts.format {
+        Some(f) => f,
+        None => detect(path, &read_head(path)?)?,
+    };
+    match format {
+        Format::Csv => {
+            let (f, len) = open(path)?;
+            csv::parse(
+                &file,
+                std::io::BufReader::with_capacity(1 << 16, f),
+                len,
+                opts,
+            )
+        }
+        Format::Pscad => pscad::read(path, opts),
+        Format::Comtrade => comtrade::read(path, &read_file(path)?, opts),
+        Format::Mcap => mcap::parse(&file, &read_file(path)?, opts),
+    }
+}
+
+/// Opens `path` read-only, with its length.
+pub fn open(path: &Path) -> TraceResult<(std::fs::File, u64)> {
+    let err = |e: std::io::Error| {
+        TraceError::new(
+            &path.display().to_string(),
+            None,
+            format!("cannot read: {e}"),
+            "check the path and permissions",
+        )
+    };
+    let f = std::fs::File::open(path).map_err(err)?;
+    let len = f.metadata().map_err(err)?.len();
+    Ok((f, len))
+}
+
+/// The first 4 KiB of `path` (for format detection).
+fn read_head(path: &Path) -> TraceResult<Vec<u8>> {
+    use std::io::Read;
+    let (f, _) = open(path)?;
+    let mut head = Vec::with_capacity(4096);
+    f.take(4096).read_to_end(&mut head).map_err(|e| {
+        TraceError::new(
+            &path.display().to_string(),
+            None,
+            format!("cannot read: {e}"),
+            "check the path and permissions",
+        )
+    })?;
+    Ok(head)
+}
+
+/// Reads a whole file, read-only, with an error naming it.
+pub fn read_file(path: &Path) -> TraceResult<Vec<u8>> {
+    std::fs::read(path).map_err(|e| {
+        TraceError::new(
+            &path.display().to_string(),
+            None,
+            format!("cannot read: {e}"),
+            "check the path and permissions",
+        )
+    })
+}
+
+impl Trace {
+    /// The channel named `name`.
+    pub fn channel(&self, name: &str) -> Option<&Channel> {
+        self.channels.iter().find(|c| c.name == name)
+    }
+
+    /// Number of samples.
+    pub fn samples(&self) -> usize {
+        self.time_s.len()
+    }
+}
+
+/// Final checks every reader applies: at least two samples, equal lengths, finite values,
+/// strictly increasing time (or keep-last on exact repeats with `dedupe`), then channel
+/// selection. `place(k)` turns a 0-based sample index into a location for messages.
+pub fn finish(
+    file: &str,
+    mut time_s: Vec<f64>,
+    mut channels: Vec<Channel>,
+    mut meta: TraceMeta,
+    opts: &ReadOptions,
+    place: impl Fn(usize) -> Location,
+) -> TraceResult<Trace> {
+    if time_s.len() < 2 {
+        return Err(TraceError::new(
+            file,
+            None,
+            format!("{} sample(s): a trace needs at least two", time_s.len()),
+            "check that the export contains data rows",
+        ));
+    }
+    for c in &channels {
+        if c.values.len() != time_s.len() {
+            return Err(TraceError::new(
+                file,
+                Some(Location::Channel(c.name.clone())),
+                format!(
+                    "{} values for {} time samples",
+                    c.values.len(),
+                    time_s.len()
+                ),
+                "the file is truncated or its columns are misaligned; re-export it",
+            ));
+        }
+        if let Some(k) = c.values.iter().position(|v| !v.is_finite()) {
+            return Err(TraceError::new(
+                file,
+                Some(place(k)),
+                format!(
+                    "channel '{}' is {} at t = {} s",
+                    sanitize(&c.name),
+                    c.values[k],
+                    time_s[k]
+                ),
+                "the export holds NaN/inf or blank values; fix the source or cut the trace",
+            ));
+        }
+    }
+    if let Some(k) = time_s.iter().position(|v| !v.is_finite()) {
+        return Err(TraceError::new(
+            file,
+            Some(place(k)),
+            format!("time is {}", time_s[k]),
+            "every sample needs a finite time",
+        ));
+    }
+    let mut drop = Vec::new();
+    for k in 1..time_s.len() {
+        let (a, b) = (time_s[k - 1], time_s[k]);
+        if b > a {
+            continue;
+        }
+        if b == a && opts.dedupe_time {
+            drop.push(k - 1);
+            continue;
+        }
+        let what = if b == a { "repeats" } else { "goes backwards" };
+        return Err(TraceError::new(
+            file,
+            Some(place(k)),
+            format!("time {what}: {b} s after {a} s"),
+            if b == a {
+                "pass --dedupe-time to keep the last of repeated samples, or fix the export"
+            } else {
+                "time must be strictly increasing; split the file or fix the export"
+            },
+        ));
+    }
+    if !drop.is_empty() {
+        meta.warnings.push(format!(
+            "{} repeated time stamp(s): kept the last sample of each (--dedupe-time)",
+            drop.len()
+        ));
+        let keep = |k: &usize| drop.binary_search(k).is_err();
+        time_s = (0..time_s.len()).filter(keep).map(|k| time_s[k]).collect();
+        for c in &mut channels {
+            c.values = (0..c.values.len())
+                .filter(keep)
+                .map(|k| c.values[k])
+                .collect();
+        }
+    }
+    if let Some(keep) = &opts.keep {
+        check_keep(file, opts, channels.iter().map(|c| c.name.as_str()))?;
+        channels.retain(|c| keep.contains(&c.name));
+    }
+    if meta.sample_rates_hz.is_empty() {
+        meta.sample_rates_hz = measured_rates(&time_s);
+    }
+    Ok(Trace {
+        time_s,
+        channels,
+        meta,
+    })
+}
+
+/// Errors when `opts.keep` names a channel that is not among `available` (readers that skip
+/// unrequested channels call this before skipping them).
+pub fn check_keep<'a>(
+    file: &str,
+    opts: &ReadOptions,
+    available: impl Iterator<Item = &'a str> + Clone,
+) -> TraceResult<()> {
+    for name in opts.keep.iter().flatten() {
+        if !available.clone().any(|c| c == name) {
+            let found: Vec<String> = available.clone().take(30).map(sanitize).collect();
+            return Err(TraceError::new(
+                file,
+                Some(Location::Channel(name.clone())),
+                "channel not found",
+                format!("channels found: {}", found.join(", ")),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Distinct sample rates of a time axis (Hz), merged within 1e-6 relative.
+pub fn measured_rates(time_s: &[f64]) -> Vec<f64> {
+    let mut rates: Vec<f64> = Vec::new();
+    for w in time_s.windows(2) {
+        let r = 1.0 / (w[1] - w[0]);
+        if !rates.iter().any(|&x| ((x - r) / x).abs() < 1e-6) {
+            rates.push(r);
+            if rates.len() > 16 {
+                break;
+            }
+        }
+    }
+    rates
+}

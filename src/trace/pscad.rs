@@ -1,0 +1,453 @@
+//! PSCAD/EMTDC legacy output: an `.inf` channel list plus `name_01.out`, `name_02.out`, ….
+//!
+//! The `.inf` has one line per channel, `PGB(N) Output Desc="…" Group="…" Max=… Min=…
+//! Units="…"`, read with a tolerant `key=value` / `key="quoted value"` tokenizer (spaces in
+//! `Desc`, `:k` array suffixes, empty units, missing Max/Min, unsorted lines). Channel `N`
+//! lives in file `ceil(N/10)`, column `((N−1) mod 10) + 1`; column 0 of every `.out` is time
+//! and the first line of every `.out` is a free-text title that is skipped. Channels are
+//! named `Group:Desc`; a repeated name gets `#N` (its PGB index) appended. Multi-run sets
+//! (`name_r00001.inf`) follow the same rule with their own stem.
+//!
+//! Only the `.out` files holding requested channels are read. A missing `.out`, a text report
+//! saved as `.out`, a row with the wrong column count, or time columns that disagree between
+//! files are errors naming the file and line. `.psout` is closed binary: convert it first.
+
+use super::{
+    finish, read_file, sanitize, Channel, Location, ReadOptions, Trace, TraceError, TraceMeta,
+    TraceResult,
+};
+use std::io::BufRead;
+use std::path::Path;
+
+/// One `.inf` line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InfChannel {
+    /// PGB index (1-based).
+    pub pgb: usize,
+    /// `Group:Desc`, made unique.
+    pub name: String,
+    /// `Units` (may be empty).
+    pub unit: String,
+}
+
+/// Reads the set whose `.inf` is `path` (an `.out` path is mapped to its `.inf`); the `.out`
+/// files are streamed and only requested channels are kept.
+pub fn read(path: &Path, opts: &ReadOptions) -> TraceResult<Trace> {
+    let inf_path = if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("out"))
+    {
+        inf_for_out(path)
+    } else {
+        path.to_path_buf()
+    };
+    let inf_file = inf_path.display().to_string();
+    let inf_bytes = read_file(&inf_path).map_err(|e| {
+        if inf_path == path {
+            e
+        } else {
+            TraceError::new(
+                &path.display().to_string(),
+                None,
+                format!(
+                    "no channel list {} beside this .out ({})",
+                    sanitize(&inf_file),
+                    e.message
+                ),
+                "point to the run's .inf; an .out without one may be a report, not channel data",
+            )
+        }
+    })?;
+    let chans = parse_inf(&inf_file, &inf_bytes)?;
+    super::check_keep(&inf_file, opts, chans.iter().map(|c| c.name.as_str()))?;
+    let stem = inf_path.with_extension("");
+    let mut time: Option<(String, Vec<f64>)> = None;
+    let mut channels = Vec::new();
+    let mut files = vec![inf_path.clone()];
+    for k in needed_files(&chans, opts) {
+        let p = out_path(&stem, k);
+        let single = stem.with_extension("out");
+        let p = if !p.is_file() && k == 1 && single.is_file() {
+            single
+        } else {
+            p
+        };
+        let (f, len) = super::open(&p).map_err(|e| {
+            let names: Vec<String> = chans.iter().filter(|c| file_of(c.pgb) == k).take(10).map(|c| sanitize(&c.name)).collect();
+            TraceError::new(&e.file, None, format!("declared by {} but {}; it holds {}", sanitize(&inf_file), e.message, names.join(", ")), "copy the whole output set, or pass --map/--keep with channels from the files that are present")
+        })?;
+        let name = p.display().to_string();
+        let (t, mut chs) = read_out(
+            &name,
+            std::io::BufReader::with_capacity(1 << 16, f),
+            len,
+            k,
+            &chans,
+            opts,
+        )?;
+        merge_time(&mut time, &name, t)?;
+        channels.append(&mut chs);
+        files.push(p);
+    }
+    let time_s = time.map(|(_, t)| t).unwrap_or_default();
+    let meta = TraceMeta {
+        revision: format!(
+            "PSCAD .inf/.out ({} channels declared, {} file(s) read)",
+            chans.len(),
+            files.len() - 1
+        ),
+        files,
+        ..TraceMeta::default()
+    };
+    finish(&inf_file, time_s, channels, meta, opts, |k| {
+        Location::Line(k + 2)
+    })
+}
+
+/// Reads `.out` number `k` and returns its time column and the requested channels in it.
+fn read_out(
+    name: &str,
+    input: impl BufRead,
+    len: u64,
+    k: usize,
+    chans: &[InfChannel],
+    opts: &ReadOptions,
+) -> TraceResult<(Vec<f64>, Vec<Channel>)> {
+    let in_file: Vec<&InfChannel> = chans.iter().filter(|c| file_of(c.pgb) == k).collect();
+    let cols = 1 + in_file.iter().map(|c| column_of(c.pgb)).max().unwrap_or(0);
+    let wanted: Vec<&InfChannel> = in_file
+        .into_iter()
+        .filter(|c| opts.keep.as_ref().is_none_or(|keep| keep.contains(&c.name)))
+        .collect();
+    let columns: Vec<usize> = wanted.iter().map(|c| column_of(c.pgb)).collect();
+    let (t, values) = parse_out(name, input, len, cols, &columns)?;
+    let chs = wanted
+        .iter()
+        .zip(values)
+        .map(|(c, v)| Channel {
+            name: c.name.clone(),
+            unit: c.unit.clone(),
+            values: v,
+        })
+        .collect();
+    Ok((t, chs))
+}
+
+/// Column (1-based after time) of PGB `n` in its file.
+fn column_of(pgb: usize) -> usize {
+    (pgb - 1) % 10 + 1
+}
+
+/// Keeps the first file's time column and checks every later one against it.
+fn merge_time(time: &mut Option<(String, Vec<f64>)>, name: &str, t: Vec<f64>) -> TraceResult<()> {
+    match time {
+        None => *time = Some((name.to_string(), t)),
+        Some((first, t0)) => {
+            if let Some(i) = (0..t0.len().max(t.len())).find(|&i| t0.get(i) != t.get(i)) {
+                return Err(TraceError::new(
+                    name,
+                    Some(Location::Line(i + 2)),
+                    format!(
+                        "time column differs from {} ({} vs {} rows)",
+                        sanitize(first),
+                        t.len(),
+                        t0.len()
+                    ),
+                    "the files are from different runs or one is truncated; re-export the set",
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `name_01.out` → `name.inf`; `name.out` → `name.inf`.
+fn inf_for_out(out: &Path) -> std::path::PathBuf {
+    let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+    let base = match stem.rsplit_once('_') {
+        Some((b, n)) if !n.is_empty() && n.bytes().all(|c| c.is_ascii_digit()) => b,
+        _ => stem,
+    };
+    out.with_file_name(format!("{base}.inf"))
+}
+
+/// File number (1-based) holding PGB `n`.
+fn file_of(pgb: usize) -> usize {
+    pgb.div_ceil(10)
+}
+
+/// `stem_NN.out` (at least two digits); a one-file set may also be `stem.out`.
+fn out_path(stem: &Path, k: usize) -> std::path::PathBuf {
+    let name = stem.file_name().and_then(|s| s.to_str()).unwrap_or("");
+    stem.with_file_name(format!("{name}_{k:02}.out"))
+}
+
+fn needed_files(chans: &[InfChannel], opts: &ReadOptions) -> Vec<usize> {
+    let mut ks: Vec<usize> = chans
+        .iter()
+        .filter(|c| opts.keep.as_ref().is_none_or(|k| k.contains(&c.name)))
+        .map(|c| file_of(c.pgb))
+        .collect();
+    if ks.is_empty() {
+        ks.push(1);
+    }
+    ks.sort_unstable();
+    ks.dedup();
+    ks
+}
+
+/// Parses the `.inf` channel list.
+pub fn parse_inf(file: &str, bytes: &[u8]) -> TraceResult<Vec<InfChannel>> {
+    let text = String::from_utf8_lossy(bytes);
+    let mut chans: Vec<InfChannel> = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let at = Some(Location::Line(i + 1));
+        let rest = line.strip_prefix("PGB(").ok_or_else(|| {
+            TraceError::new(
+                file,
+                at.clone(),
+                format!(
+                    "expected `PGB(N) Output …`, found '{}'",
+                    sanitize(&line.chars().take(40).collect::<String>())
+                ),
+                "this is not a PSCAD .inf file",
+            )
+        })?;
+        let (num, rest) = rest.split_once(')').ok_or_else(|| {
+            TraceError::new(file, at.clone(), "unclosed `PGB(`", "repair the .inf line")
+        })?;
+        let pgb: usize = num.trim().parse().ok().filter(|&n| n > 0).ok_or_else(|| {
+            TraceError::new(
+                file,
+                at.clone(),
+                format!("PGB index '{}' is not a positive integer", sanitize(num)),
+                "repair the .inf line",
+            )
+        })?;
+        if chans.iter().any(|c| c.pgb == pgb) {
+            return Err(TraceError::new(
+                file,
+                at,
+                format!("PGB({pgb}) declared twice"),
+                "each PGB index must appear once",
+            ));
+        }
+        let kv = tokens(rest);
+        let get = |k: &str| {
+            kv.iter()
+                .find(|(key, _)| key.eq_ignore_ascii_case(k))
+                .map(|(_, v)| v.clone())
+                .unwrap_or_default()
+        };
+        let (desc, group) = (get("Desc"), get("Group"));
+        let name = if group.is_empty() {
+            desc
+        } else {
+            format!("{group}:{desc}")
+        };
+        chans.push(InfChannel {
+            pgb,
+            name,
+            unit: get("Units"),
+        });
+    }
+    if chans.is_empty() {
+        return Err(TraceError::new(
+            file,
+            None,
+            "no PGB(N) lines",
+            "this .inf declares no channels",
+        ));
+    }
+    chans.sort_by_key(|c| c.pgb);
+    let names: Vec<String> = chans.iter().map(|c| c.name.clone()).collect();
+    for (i, c) in chans.iter_mut().enumerate() {
+        if names
+            .iter()
+            .enumerate()
+            .any(|(j, n)| j != i && *n == c.name)
+        {
+            c.name = format!("{}#{}", c.name, c.pgb);
+        }
+    }
+    Ok(chans)
+}
+
+/// `key=value` and `key="quoted value"` pairs; bare words (like `Output`) are skipped.
+fn tokens(s: &str) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let mut rest = s.trim_start();
+    while !rest.is_empty() {
+        let end = rest
+            .find(|c: char| c == '=' || c.is_whitespace())
+            .unwrap_or(rest.len());
+        let key = &rest[..end];
+        rest = &rest[end..];
+        if let Some(r) = rest.strip_prefix('=') {
+            let (val, after) = match r.strip_prefix('"') {
+                Some(q) => match q.find('"') {
+                    Some(e) => (&q[..e], &q[e + 1..]),
+                    None => (q, ""),
+                },
+                None => {
+                    let e = r.find(char::is_whitespace).unwrap_or(r.len());
+                    (&r[..e], &r[e..])
+                }
+            };
+            out.push((key.to_string(), val.trim().to_string()));
+            rest = after;
+        }
+        rest = rest.trim_start();
+    }
+    out
+}
+
+/// Assembles a trace from parsed `.inf` channels and in-memory `.out` contents
+/// `(name, file number, bytes)`: the byte-level twin of [`read`] (fuzzing, tests).
+pub fn parse(
+    inf_file: &str,
+    chans: &[InfChannel],
+    outs: &[(&str, usize, &[u8])],
+    opts: &ReadOptions,
+) -> TraceResult<Trace> {
+    let mut time = None;
+    let mut channels = Vec::new();
+    for &(name, k, bytes) in outs {
+        let (t, mut chs) = read_out(name, bytes, bytes.len() as u64, k, chans, opts)?;
+        merge_time(&mut time, name, t)?;
+        channels.append(&mut chs);
+    }
+    let time_s = time.map(|(_, t)| t).unwrap_or_default();
+    let meta = TraceMeta {
+        revision: format!(
+            "PSCAD .inf/.out ({} channels declared, {} file(s) read)",
+            chans.len(),
+            outs.len()
+        ),
+        ..TraceMeta::default()
+    };
+    finish(inf_file, time_s, channels, meta, opts, |k| {
+        Location::Line(k + 2)
+    })
+}
+
+/// Parses one `.out` from `input` (streamed; `len` sizes the columns): skips the title line,
+/// checks `cols` numbers per row, returns time and the requested columns.
+pub fn parse_out(
+    file: &str,
+    mut input: impl BufRead,
+    len: u64,
+    cols: usize,
+    wanted: &[usize],
+) -> TraceResult<(Vec<f64>, Vec<Vec<f64>>)> {
+    let mut line = Vec::new();
+    let read = |input: &mut dyn BufRead, line: &mut Vec<u8>, n: usize| {
+        line.clear();
+        input.read_until(b'\n', line).map_err(|e| {
+            TraceError::new(
+                file,
+                Some(Location::Line(n)),
+                format!("read error: {e}"),
+                "check the file",
+            )
+        })
+    };
+    read(&mut input, &mut line, 1)?;
+    let guess = (len / (cols as u64 * 20).max(1)) as usize + 16;
+    let mut time = Vec::with_capacity(guess);
+    let mut values: Vec<Vec<f64>> = vec![Vec::with_capacity(guess); wanted.len()];
+    let mut row = vec![0.0; cols];
+    let mut n_line = 1;
+    while read(&mut input, &mut line, n_line + 1)? > 0 {
+        n_line += 1;
+        let text = std::str::from_utf8(&line).map_err(|e| {
+            TraceError::new(
+                file,
+                Some(Location::Line(n_line)),
+                format!(
+                    "not text at column {}: a PSCAD .out is ASCII numbers",
+                    e.valid_up_to() + 1
+                ),
+                "this file is binary or damaged; use the .inf/.out set PSCAD wrote",
+            )
+        })?;
+        let mut n = 0;
+        for tok in text.split_ascii_whitespace() {
+            let v = fortran_f64(tok).ok_or_else(|| {
+                let report = time.is_empty();
+                TraceError::new(file, Some(Location::Line(n_line)), format!("'{}' is not a number{}", sanitize(&tok.chars().take(30).collect::<String>()), if report { " (this looks like a text report, not PSCAD channel data)" } else { "" }), if report { "point to the run's data files (name_01.out …); other .out files in the folder may be reports" } else { "the file is damaged; re-export it" })
+            })?;
+            if n < cols {
+                row[n] = v;
+            }
+            n += 1;
+        }
+        if n == 0 {
+            continue;
+        }
+        if n != cols {
+            return Err(TraceError::new(
+                file,
+                Some(Location::Line(n_line)),
+                format!("{n} numbers where the .inf implies {cols} (time + channels)"),
+                "the file is truncated or does not belong to this .inf",
+            ));
+        }
+        time.push(row[0]);
+        for (slot, &c) in values.iter_mut().zip(wanted) {
+            slot.push(row[c]);
+        }
+    }
+    time.shrink_to_fit();
+    values.iter_mut().for_each(|v| v.shrink_to_fit());
+    Ok((time, values))
+}
+
+/// Fortran-formatted number: also `1.0D+03` and the exponent-letter-less `0.123-104`.
+fn fortran_f64(tok: &str) -> Option<f64> {
+    if let Ok(v) = tok.parse::<f64>() {
+        return Some(v);
+    }
+    let t = tok.replace(['D', 'd'], "E");
+    if let Ok(v) = t.parse::<f64>() {
+        return Some(v);
+    }
+    let i = t
+        .char_indices()
+        .skip(1)
+        .find(|&(i, c)| (c == '-' || c == '+') && !t[..i].ends_with(['E', 'e']))?
+        .0;
+    format!("{}E{}", &t[..i], &t[i..]).parse().ok()
+}
+
+/// Writes `trace` as a PSCAD set named `stem`: the `.inf` text and `(file name, text)` of each
+/// `.out` (10 channels per file, time first, a title line). Names `Group:Desc` are split at the
+/// first `:` (no `:` → group `Main`). The inverse of [`parse`] for such names.
+pub fn write(trace: &Trace, stem: &str) -> (String, Vec<(String, String)>) {
+    let mut inf = String::new();
+    for (i, c) in trace.channels.iter().enumerate() {
+        let (group, desc) = c.name.split_once(':').unwrap_or(("Main", &c.name));
+        inf.push_str(&format!("PGB({})  Output  Desc=\"{desc}\"  Group=\"{group}\"  Max=2.0  Min=-2.0  Units=\"{}\"\n", i + 1, c.unit));
+    }
+    let outs = trace
+        .channels
+        .chunks(10)
+        .enumerate()
+        .map(|(k, chunk)| {
+            let mut text = String::from("  Written by gfmcheck\n");
+            for (r, t) in trace.time_s.iter().enumerate() {
+                text.push_str(&format!(" {t:e}"));
+                for c in chunk {
+                    text.push_str(&format!(" {:e}", c.values[r]));
+                }
+                text.push('\n');
+            }
+            (format!("{stem}_{:02}.out", k + 1), text)
+        })
+        .collect();
+    (inf, outs)
+}

@@ -1,0 +1,227 @@
+//! Channel mapping: aliases, derived power and current from phase and dq quantities (checked
+//! against closed forms), unit and base conversions, the filter, and jump detection.
+
+use gfmcheck::mapping::{low_pass, space_vector, MappingSpec, SignConvention};
+use gfmcheck::trace::{Channel, Trace, TraceMeta};
+use proptest::prelude::*;
+use std::f64::consts::{PI, SQRT_2};
+
+fn trace(time_s: Vec<f64>, chans: Vec<(&str, &str, Vec<f64>)>) -> Trace {
+    let channels = chans
+        .into_iter()
+        .map(|(n, u, v)| Channel {
+            name: n.into(),
+            unit: u.into(),
+            values: v,
+        })
+        .collect();
+    Trace {
+        time_s,
+        channels,
+        meta: TraceMeta::default(),
+    }
+}
+
+fn spec(map: &[(&str, &str)]) -> MappingSpec {
+    MappingSpec {
+        map: map
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect(),
+        ..MappingSpec::default()
+    }
+}
+
+/// A balanced set: v = V̂ cos(ωt − k·120°), i = Î cos(ωt − k·120° − ψ).
+fn balanced(
+    v_peak: f64,
+    i_peak: f64,
+    psi: f64,
+    unit_v: &'static str,
+    unit_i: &'static str,
+) -> Trace {
+    let t: Vec<f64> = (0..200).map(|k| k as f64 * 1e-4).collect();
+    let w = 2.0 * PI * 60.0;
+    let ph = |amp: f64, shift: f64, k: usize| {
+        t.iter()
+            .map(|&x| amp * (w * x - k as f64 * 2.0 * PI / 3.0 - shift).cos())
+            .collect::<Vec<_>>()
+    };
+    trace(
+        t.clone(),
+        vec![
+            ("va", unit_v, ph(v_peak, 0.0, 0)),
+            ("vb", unit_v, ph(v_peak, 0.0, 1)),
+            ("vc", unit_v, ph(v_peak, 0.0, 2)),
+            ("ia", unit_i, ph(i_peak, psi, 0)),
+            ("ib", unit_i, ph(i_peak, psi, 1)),
+            ("ic", unit_i, ph(i_peak, psi, 2)),
+        ],
+    )
+}
+
+#[test]
+fn three_phase_power_and_current_match_closed_forms() {
+    // Physical: p = Σ v·i = (3/2) V̂ Î cos ψ exactly (balanced); |i| = Î.
+    let t = balanced(28.17, 2.5, 0.3, "kV", "kA");
+    let mut s = spec(&[("p_abc", "va,vb,vc,ia,ib,ic"), ("i2_abc", "ia,ib,ic")]);
+    s.p_base_mw = Some(100.0);
+    s.i_base_ka = Some(2.0);
+    let m = s.apply("syn", &t).unwrap();
+    let p_mw = 1.5 * 28.17 * 2.5 * 0.3f64.cos();
+    for (p, i) in m.p_poi_pu.iter().zip(&m.i2_pu) {
+        assert!((p - p_mw / 100.0).abs() < 1e-9, "{p}");
+        assert!((i - 2.5 / (SQRT_2 * 2.0)).abs() < 1e-12, "{i}");
+    }
+    // Peak-based pu: P_pu = (2/3) Σ v·i = V̂ Î cos ψ.
+    let t = balanced(1.0, 1.2, 0.2, "pu", "pu");
+    let m = spec(&[("p_abc", "va,vb,vc,ia,ib,ic"), ("i2_abc", "ia,ib,ic")])
+        .apply("syn", &t)
+        .unwrap();
+    assert!((m.p_poi_pu[7] - 1.2 * 0.2f64.cos()).abs() < 1e-12);
+    assert!((m.i2_pu[7] - 1.2).abs() < 1e-12);
+    assert!(m.provenance.iter().any(|p| p.contains("(2/3)")));
+}
+
+#[test]
+fn dq_power_and_magnitude() {
+    let t = trace(
+        vec![0.0, 1e-3],
+        vec![
+            ("vd", "pu", vec![1.0, 1.0]),
+            ("vq", "pu", vec![0.1, 0.0]),
+            ("id", "pu", vec![0.9, 1.0]),
+            ("iq", "pu", vec![-0.2, 0.3]),
+        ],
+    );
+    let m = spec(&[("p_dq", "vd,vq,id,iq"), ("i2_dq", "id,iq")])
+        .apply("syn", &t)
+        .unwrap();
+    assert!((m.p_poi_pu[0] - (0.9 - 0.02)).abs() < 1e-15);
+    assert!((m.i2_pu[1] - (1.0f64 + 0.09).sqrt()).abs() < 1e-15);
+}
+
+#[test]
+fn aliases_sums_signs_and_units() {
+    let t = trace(
+        vec![0.0, 1.0],
+        vec![
+            ("Pa", "MW", vec![10.0, 11.0]),
+            ("Pb", "MW", vec![10.0, 11.0]),
+            ("Pc", "MW", vec![10.0, 11.0]),
+            ("I_POI [kA]", "kA", vec![1.0, 1.1]),
+        ],
+    );
+    let mut s = spec(&[("p_poi", "Pa+Pb+Pc"), ("i2", "I_POI [kA]")]);
+    s.p_base_mw = Some(30.0);
+    s.i_base_ka = Some(1.0);
+    s.sign = SignConvention::Load;
+    let m = s.apply("syn", &t).unwrap();
+    assert_eq!(m.p_poi_pu, vec![-1.0, -1.1]);
+    assert_eq!(m.i2_pu, vec![1.0, 1.1]);
+    // Alias proposal: one candidate each.
+    let t = trace(
+        vec![0.0, 1.0],
+        vec![
+            ("P_poi", "pu", vec![1.0, 1.0]),
+            ("i2", "pu", vec![1.0, 1.0]),
+            ("Q", "pu", vec![0.0, 0.0]),
+        ],
+    );
+    let m = MappingSpec::default().apply("syn", &t).unwrap();
+    assert!(m.provenance.iter().any(|p| p.contains("alias")));
+}
+
+#[test]
+fn mapping_errors_list_candidates_and_fixes() {
+    let t = trace(
+        vec![0.0, 1.0],
+        vec![
+            ("P", "pu", vec![1.0, 1.0]),
+            ("Ppoi", "pu", vec![1.0, 1.0]),
+            ("i2", "pu", vec![1.0, 1.0]),
+        ],
+    );
+    let e = MappingSpec::default().apply("f.csv", &t).unwrap_err();
+    assert!(
+        e.message.contains("ambiguous") && e.message.contains("Ppoi"),
+        "{e}"
+    );
+    let e = spec(&[("p_poi", "nope")]).apply("f.csv", &t).unwrap_err();
+    assert!(e.hint.contains("Ppoi"), "{e}");
+    let e = spec(&[("bogus", "P")]).apply("f.csv", &t).unwrap_err();
+    assert!(e.message.contains("unknown mapping key"), "{e}");
+    let t = trace(
+        vec![0.0, 1.0],
+        vec![
+            ("P", "MW", vec![1.0, 1.0]),
+            ("i2", "furlong", vec![1.0, 1.0]),
+        ],
+    );
+    let e = spec(&[("p_poi", "P")]).apply("f.csv", &t).unwrap_err();
+    assert!(e.hint.contains("--p-base-mw"), "{e}");
+    let mut s = spec(&[("p_poi", "P")]);
+    s.p_base_mw = Some(1.0);
+    let e = s.apply("f.csv", &t).unwrap_err();
+    assert!(e.message.contains("unknown current unit"), "{e}");
+}
+
+#[test]
+fn jump_is_detected_from_the_angle_step() {
+    let time: Vec<f64> = (0..100).map(|k| k as f64 * 1e-3).collect();
+    let angle: Vec<f64> = time
+        .iter()
+        .map(|&t| if t < 0.0405 { 179.0 } else { -156.0 })
+        .collect();
+    let t = trace(
+        time,
+        vec![
+            ("P", "pu", vec![1.0; 100]),
+            ("I", "pu", vec![1.0; 100]),
+            ("ang", "deg", angle),
+        ],
+    );
+    let m = spec(&[("p_poi", "P"), ("i2", "I"), ("angle", "ang")])
+        .apply("syn", &t)
+        .unwrap();
+    assert_eq!(m.jump_time_s, Some(0.041));
+}
+
+#[test]
+fn low_pass_matches_the_closed_form_step_response() {
+    // Step of height 1 at t = 0+ on a linear-in-between grid: y(t) = 1 − e^{−t/τ} after the
+    // first (ramp) interval; compare at the nodes using the exact ramp-then-step solution.
+    let h = 1e-4;
+    let tau = 1e-3;
+    let time: Vec<f64> = (0..200).map(|k| k as f64 * h).collect();
+    let mut x: Vec<f64> = (0..200).map(|k| if k == 0 { 0.0 } else { 1.0 }).collect();
+    low_pass(&time, &mut x, tau);
+    // Ramp over [0, h] then constant: y(h) = 1 − τ/h (1 − e^{−h/τ}), y(t) = 1 − (1 − y(h)) e^{−(t−h)/τ}.
+    let yh = 1.0 - tau / h * (1.0 - (-h / tau).exp());
+    for (k, &y) in x.iter().enumerate().skip(1) {
+        let exact = 1.0 - (1.0 - yh) * (-(time[k] - h) / tau).exp();
+        assert!((y - exact).abs() < 1e-12, "k {k}: {y} vs {exact}");
+    }
+}
+
+proptest! {
+    #[test]
+    fn space_vector_is_the_phase_peak_of_any_balanced_set(amp in 0.0f64..10.0, th in -PI..PI) {
+        let s = space_vector(amp * th.cos(), amp * (th - 2.0 * PI / 3.0).cos(), amp * (th + 2.0 * PI / 3.0).cos());
+        prop_assert!((s - amp).abs() < 1e-9 * amp.max(1.0));
+    }
+
+    #[test]
+    fn per_unit_results_do_not_depend_on_the_physical_base(scale in 0.1f64..1000.0) {
+        let t = |k: f64| trace(vec![0.0, 1.0], vec![("P", "MW", vec![50.0 * k, 60.0 * k]), ("I", "kA", vec![1.0 * k, 1.2 * k])]);
+        let mut s = spec(&[("p_poi", "P"), ("i2", "I")]);
+        s.p_base_mw = Some(50.0);
+        s.i_base_ka = Some(1.0);
+        let a = s.apply("a", &t(1.0)).unwrap();
+        s.p_base_mw = Some(50.0 * scale);
+        s.i_base_ka = Some(scale);
+        let b = s.apply("b", &t(scale)).unwrap();
+        for (x, y) in a.p_poi_pu.iter().zip(&b.p_poi_pu) { prop_assert!((x - y).abs() < 1e-12); }
+        for (x, y) in a.i2_pu.iter().zip(&b.i2_pu) { prop_assert!((x - y).abs() < 1e-12); }
+    }
+}

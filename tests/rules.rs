@@ -1,0 +1,814 @@
+//! Rule packs: every shipped pack loads; malformed packs are errors naming the key;
+//! applicability, unit scaling and the metrics behave as `rules/README.md` documents.
+//! Measurements are built by hand (all fields are public): these tests exercise the rules,
+//! not src/measure.rs.
+
+use gfmcheck::envelope::{self, Compat, EnvelopeParams};
+use gfmcheck::measure::{MeasureSpec, Measurements};
+use gfmcheck::rules::{self, Context, CriterionResult, OnFail, Outcome, RulePack, RulesError};
+
+// ---- helpers ---------------------------------------------------------------------------------
+
+fn pack(id: &str) -> RulePack {
+    let (file, text) = rules::builtin(id).expect("shipped pack");
+    RulePack::from_toml(file, text).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn text(id: &str) -> &'static str {
+    rules::builtin(id).expect("shipped pack").1
+}
+
+/// Loads `text` expecting an error.
+fn load_err(text: &str) -> RulesError {
+    match RulePack::from_toml("test.toml", text) {
+        Ok(_) => panic!("the pack should not load"),
+        Err(e) => e,
+    }
+}
+
+/// Replaces exactly one occurrence of `from` (so a test cannot silently edit nothing).
+fn edit(text: &str, from: &str, to: &str) -> String {
+    assert_eq!(text.matches(from).count(), 1, "`{from}` must occur once");
+    text.replacen(from, to, 1)
+}
+
+/// A response that meets the ERCOT criteria at P_pre 1 pu: opposes, peaks 0.6 pu, rises in
+/// 12 ms, stays displaced, settles in 1 s, does not limit.
+fn good() -> Measurements {
+    Measurements {
+        t0_s: 1.0,
+        p_pre_pu: 1.0,
+        initial_excursion_pu: 0.03,
+        t_lim_s: None,
+        p_min_window_pu: 1.0,
+        dip_window_pu: 0.0,
+        i2_max_pu: 1.15,
+        peak_opposing_change_pu: 0.6,
+        t_peak_s: 0.02,
+        initial_change_pu: 0.6,
+        rise_time_s: Some(0.012),
+        displaced_s: Some(0.2),
+        settling_time_s: Some(1.0),
+        damping_ratio: Some(0.5),
+        min_i2_pu: 0.9,
+        momentary_cessation: false,
+        returns: true,
+    }
+}
+
+fn ctx(m: &Measurements, dtheta_deg: f64, p_pre_pu: f64, limited: bool) -> Context<'_> {
+    Context {
+        m,
+        dtheta_deg,
+        p_pre_pu,
+        current_limited: limited,
+        f_nom_hz: 60.0,
+        i_max_declared_pu: 1.2,
+        dip_bound_pu: None,
+        geometric_dip_predicted_pu: 0.03,
+        scr: Some(3.0),
+        time_s: &[],
+        p_poi_pu: &[],
+        i2_pu: &[],
+    }
+}
+
+fn result<'a>(results: &'a [CriterionResult], id: &str) -> &'a CriterionResult {
+    results
+        .iter()
+        .find(|r| r.id == id)
+        .unwrap_or_else(|| panic!("no criterion `{id}`"))
+}
+
+fn outcomes(results: &[CriterionResult]) -> Vec<(String, Outcome)> {
+    results.iter().map(|r| (r.id.clone(), r.result)).collect()
+}
+
+// ---- shipped packs -----------------------------------------------------------------------------
+
+#[test]
+fn every_shipped_pack_loads_and_matches_its_file() {
+    let ids = rules::builtin_list();
+    assert_eq!(ids[0], rules::DEFAULT_PACK);
+    assert_eq!(ids.len(), 5);
+    for id in ids {
+        let (file, embedded) = rules::builtin(id).expect("listed");
+        let p = pack(id);
+        assert_eq!(p.id(), id, "a shipped pack's id is its file stem");
+        assert!(!p.version().is_empty() && !p.name().is_empty());
+        assert!(!p.criteria().is_empty());
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("rules")
+            .join(file);
+        let on_disk = std::fs::read_to_string(&path).expect("shipped file");
+        assert_eq!(on_disk, embedded, "{file}: the embedded text is the file");
+        assert_eq!(RulePack::load(&path).expect("loads from disk").id(), id);
+        assert_eq!(RulePack::resolve(id).expect("resolves").id(), id);
+    }
+    assert!(rules::builtin("nope").is_none());
+}
+
+#[test]
+fn shipped_packs_have_the_documented_criteria_counts() {
+    let counts: Vec<(&str, usize)> = rules::builtin_list()
+        .into_iter()
+        .map(|id| (id, pack(id).criteria().len()))
+        .collect();
+    assert_eq!(
+        counts,
+        [
+            ("two-tier", 12),
+            ("ercot-ags-esr", 7),
+            ("aemo-gfm", 6),
+            ("miso-bpm015", 8),
+            ("rte-dycov-envelope", 3)
+        ]
+    );
+}
+
+#[test]
+fn resolve_rejects_an_unknown_id_and_lists_the_built_ins() {
+    let e = RulePack::resolve("ercot").unwrap_err();
+    assert!(
+        e.hint.contains("ercot-ags-esr") && e.hint.contains("two-tier"),
+        "{e}"
+    );
+    assert_eq!(
+        RulePack::resolve("two-tier.toml")
+            .expect("stem with extension")
+            .id(),
+        "two-tier"
+    );
+}
+
+// ---- load errors name the key -----------------------------------------------------------------
+
+#[test]
+fn unknown_key_in_a_criterion_is_an_error_naming_it() {
+    let bad = edit(
+        text("ercot-ags-esr"),
+        "id = \"peak\"\n",
+        "id = \"peak\"\ncolour = \"red\"\n",
+    );
+    let e = load_err(&bad);
+    assert_eq!(e.key, "criteria[1].colour", "{e}");
+    assert!(e.message.contains("colour"), "{e}");
+    assert!(e.line.is_some(), "{e}");
+    assert!(e.to_string().contains("test.toml"), "{e}");
+}
+
+#[test]
+fn unknown_key_in_an_inline_table_and_in_pack_is_an_error_naming_it() {
+    let bad = edit(
+        text("ercot-ags-esr"),
+        "tolerance = { scr_rel = 0.05,",
+        "tolerance = { scr_rell = 0.05,",
+    );
+    assert_eq!(load_err(&bad).key, "test_network.tolerance.scr_rell");
+    let bad = edit(
+        text("ercot-ags-esr"),
+        "status = \"draft\"\n",
+        "status = \"draft\"\nowner = \"me\"\n",
+    );
+    assert_eq!(load_err(&bad).key, "pack.owner");
+}
+
+#[test]
+fn unknown_metric_parameter_is_an_error_naming_it() {
+    let bad = edit(
+        text("ercot-ags-esr"),
+        "params = { window = { value = 0.5, unit = \"s\" } }",
+        "params = { windw = 0.5 }",
+    );
+    let e = load_err(&bad);
+    assert_eq!(e.key, "criteria[1].params.windw", "{e}");
+    assert!(
+        e.hint.contains("window"),
+        "the hint lists the metric's parameters: {e}"
+    );
+}
+
+#[test]
+fn unknown_metric_is_an_error_naming_the_key() {
+    let bad = edit(
+        text("ercot-ags-esr"),
+        "metric = \"rise_time\"",
+        "metric = \"rise_tme\"",
+    );
+    let e = load_err(&bad);
+    assert_eq!(e.key, "criteria[2].metric", "{e}");
+    assert!(e.message.contains("rise_tme"), "{e}");
+}
+
+#[test]
+fn unknown_unit_is_an_error_naming_the_key() {
+    let bad = edit(
+        text("ercot-ags-esr"),
+        "threshold = { max = { value = 1.0, unit = \"cycle\" } }",
+        "threshold = { max = { value = 1.0, unit = \"cycles\" } }",
+    );
+    let e = load_err(&bad);
+    assert_eq!(e.key, "criteria[2].threshold.max.unit", "{e}");
+    assert!(e.message.contains("cycles"), "{e}");
+}
+
+#[test]
+fn unit_that_does_not_fit_the_metric_is_an_error() {
+    let bad = edit(
+        text("ercot-ags-esr"),
+        "{ min = { value = 0.02, unit = \"pu_per_deg\" } }",
+        "{ min = { value = 0.02, unit = \"s\" } }",
+    );
+    let e = load_err(&bad);
+    assert_eq!(e.key, "criteria[1].threshold.min.unit", "{e}");
+    assert!(e.hint.contains("pu_per_deg"), "{e}");
+}
+
+#[test]
+fn wrong_or_missing_schema_version_is_an_error_naming_schema() {
+    let bad = edit(
+        text("two-tier"),
+        "schema = \"gfmcheck.rulepack/1\"",
+        "schema = \"gfmcheck.rulepack/2\"",
+    );
+    let e = load_err(&bad);
+    assert_eq!(e.key, "schema", "{e}");
+    assert!(e.message.contains("rulepack/2"), "{e}");
+    let e = load_err(&edit(
+        text("two-tier"),
+        "schema = \"gfmcheck.rulepack/1\"\n",
+        "",
+    ));
+    assert_eq!((e.key.as_str(), e.message.as_str()), ("schema", "missing"));
+}
+
+#[test]
+fn verbatim_needs_a_read_source_and_a_quote() {
+    let bad = edit(
+        text("ercot-ags-esr"),
+        "on_fail = \"fail\"\nprovenance = \"paper\"\nsource = \"ercot-test-req\"\nlocator = \"paper Sec. I\"\nquote = \"the active-power",
+        "on_fail = \"fail\"\nprovenance = \"verbatim\"\nsource = \"ercot-test-req\"\nlocator = \"paper Sec. I\"\nquote = \"the active-power",
+    );
+    let e = load_err(&bad);
+    assert_eq!(e.key, "criteria[0].provenance", "{e}");
+}
+
+#[test]
+fn unknown_source_threshold_misuse_and_bad_classification_are_errors() {
+    let t = text("ercot-ags-esr");
+    let e = load_err(&edit(
+        t,
+        "source = \"paper\"\nlocator = \"Sec. V",
+        "source = \"papr\"\nlocator = \"Sec. V",
+    ));
+    assert_eq!(e.key, "criteria[6].source", "{e}");
+    let e = load_err(&edit(t, "metric = \"ocp_bound_consistency\"\n", "metric = \"ocp_bound_consistency\"\nthreshold = { max = { value = 1.0, unit = \"ratio\" } }\n"));
+    assert_eq!(e.key, "criteria[6].threshold", "{e}");
+    let e = load_err(&edit(
+        t,
+        "control_deficiency = [\"direction\",",
+        "control_deficiency = [\"directon\",",
+    ));
+    assert_eq!(e.key, "classification.control_deficiency", "{e}");
+}
+
+#[test]
+fn conflicting_measurement_parameters_are_a_load_error() {
+    // A-rise asks for a 10 ms exemption while A-direction asks for half a cycle (8.33 ms).
+    let bad = edit(
+        text("two-tier"),
+        "params = { fraction = 0.9, reference = \"first_peak\", exempt_initial = { value = 0.5, unit = \"cycle\" } }",
+        "params = { fraction = 0.9, reference = \"first_peak\", exempt_initial = { value = 10.0, unit = \"ms\" } }",
+    );
+    let e = load_err(&bad);
+    assert_eq!(e.key, "criteria[3].params", "{e}");
+    assert!(e.message.contains("exempt_s"), "{e}");
+}
+
+// ---- measurement overrides and current limiting -----------------------------------------------
+
+#[test]
+fn measurement_overrides_follow_the_pack_and_apply_to_the_spec() {
+    let o = pack("two-tier").measurement_overrides(60.0);
+    assert!((o.exempt_s.expect("set") - 0.5 / 60.0).abs() < 1e-15);
+    assert_eq!(o.initial_window_s, o.exempt_s);
+    assert_eq!(o.peak_window_s, Some(0.5));
+    assert_eq!(o.settle_band_pu, Some(0.02));
+    assert_eq!(o.displaced_band_pu, Some(0.0));
+    assert_eq!(o.cessation_pu, Some(0.05));
+    assert!((o.pre_window_s.expect("set") - 0.1).abs() < 1e-15);
+    assert_eq!(o.filter_tau_s, Some(0.001));
+    let mut spec = MeasureSpec::new(-0.2, 60.0, 1.2, 0.0, 0.1);
+    spec.peak_window_s = 9.0;
+    o.apply(&mut spec);
+    assert_eq!(spec.peak_window_s, 0.5);
+    // At 50 Hz half a cycle is 10 ms.
+    let o50 = pack("two-tier").measurement_overrides(50.0);
+    assert!((o50.exempt_s.expect("set") - 0.01).abs() < 1e-15);
+}
+
+#[test]
+fn current_limited_by_fraction_needs_the_minimum_duration() {
+    let p = pack("two-tier"); // either, 0.98, 2 ms
+    let m = good(); // t_lim_s = None, t0 = 1 s
+    let time: Vec<f64> = (0..3000).map(|k| k as f64 * 1e-3).collect();
+    let run = |from: usize, len: usize| -> Vec<f64> {
+        (0..3000)
+            .map(|k| {
+                if (from..from + len).contains(&k) {
+                    1.19
+                } else {
+                    1.0
+                }
+            })
+            .collect()
+    };
+    assert!(
+        p.current_limited(&m, 1.2, &time, &run(1100, 4)),
+        "1.19 ≥ 0.98·1.2 for 3 ms"
+    );
+    assert!(
+        !p.current_limited(&m, 1.2, &time, &run(1100, 2)),
+        "only 1 ms"
+    );
+    assert!(
+        !p.current_limited(&m, 1.2, &time, &run(500, 50)),
+        "before the jump"
+    );
+    let mut engaged = good();
+    engaged.t_lim_s = Some(0.004);
+    assert!(
+        p.current_limited(&engaged, 1.2, &[], &[]),
+        "the declared threshold was reached"
+    );
+}
+
+// ---- applicability ------------------------------------------------------------------------------
+
+const APPLICABILITY: &str = r#"
+schema = "gfmcheck.rulepack/1"
+[pack]
+id = "applicability"
+name = "applicability test"
+version = "0.0.1"
+status = "draft"
+nominal_frequency_hz = 60.0
+power_base = "rated_active_power"
+[[pack.sources]]
+id = "t"
+title = "test"
+read = false
+[[criteria]]
+id = "low-p"
+metric = "peak_opposing_change"
+threshold = { min = { value = 0.1, unit = "pu" } }
+when = { p_pre_pu = { max = 0.5 } }
+provenance = "interpretation"
+source = "t"
+[[criteria]]
+id = "small-jump"
+metric = "peak_opposing_change"
+threshold = { min = { value = 0.1, unit = "pu" } }
+when = { abs_delta_theta_deg = { min = 9.5, max = 10.5 } }
+provenance = "interpretation"
+source = "t"
+[[criteria]]
+id = "limited"
+metric = "peak_opposing_change"
+threshold = { min = { value = 0.1, unit = "pu" } }
+when = { current_limited = true }
+provenance = "interpretation"
+source = "t"
+[[criteria]]
+id = "negative"
+metric = "peak_opposing_change"
+threshold = { min = { value = 0.1, unit = "pu" } }
+when = { sign = "neg" }
+provenance = "interpretation"
+source = "t"
+"#;
+
+#[test]
+fn applicability_selects_criteria() {
+    let p =
+        RulePack::from_toml("applicability.toml", APPLICABILITY).unwrap_or_else(|e| panic!("{e}"));
+    let m = good();
+    let na = Outcome::NotApplicable;
+    let run = |dtheta: f64, p_pre: f64, limited: bool| {
+        outcomes(&p.evaluate(&ctx(&m, dtheta, p_pre, limited)))
+    };
+    let expect = |v: [Outcome; 4]| -> Vec<(String, Outcome)> {
+        ["low-p", "small-jump", "limited", "negative"]
+            .iter()
+            .map(|s| s.to_string())
+            .zip(v)
+            .collect()
+    };
+    use Outcome::Pass;
+    assert_eq!(run(-10.0, 0.5, true), expect([Pass, Pass, Pass, Pass]));
+    assert_eq!(
+        run(-10.0, 0.51, true),
+        expect([na, Pass, Pass, Pass]),
+        "p_pre above the range"
+    );
+    assert_eq!(
+        run(-25.0, 0.5, true),
+        expect([Pass, na, Pass, Pass]),
+        "|Δθ| outside [9.5, 10.5]"
+    );
+    assert_eq!(
+        run(10.0, 0.5, false),
+        expect([Pass, Pass, na, na]),
+        "not limited, positive jump"
+    );
+    let r = p.evaluate(&ctx(&m, 10.0, 0.5, false));
+    assert!(
+        result(&r, "negative").note.contains("negative jumps"),
+        "the reason is given"
+    );
+    assert_eq!(result(&r, "negative").value, None);
+}
+
+// ---- units ----------------------------------------------------------------------------------------
+
+#[test]
+fn pu_per_deg_scales_with_the_jump() {
+    let p = pack("ercot-ags-esr");
+    let mut m = good();
+    m.peak_opposing_change_pu = 0.49;
+    let r = p.evaluate(&ctx(&m, -25.0, 1.0, false));
+    let peak = result(&r, "peak");
+    assert_eq!(peak.threshold, "≥ 0.5 pu (0.02 pu/deg × 25°)");
+    assert_eq!(peak.result, Outcome::Fail);
+    m.peak_opposing_change_pu = 0.51;
+    assert_eq!(
+        result(&p.evaluate(&ctx(&m, -25.0, 1.0, false)), "peak").result,
+        Outcome::Pass
+    );
+    // 0.02 pu/deg × 10° = 0.2 pu exactly meets "≥ 0.2 pu".
+    m.peak_opposing_change_pu = 0.2;
+    let r = p.evaluate(&ctx(&m, 10.0, 1.0, false));
+    assert_eq!(result(&r, "peak").threshold, "≥ 0.2 pu (0.02 pu/deg × 10°)");
+    assert_eq!(result(&r, "peak").result, Outcome::Pass);
+}
+
+#[test]
+fn cycle_is_one_over_the_nominal_frequency() {
+    let p = pack("ercot-ags-esr");
+    let mut m = good();
+    m.rise_time_s = Some(0.0166);
+    let r = p.evaluate(&ctx(&m, -10.0, 1.0, false));
+    assert_eq!(
+        result(&r, "rise").threshold,
+        "≤ 0.01667 s (1 cycle at 60 Hz)"
+    );
+    assert_eq!(result(&r, "rise").result, Outcome::Pass);
+    assert_eq!(result(&r, "rise").value_unit, "s");
+    m.rise_time_s = Some(0.0168);
+    assert_eq!(
+        result(&p.evaluate(&ctx(&m, -10.0, 1.0, false)), "rise").result,
+        Outcome::Fail
+    );
+    // At 50 Hz one cycle is 20 ms.
+    let mut c = ctx(&m, -10.0, 1.0, false);
+    c.f_nom_hz = 50.0;
+    assert_eq!(result(&p.evaluate(&c), "rise").result, Outcome::Pass);
+    assert_eq!(
+        result(&p.evaluate(&c), "sustain").threshold,
+        "≥ 0.06 s (3 cycles at 50 Hz)"
+    );
+}
+
+#[test]
+fn milliseconds_convert_to_seconds() {
+    let p = pack("miso-bpm015");
+    let mut m = good();
+    m.p_pre_pu = 0.5;
+    m.peak_opposing_change_pu = 0.25;
+    m.rise_time_s = Some(0.014);
+    let r = p.evaluate(&ctx(&m, -10.0, 0.5, false));
+    assert_eq!(result(&r, "H-rise").threshold, "≤ 0.015 s (15 ms)");
+    assert_eq!(result(&r, "H-rise").result, Outcome::Pass);
+    assert_eq!(result(&r, "H-peak").result, Outcome::Pass);
+    assert_eq!(
+        result(&r, "I-damped").result,
+        Outcome::NotApplicable,
+        "App. I is for Pmax"
+    );
+}
+
+// ---- ERCOT ----------------------------------------------------------------------------------------
+
+#[test]
+fn ercot_response_meeting_every_criterion_passes_all() {
+    let p = pack("ercot-ags-esr");
+    let m = good();
+    for dtheta in [-10.0, 10.0, -25.0, 25.0] {
+        let r = p.evaluate(&ctx(&m, dtheta, 1.0, false));
+        assert_eq!(r.len(), 7);
+        for x in &r {
+            let expected = if x.id == "damped" {
+                Outcome::NotApplicable
+            } else {
+                Outcome::Pass
+            };
+            assert_eq!(x.result, expected, "{dtheta}°: {x:?}");
+        }
+        assert_eq!(p.classify(&r), None);
+    }
+}
+
+#[test]
+fn ercot_response_with_a_low_peak_fails_exactly_peak() {
+    let p = pack("ercot-ags-esr");
+    let mut m = good();
+    m.peak_opposing_change_pu = 0.3; // needs 0.5 pu at 25°
+    let r = p.evaluate(&ctx(&m, -25.0, 1.0, false));
+    let failed: Vec<&str> = r
+        .iter()
+        .filter(|x| x.result == Outcome::Fail)
+        .map(|x| x.id.as_str())
+        .collect();
+    assert_eq!(failed, ["peak"]);
+    let peak = result(&r, "peak");
+    assert_eq!(peak.value, Some(0.3));
+    assert_eq!(peak.provenance.as_str(), "paper");
+    assert_eq!(peak.source, "ercot-test-req");
+    assert!(!peak.quote.is_empty() && !peak.source_title.is_empty());
+    assert_eq!(p.classify(&r), Some("control_deficiency"));
+}
+
+#[test]
+fn ercot_current_limited_test_is_judged_on_stable_return_only() {
+    let p = pack("ercot-ags-esr");
+    let mut m = good();
+    m.peak_opposing_change_pu = 0.1;
+    m.rise_time_s = None;
+    m.displaced_s = None;
+    m.damping_ratio = Some(0.1);
+    let r = p.evaluate(&ctx(&m, -25.0, 1.0, true));
+    let o = |id| result(&r, id).result;
+    for id in ["direction", "peak", "rise", "sustain"] {
+        assert_eq!(o(id), Outcome::NotApplicable, "{id}");
+    }
+    assert_eq!(o("stable-return"), Outcome::Pass);
+    assert_eq!(o("damped"), Outcome::Warn, "on_fail = warn");
+}
+
+// ---- two-tier -------------------------------------------------------------------------------------
+
+#[test]
+fn two_tier_picks_tier_a_at_reduced_dispatch() {
+    let p = pack("two-tier");
+    let mut m = good();
+    m.p_pre_pu = 0.5;
+    let r = p.evaluate(&ctx(&m, -10.0, 0.5, false));
+    for x in &r {
+        let expected = if x.id.starts_with("A-") || x.id == "bound-sanity" {
+            Outcome::Pass
+        } else {
+            Outcome::NotApplicable
+        };
+        assert_eq!(x.result, expected, "{x:?}");
+    }
+}
+
+#[test]
+fn two_tier_picks_tier_b_at_rated_dispatch() {
+    let p = pack("two-tier");
+    let mut m = good();
+    m.t_lim_s = Some(0.003);
+    m.i2_max_pu = 1.2;
+    m.dip_window_pu = 0.11;
+    m.peak_opposing_change_pu = 0.05; // would fail tier A: irrelevant at rated dispatch
+    let time: Vec<f64> = (0..3000).map(|k| k as f64 * 1e-3).collect();
+    let p_poi = vec![1.0; 3000];
+    let i2 = vec![1.0; 3000];
+    let mut c = ctx(&m, -25.0, 1.0, true);
+    c.dip_bound_pu = Some(0.1);
+    (c.time_s, c.p_poi_pu, c.i2_pu) = (&time, &p_poi, &i2);
+    let r = p.evaluate(&c);
+    for x in &r {
+        let expected = if x.id.starts_with("B-") || x.id == "bound-sanity" {
+            Outcome::Pass
+        } else {
+            Outcome::NotApplicable
+        };
+        assert_eq!(x.result, expected, "{x:?}");
+    }
+    let ratio = result(&r, "B-dip-vs-bound");
+    assert!((ratio.value.expect("ratio") - 1.1).abs() < 1e-12);
+    assert_eq!(ratio.threshold, "≤ 1.15");
+    assert_eq!(p.tolerance_rel(), 0.15);
+    // A dip 30 % deeper than the bound: a warning classed as a control deficiency.
+    let deeper = Measurements {
+        dip_window_pu: 0.13,
+        ..m.clone()
+    };
+    let r = p.evaluate(&Context { m: &deeper, ..c });
+    assert_eq!(result(&r, "B-dip-vs-bound").result, Outcome::Warn);
+    assert_eq!(p.classify(&r), Some("control_deficiency"));
+}
+
+#[test]
+fn two_tier_limiting_at_reduced_dispatch_is_a_margin_warning() {
+    let p = pack("two-tier");
+    let mut m = good();
+    m.p_pre_pu = 0.5;
+    let r = p.evaluate(&ctx(&m, -25.0, 0.5, true));
+    assert_eq!(result(&r, "A-no-limit").result, Outcome::Warn);
+    assert_eq!(result(&r, "A-peak").result, Outcome::NotApplicable);
+    assert_eq!(p.classify(&r), Some("insufficient_margin"));
+}
+
+// ---- bound, trip, cessation -----------------------------------------------------------------------
+
+#[test]
+fn data_beating_the_bound_or_the_declared_current_is_inconsistent() {
+    let p = pack("two-tier");
+    let m = Measurements {
+        dip_window_pu: 0.05,
+        ..good()
+    };
+    let mut c = ctx(&m, -25.0, 1.0, true);
+    c.dip_bound_pu = Some(0.1);
+    let r = p.evaluate(&c);
+    let s = result(&r, "bound-sanity");
+    assert_eq!(s.result, Outcome::Fail);
+    assert!((s.value.expect("shortfall") - 0.05).abs() < 1e-12);
+    assert_eq!(p.classify(&r), Some("data_inconsistent"));
+    // Within the 0.01 pu tolerance of the bound, but 0.05 pu above the declared I_max.
+    let over = Measurements {
+        dip_window_pu: 0.095,
+        i2_max_pu: 1.25,
+        ..m.clone()
+    };
+    assert_eq!(
+        result(&p.evaluate(&Context { m: &over, ..c }), "bound-sanity").result,
+        Outcome::Fail
+    );
+    let within = Measurements {
+        i2_max_pu: 1.205,
+        ..over.clone()
+    };
+    assert_eq!(
+        result(&p.evaluate(&Context { m: &within, ..c }), "bound-sanity").result,
+        Outcome::Pass
+    );
+}
+
+#[test]
+fn dip_vs_bound_is_not_applicable_without_a_bound() {
+    let p = pack("two-tier");
+    let m = good();
+    let r = p.evaluate(&ctx(&m, -25.0, 1.0, true));
+    assert_eq!(result(&r, "B-dip-vs-bound").result, Outcome::NotApplicable);
+}
+
+#[test]
+fn a_trip_and_a_current_block_are_detected_from_the_series() {
+    let p = pack("miso-bpm015");
+    let m = good();
+    let time: Vec<f64> = (0..3000).map(|k| k as f64 * 1e-3).collect();
+    let p_poi = vec![1.0; 3000];
+    let mut i2 = vec![1.0; 3000];
+    let mut c = ctx(&m, -25.0, 1.0, false);
+    (c.time_s, c.p_poi_pu, c.i2_pu) = (&time, &p_poi, &i2);
+    let r = p.evaluate(&c);
+    assert_eq!(result(&r, "I-no-trip").result, Outcome::Pass);
+    assert_eq!(result(&r, "I-no-mc").result, Outcome::Pass);
+    // The plant disconnects 2.5 s into the trace.
+    i2[2500..].iter_mut().for_each(|x| *x = 0.0);
+    let mut tripped = m.clone();
+    tripped.min_i2_pu = 0.0;
+    tripped.momentary_cessation = true;
+    let mut c = ctx(&tripped, -25.0, 1.0, false);
+    (c.time_s, c.p_poi_pu, c.i2_pu) = (&time, &p_poi, &i2);
+    let r = p.evaluate(&c);
+    assert_eq!(result(&r, "I-no-trip").result, Outcome::Fail);
+    assert_eq!(result(&r, "I-no-mc").result, Outcome::Fail);
+    // Without the series no_trip cannot be judged: on_fail decides (never a silent pass).
+    let r = p.evaluate(&ctx(&m, -25.0, 1.0, false));
+    assert_eq!(result(&r, "I-no-trip").result, Outcome::Fail);
+    assert!(result(&r, "I-no-trip").note.contains("not evaluated"));
+}
+
+#[test]
+fn info_criteria_warn_but_never_classify() {
+    let p = pack("aemo-gfm");
+    let mut m = good();
+    m.p_pre_pu = 0.5;
+    m.rise_time_s = Some(0.03); // misses MISO's 15 ms analogue
+    let r = p.evaluate(&ctx(&m, -10.0, 0.5, false));
+    let rise = result(&r, "rise-10-miso-analogue");
+    assert_eq!((rise.result, rise.severity), (Outcome::Warn, OnFail::Info));
+    assert_eq!(p.classify(&r), None);
+}
+
+// ---- envelope -------------------------------------------------------------------------------------
+
+/// The RTE pack's envelope parameters for a −6.0161° jump at SCR 10 from P0 = 0.5 pu, with
+/// the event at `te` on a 1 ms axis to `t_end`.
+fn rte_envelope(te: f64, t_end: f64) -> envelope::Envelope {
+    let p = EnvelopeParams {
+        d: 152.0,
+        h_s: 2.0,
+        xeff_pu: 0.25,
+        scr: 10.0,
+        dtheta_rad: (-6.0161f64).to_radians(),
+        p0_pu: 0.5,
+        ratio_min: 0.9,
+        ratio_max: 1.1,
+        margin_high: 0.5,
+        margin_low: 0.5,
+        tunnel_pn_pu: 0.02,
+        tunnel_variation: 0.05,
+        p_min_pu: -1.0,
+        p_max_pu: 1.0,
+        event_time_s: te,
+        emt_delay_s: 0.02,
+        wb_rad_s: envelope::DYCOV_WB_RAD_S,
+        u0_pu: 1.0,
+        ugr_pu: 1.0,
+    };
+    envelope::compute(&p, t_end, 1e-3, Compat::Physical).expect("valid envelope")
+}
+
+fn envelope_ctx<'a>(
+    m: &'a Measurements,
+    env: &'a envelope::Envelope,
+    p_poi: &'a [f64],
+    i2: &'a [f64],
+) -> Context<'a> {
+    let mut c = ctx(m, -6.0161, 0.5, false);
+    (c.scr, c.f_nom_hz) = (Some(10.0), 50.0);
+    (c.time_s, c.p_poi_pu, c.i2_pu) = (&env.time_s, p_poi, i2);
+    c
+}
+
+#[test]
+fn envelope_passes_on_its_nominal_curve_and_fails_outside() {
+    let p = pack("rte-dycov-envelope");
+    let env = rte_envelope(1.0, 7.0);
+    let mut m = good();
+    (m.t0_s, m.p_pre_pu) = (1.0, 0.5);
+    let i2 = vec![0.5; env.time_s.len()];
+    let r = p.evaluate(&envelope_ctx(&m, &env, &env.p_pcc_pu, &i2));
+    let e = result(&r, "envelope");
+    assert_eq!(e.result, Outcome::Pass, "{e:?}");
+    assert_eq!(e.value, Some(0.0));
+    assert!(
+        e.threshold.contains("t0 + 0.02 s to t0 + 5 s"),
+        "{}",
+        e.threshold
+    );
+    // 0.4 pu too low from 1.2 s to 1.3 s (0.2-0.3 s after the jump): below P0 − tunnel.
+    let mut pushed = env.p_pcc_pu.clone();
+    for (p, &t) in pushed.iter_mut().zip(&env.time_s) {
+        if (1.2..1.3).contains(&t) {
+            *p -= 0.4;
+        }
+    }
+    let r = p.evaluate(&envelope_ctx(&m, &env, &pushed, &i2));
+    let e = result(&r, "envelope");
+    assert_eq!(e.result, Outcome::Fail, "{e:?}");
+    assert!(e.value.expect("worst excursion") > 0.0);
+    assert!(e.note.contains("first violation t0 + 0.2"), "{}", e.note);
+}
+
+#[test]
+fn envelope_without_a_series_is_not_a_silent_pass() {
+    let p = pack("rte-dycov-envelope");
+    let m = good();
+    let r = p.evaluate(&ctx(&m, -6.0161, 0.5, false));
+    assert_eq!(result(&r, "envelope").result, Outcome::Fail);
+    assert_eq!(
+        result(&r, "envelope-dycov-0d1f7f26").result,
+        Outcome::Warn,
+        "info"
+    );
+}
+
+#[test]
+fn envelope_parameters_are_validated_at_load() {
+    let bad = edit(
+        text("rte-dycov-envelope"),
+        "id = \"envelope\"\nmetric = \"envelope\"\nparams = { d = 152.0, h_s = 2.0,",
+        "id = \"envelope\"\nmetric = \"envelope\"\nparams = { d = 152.0, h_s = 0.0,",
+    );
+    let e = load_err(&bad);
+    assert_eq!(e.key, "criteria[0].params.h_s", "{e}");
+}
+
+#[test]
+fn condition_issues_compare_the_declared_test_with_the_pack() {
+    let p = pack("miso-bpm015");
+    let none = p.condition_issues(60.0, Some(3.0), Some(5.0), 1.0, -25.0);
+    assert!(none.is_empty(), "App. I case (X/R 5) matches: {none:?}");
+    let issues = p.condition_issues(50.0, Some(2.0), Some(6.0), 0.3, -30.0);
+    assert_eq!(issues.len(), 4, "f_nom, SCR, P_pre and Δθ: {issues:?}");
+    assert!(
+        issues.iter().any(|i| i.contains("-25, -10, 10, 25")),
+        "{issues:?}"
+    );
+}

@@ -1,0 +1,184 @@
+//! CSV reader: the real DyCoV export, PowerFactory-style and generic dialects, round trips,
+//! hostile bytes, and each bad-input error naming its line.
+
+use gfmcheck::trace::{csv, Channel, Location, ReadOptions, Trace, TraceMeta};
+use proptest::prelude::*;
+
+fn fixture(rel: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(rel)
+}
+
+fn parse(text: &str) -> Result<Trace, gfmcheck::trace::TraceError> {
+    csv::parse_bytes("t.csv", text.as_bytes(), &ReadOptions::default())
+}
+
+#[test]
+fn dycov_phase_jump_export_reads_as_the_file_says() {
+    // fixtures/external/dynawo-dycov-gfm-phase-jump: 264 rows, 5 ms step, ';', %.3e numbers.
+    let t = gfmcheck::trace::read(
+        &fixture("external/dynawo-dycov-gfm-phase-jump/Underdamped_PhaseJump_DeltaP_event.csv"),
+        &ReadOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(t.samples(), 264);
+    assert_eq!((t.time_s[0], *t.time_s.last().unwrap()), (0.0, 1.315));
+    assert_eq!(t.meta.sample_rates_hz, vec![200.0]);
+    let p = t.channel("P PCC (pu)").unwrap();
+    assert_eq!(p.unit, "pu");
+    // Line 46 of the file: "2.200e-01;6.067e-01;…" (SOURCE.md rounds it to 0.607).
+    let k = t
+        .time_s
+        .iter()
+        .position(|&x| (x - 0.22).abs() < 1e-12)
+        .unwrap();
+    assert_eq!(p.values[k], 0.6067);
+    assert_eq!(p.values[0], 0.8);
+    assert_eq!(t.channels.len(), 3);
+}
+
+#[test]
+fn powerfactory_two_header_rows_decimal_comma_and_bom() {
+    let text = "\u{feff}All calculations;Grid;Grid\r\nb:tnow in s;m:P:bus1 in MW;m:i1:bus1 in kA\r\n0,000;12,5;0,1\r\n0,001;13,5;0,2\r\n";
+    let t = parse(text).unwrap();
+    assert_eq!(t.time_s, vec![0.0, 0.001]);
+    let p = t.channel("m:P:bus1 in MW").unwrap();
+    assert_eq!(
+        (p.unit.as_str(), p.values.clone()),
+        ("MW", vec![12.5, 13.5])
+    );
+    assert_eq!(t.channel("m:i1:bus1 in kA").unwrap().unit, "kA");
+    assert!(t.meta.revision.contains("decimal comma") && t.meta.revision.contains("2 header"));
+}
+
+#[test]
+fn units_row_comments_tabs_and_milliseconds() {
+    let text = "# exported by a tool\nTime\tP_poi\tI2\nms\tpu\tpu\n0\t1.0\t1.0\n\n0.5\t1.1\t1.2\n1.0\t1.2\t1.3\n";
+    let t = parse(text).unwrap();
+    assert_eq!(t.time_s, vec![0.0, 0.0005, 0.001]);
+    assert_eq!(t.channel("P_poi").unwrap().unit, "pu");
+    assert!(t
+        .meta
+        .warnings
+        .iter()
+        .any(|w| w.contains("converted to seconds")));
+}
+
+#[test]
+fn bad_inputs_name_the_line_and_the_fix() {
+    let cases = [
+        ("", None, "empty"),
+        ("t,p\n", None, "no numeric"),
+        ("t,p\n0,1\n1,\n", Some(Location::Line(3)), "blank value"),
+        ("t,p\n0,1\n1,abc\n", Some(Location::Line(3)), "not a number"),
+        ("t,p\n0,1\n1,2,3\n", Some(Location::Line(3)), "fields"),
+        ("t,p\n0,1\n0,2\n", Some(Location::Line(3)), "repeats"),
+        (
+            "t,p\n0,1\n1,2\n0.5,3\n",
+            Some(Location::Line(4)),
+            "backwards",
+        ),
+        ("t,p\n0,1\n1,NaN\n", Some(Location::Line(3)), "NaN"),
+        ("t,p\n0,1\n1,inf\n", Some(Location::Line(3)), "inf"),
+        ("t;p\n0;1\n", None, "at least two"),
+    ];
+    for (text, at, needle) in cases {
+        let e = parse(text).unwrap_err();
+        assert!(e.to_string().contains(needle), "{text:?}: {e}");
+        if at.is_some() {
+            assert_eq!(e.location, at, "{text:?}: {e}");
+        }
+        assert!(!e.hint.is_empty(), "{text:?} has a fix");
+    }
+}
+
+#[test]
+fn dedupe_keeps_the_last_repeated_sample() {
+    let opts = ReadOptions {
+        dedupe_time: true,
+        ..ReadOptions::default()
+    };
+    let t = csv::parse_bytes("t.csv", b"t,p\n0,1\n1,2\n1,3\n2,4\n", &opts).unwrap();
+    assert_eq!(t.time_s, vec![0.0, 1.0, 2.0]);
+    assert_eq!(t.channels[0].values, vec![1.0, 3.0, 4.0]);
+}
+
+#[test]
+fn keep_selects_channels_and_rejects_unknown_names() {
+    let opts = ReadOptions {
+        keep: Some(vec!["b".into()]),
+        ..ReadOptions::default()
+    };
+    let t = csv::parse_bytes("t.csv", b"t,a,b\n0,1,2\n1,3,4\n", &opts).unwrap();
+    assert_eq!(t.channels.len(), 1);
+    assert_eq!(t.channels[0].values, vec![2.0, 4.0]);
+    let opts = ReadOptions {
+        keep: Some(vec!["zz".into()]),
+        ..ReadOptions::default()
+    };
+    let e = csv::parse_bytes("t.csv", b"t,a,b\n0,1,2\n1,3,4\n", &opts).unwrap_err();
+    assert!(e.hint.contains("a, b"), "{e}");
+}
+
+fn synthetic() -> impl Strategy<Value = Trace> {
+    (1usize..6, 2usize..80).prop_flat_map(|(n_ch, n)| {
+        (
+            proptest::collection::vec(1e-6f64..1e-2, n),
+            proptest::collection::vec(proptest::collection::vec(-1e6f64..1e6, n), n_ch),
+        )
+            .prop_map(move |(steps, vals)| {
+                let time_s = steps
+                    .iter()
+                    .scan(0.0, |t, h| {
+                        let now = *t;
+                        *t += h;
+                        Some(now)
+                    })
+                    .collect();
+                let channels = vals
+                    .into_iter()
+                    .enumerate()
+                    .map(|(i, values)| Channel {
+                        name: format!("Main:ch{i}"),
+                        unit: if i % 2 == 0 {
+                            "pu".into()
+                        } else {
+                            String::new()
+                        },
+                        values,
+                    })
+                    .collect();
+                Trace {
+                    time_s,
+                    channels,
+                    meta: TraceMeta::default(),
+                }
+            })
+    })
+}
+
+proptest! {
+    #[test]
+    fn csv_round_trips_exactly(t in synthetic(), dialect in 0usize..3) {
+        let (sep, comma) = [(',', false), (';', true), ('\t', false)][dialect];
+        let text = csv::write(&t, sep, comma);
+        let back = csv::parse_bytes("rt.csv", text.as_bytes(), &ReadOptions::default()).unwrap();
+        prop_assert_eq!(&back.time_s, &t.time_s);
+        prop_assert_eq!(back.channels.len(), t.channels.len());
+        for (a, b) in back.channels.iter().zip(&t.channels) {
+            prop_assert_eq!(&a.values, &b.values);
+            prop_assert_eq!(&a.unit, &b.unit);
+        }
+    }
+
+    #[test]
+    fn random_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
+        let _ = csv::parse_bytes("fuzz.csv", &bytes, &ReadOptions::default());
+    }
+
+    #[test]
+    fn random_text_never_panics(text in "[0-9a-z,;\t .\n\r#eE+-]{0,300}") {
+        let _ = csv::parse_bytes("fuzz.csv", text.as_bytes(), &ReadOptions::default());
+    }
+}
