@@ -255,52 +255,70 @@ fn bound_part(
     }
 }
 
-/// The bound's Phase-2 dip as the measurement would see it: its P_poi trajectory (with the
-/// pre-jump value before t = 0) resampled every 20 µs, passed through the same first-order
-/// filter as the trace, and its minimum taken over the same window. Without a filter this is
-/// `P_pre − P_min^ph2` on the exact trajectory.
-fn filtered_bound_dip(b: &BoundPart, filter_ms: Option<f64>) -> f64 {
-    let Some(tau_s) = filter_ms.filter(|&m| m > 0.0).map(|m| m * 1e-3) else {
-        return b.dip_bound_pu;
-    };
-    let p_pre = b.summary.p_pre_pu;
-    let (w0, w1) = b.summary.window_s;
+/// The bound's P_poi as the measurement sees it (s after the jump, pu): the trajectory (with
+/// the pre-jump value before t = 0) resampled every 20 µs up to `t_end_s` and passed through
+/// the trace's first-order filter; without a filter, the exact trajectory samples.
+fn bound_p_seen(b: &BoundPart, filter_ms: Option<f64>, t_end_s: f64) -> (Vec<f64>, Vec<f64>) {
     let traj: Vec<(f64, f64)> = b
         .trajectory
         .iter()
         .filter(|x| x.phase > 0)
         .map(|x| (x.t_s, x.p_poi_pu))
         .collect();
-    let dt = 20e-6;
-    let t_start = -10.0 * tau_s;
-    let n = ((w1 - t_start) / dt).ceil() as usize + 1;
-    let mut t = Vec::with_capacity(n);
-    let mut p = Vec::with_capacity(n);
+    let Some(tau_s) = filter_ms.filter(|&m| m > 0.0).map(|m| m * 1e-3) else {
+        return traj.into_iter().unzip();
+    };
+    let p_pre = b.summary.p_pre_pu;
+    let (dt, t_start) = (20e-6, -10.0 * tau_s);
+    let n = ((t_end_s - t_start) / dt).ceil().max(1.0) as usize + 1;
+    let (mut t, mut p) = (Vec::with_capacity(n), Vec::with_capacity(n));
     let mut j = 0;
     for k in 0..n {
         let tk = t_start + k as f64 * dt;
         while j + 1 < traj.len() && traj[j + 1].0 <= tk {
             j += 1;
         }
-        let v = if tk < 0.0 || traj.is_empty() {
-            p_pre
-        } else if j + 1 < traj.len() && traj[j + 1].0 > traj[j].0 {
-            let (a, c) = (traj[j], traj[j + 1]);
-            a.1 + (c.1 - a.1) * (tk - a.0) / (c.0 - a.0)
-        } else {
-            traj[j].1
+        let v = match (traj.get(j), traj.get(j + 1)) {
+            _ if tk < 0.0 => p_pre,
+            (Some(a), Some(c)) if c.0 > a.0 => {
+                a.1 + (c.1 - a.1) * ((tk - a.0) / (c.0 - a.0)).min(1.0)
+            }
+            (Some(a), _) => a.1,
+            (None, _) => p_pre,
         };
         t.push(tk);
         p.push(v);
     }
     low_pass(&t, &mut p, tau_s);
+    (t, p)
+}
+
+/// The bound's Phase-2 dip as the measurement would see it: `P_pre − min` of
+/// [`bound_p_seen`] over the same window. Without a filter, `P_pre − P_min^ph2`.
+fn filtered_bound_dip(b: &BoundPart, filter_ms: Option<f64>) -> f64 {
+    if filter_ms.is_none_or(|m| m <= 0.0) {
+        return b.dip_bound_pu;
+    }
+    let (w0, w1) = b.summary.window_s;
+    let (t, p) = bound_p_seen(b, filter_ms, w1);
     let p_min = t
         .iter()
         .zip(&p)
         .filter(|(&x, _)| x >= w0 && x <= w1)
         .map(|(_, &v)| v)
         .fold(f64::INFINITY, f64::min);
-    (p_pre - p_min).max(0.0)
+    (b.summary.p_pre_pu - p_min).max(0.0)
+}
+
+/// The non-opposing excursion of `p` below `p_pre` over `[t0, t0 + end_s]` (≥ 0).
+fn excursion(time_s: &[f64], p: &[f64], p_pre: f64, t0: f64, end_s: f64, dir: f64) -> f64 {
+    time_s
+        .iter()
+        .zip(p)
+        .filter(|(&t, _)| t >= t0 && t <= t0 + end_s)
+        .map(|(_, &v)| dir * (v - p_pre))
+        .fold(0.0, f64::min)
+        .abs()
 }
 
 /// Predicted non-opposing initial excursion on the trace's own samples, after the declared
@@ -399,13 +417,6 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         |b| b.summary.window_s,
     );
     let spec = spec_for(input, &input.conditions, s.i_th_pu, window);
-    let geometric_predicted = predicted_geometric(
-        &plant,
-        &measured,
-        t0,
-        spec.initial_window_s,
-        mapping.filter_ms,
-    );
     let m = measure(
         &measured.time_s,
         &measured.p_poi_pu,
@@ -413,6 +424,22 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         t0,
         &spec,
     );
+    // The geometric dip lasts until the frozen-voltage P_poi is back at P_pre, and no longer
+    // than the measured limiter engagement (after it, the excursion is Phase 2's).
+    let geometric_end_s = geometric_end(&plant);
+    let geo_window = geometric_end_s.min(
+        m.as_ref()
+            .ok()
+            .and_then(|m| m.t_lim_s)
+            .unwrap_or(f64::INFINITY),
+    );
+    let dir = if input.conditions.dtheta_rad < 0.0 {
+        1.0
+    } else {
+        -1.0
+    };
+    let geometric_predicted =
+        predicted_geometric(&plant, &measured, t0, geo_window, mapping.filter_ms);
     let traceability = Traceability {
         gfmcheck_version: env!("CARGO_PKG_VERSION").into(),
         git_commit: option_env!("GFMCHECK_GIT_COMMIT")
@@ -482,7 +509,15 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         i2_pu: &measured.i2_pu,
     };
     let criteria = input.pack.evaluate(&ctx);
-    let geometric_end_s = geometric_end(&plant);
+    let geometric_measured = excursion(
+        &measured.time_s,
+        &measured.p_poi_pu,
+        m.p_pre_pu,
+        t0,
+        geo_window,
+        dir,
+    );
+    let geometric = (geometric_predicted, geometric_measured, geometric_end_s);
     let evidence = evidence(
         &m,
         &measured,
@@ -490,7 +525,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         &spec,
         bound.as_ref(),
         input,
-        (geometric_predicted, geometric_end_s),
+        geometric,
         &s,
     );
     let verdict = classify(&evidence, &criteria, bound_error.as_deref());
@@ -505,10 +540,16 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
     report.class = verdict.class;
     report.reasons = verdict.reasons;
     report.dip_measured_pu = Some(m.dip_window_pu);
-    report.geometric_dip_measured_pu = Some(m.initial_excursion_pu);
+    report.geometric_dip_measured_pu = Some(geometric_measured);
     report.p_pre_pu = Some(m.p_pre_pu);
     report.criteria = criteria;
-    report.series = Some(series(&measured, t0, bound.as_ref(), m.p_pre_pu));
+    report.series = Some(series(
+        &measured,
+        t0,
+        bound.as_ref(),
+        m.p_pre_pu,
+        mapping.filter_ms,
+    ));
     report.measurements = Some(m);
     Ok(report)
 }
@@ -536,10 +577,10 @@ fn evidence(
     spec: &MeasureSpec,
     bound: Option<&BoundPart>,
     input: &CheckInput,
-    geometric: (f64, f64),
+    geometric: (f64, f64, f64),
     s: &BoundSettings,
 ) -> Evidence {
-    let (geometric_predicted, geometric_end_s) = geometric;
+    let (geometric_predicted, geometric_measured, geometric_end_s) = geometric;
     let dir = if input.conditions.dtheta_rad < 0.0 {
         1.0
     } else {
@@ -572,7 +613,7 @@ fn evidence(
         dip_bound_pu: bound.map(|b| b.dip_bound_pu),
         limiting_phase: bound.is_some_and(|b| b.summary.status == "solved"),
         geometric_dip_predicted_pu: geometric_predicted,
-        geometric_dip_measured_pu: m.initial_excursion_pu,
+        geometric_dip_measured_pu: geometric_measured,
         late_non_opposing_pu: late,
         i2_max_pu: m.i2_max_pu,
         settles: m.settling_time_s.is_some() && m.returns,
@@ -583,16 +624,41 @@ fn evidence(
     }
 }
 
-fn series(measured: &Measured, t0: f64, bound: Option<&BoundPart>, p_pre_measured: f64) -> Series {
+fn series(
+    measured: &Measured,
+    t0: f64,
+    bound: Option<&BoundPart>,
+    p_pre_measured: f64,
+    filter_ms: Option<f64>,
+) -> Series {
     let shift = bound.map_or(0.0, |b| p_pre_measured - b.summary.p_pre_pu);
     let traj = bound.map(|b| b.trajectory.as_slice()).unwrap_or(&[]);
+    let horizon = traj.last().map_or(0.0, |x| x.t_s);
+    let (bt, bp) = bound
+        .map(|b| bound_p_seen(b, filter_ms, horizon))
+        .unwrap_or_default();
+    let i_at = |t: f64| {
+        let k = traj
+            .partition_point(|x| x.t_s <= t)
+            .min(traj.len().saturating_sub(1));
+        traj.get(k).map_or(0.0, |x| x.i2_mag_pu)
+    };
     Series {
         t_s: measured.time_s.iter().map(|t| t - t0).collect(),
         p_poi_pu: measured.p_poi_pu.clone(),
         i2_pu: measured.i2_pu.clone(),
-        bound_t_s: traj.iter().map(|x| x.t_s).collect(),
-        bound_p_poi_pu: traj.iter().map(|x| x.p_poi_pu + shift).collect(),
-        bound_i2_pu: traj.iter().map(|x| x.i2_mag_pu).collect(),
+        bound_i2_pu: bt
+            .iter()
+            .map(|&t| {
+                if t < 0.0 {
+                    traj.first().map_or(0.0, |x| x.i2_mag_pu)
+                } else {
+                    i_at(t)
+                }
+            })
+            .collect(),
+        bound_p_poi_pu: bp.iter().map(|p| p + shift).collect(),
+        bound_t_s: bt,
     }
 }
 

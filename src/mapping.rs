@@ -229,7 +229,10 @@ impl MappingSpec {
             (v, unit, true)
         } else {
             let expr = match self.get("p_poi") {
-                Some(e) => e.to_string(),
+                Some(e) => {
+                    prov.push(format!("p_poi mapped to '{}' (declared)", sanitize(e)));
+                    e.to_string()
+                }
                 None => single(file, trace, "p_poi", &mut prov)?,
             };
             let parts: Vec<&Chan> = expr.split('+').map(col).collect::<TraceResult<_>>()?;
@@ -273,7 +276,10 @@ impl MappingSpec {
             (v, c[0].unit.clone(), true)
         } else {
             let name = match self.get("i2") {
-                Some(e) => e.to_string(),
+                Some(e) => {
+                    prov.push(format!("i2 mapped to '{}' (declared)", sanitize(e)));
+                    e.to_string()
+                }
                 None => single(file, trace, "i2", &mut prov)?,
             };
             let c = col(&name)?;
