@@ -69,6 +69,10 @@ fn benches(c: &mut Criterion) {
             .expect("reads")
         })
     });
+    let two = ReadOptions {
+        keep: Some(vec!["Main:ch0".into(), "Main:ch1".into()]),
+        ..ReadOptions::default()
+    };
     for (name, fmt) in [
         ("comtrade_binary32", DatFormat::Binary32),
         ("comtrade_float32", DatFormat::Float32),
@@ -78,6 +82,12 @@ fn benches(c: &mut Criterion) {
         g.bench_function(name, |b| {
             b.iter(|| {
                 comtrade::parse("bench.cfg", cfg.as_bytes(), black_box(&dat), &opts).expect("reads")
+            })
+        });
+        // Only the two channels a check maps (P_poi, |i2|) are decoded and kept.
+        g.bench_function(format!("{name}_keep2"), |b| {
+            b.iter(|| {
+                comtrade::parse("bench.cfg", cfg.as_bytes(), black_box(&dat), &two).expect("reads")
             })
         });
     }
