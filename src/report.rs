@@ -469,33 +469,18 @@ fn variation_view(v: &crate::check::Variation, class: Class) -> VariationView {
 fn flattened<T: Serialize>(value: &T) -> Vec<Row> {
     let mut rows = Vec::new();
     match serde_json::to_value(value) {
-        Ok(v) => flatten("", &v, &mut rows),
+        Ok(v) => {
+            for (key, leaf_value) in crate::table::flatten_value(&v) {
+                let note = match leaf_value.as_f64() {
+                    Some(rad) if key.ends_with("_rad") => format!("{} °", num(rad.to_degrees())),
+                    _ => String::new(),
+                };
+                rows.push(Row::new(&key, leaf(&leaf_value), &note));
+            }
+        }
         Err(e) => rows.push(Row::new("error", e.to_string(), "")),
     }
     rows
-}
-
-fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<Row>) {
-    use serde_json::Value as J;
-    match v {
-        J::Object(m) => {
-            for (k, x) in m {
-                let key = if prefix.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{prefix}.{k}")
-                };
-                flatten(&key, x, out);
-            }
-        }
-        other => {
-            let note = match other.as_f64() {
-                Some(rad) if prefix.ends_with("_rad") => format!("{} °", num(rad.to_degrees())),
-                _ => String::new(),
-            };
-            out.push(Row::new(prefix, leaf(other), &note));
-        }
-    }
 }
 
 fn leaf(v: &serde_json::Value) -> String {

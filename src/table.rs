@@ -21,6 +21,13 @@ pub enum Format {
     Csv,
 }
 
+/// The leaves of a JSON value as `(dotted.key, value)` pairs, in key order.
+pub fn flatten_value(v: &Value) -> Vec<(String, Value)> {
+    let mut out = Vec::new();
+    flatten("", v, &mut out);
+    out
+}
+
 fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
     match v {
         Value::Object(m) => {

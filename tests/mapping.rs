@@ -2,24 +2,17 @@
 //! against closed forms), unit and base conversions, the filter, and jump detection.
 
 use gfmcheck::mapping::{low_pass, space_vector, MappingSpec, SignConvention};
-use gfmcheck::trace::{Channel, Trace, TraceMeta};
+use gfmcheck::trace::Trace;
 use proptest::prelude::*;
 use std::f64::consts::{PI, SQRT_2};
 
 fn trace(time_s: Vec<f64>, chans: Vec<(&str, &str, Vec<f64>)>) -> Trace {
-    let channels = chans
-        .into_iter()
-        .map(|(n, u, v)| Channel {
-            name: n.into(),
-            unit: u.into(),
-            values: v,
-        })
-        .collect();
-    Trace {
+    Trace::from_columns(
         time_s,
-        channels,
-        meta: TraceMeta::default(),
-    }
+        chans
+            .into_iter()
+            .map(|(n, u, v)| (n.to_string(), u.to_string(), v)),
+    )
 }
 
 fn spec(map: &[(&str, &str)]) -> MappingSpec {

@@ -3,7 +3,7 @@
 //! format, and panic-freedom on random and mutated input.
 
 use gfmcheck::trace::comtrade::{self, DatFormat};
-use gfmcheck::trace::{Channel, Location, ReadOptions, Trace, TraceError, TraceMeta};
+use gfmcheck::trace::{Channel, Location, ReadOptions, Trace, TraceError};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -523,20 +523,14 @@ fn cff_errors() {
 // write → parse round trip
 
 fn trace(time_s: Vec<f64>, columns: Vec<Vec<f64>>) -> Trace {
-    let channels = columns
-        .into_iter()
-        .enumerate()
-        .map(|(i, values)| Channel {
-            name: format!("ch{i}"),
-            unit: if i % 2 == 0 { "V".into() } else { "A".into() },
-            values,
-        })
-        .collect();
-    Trace {
+    let unit = |i: usize| if i.is_multiple_of(2) { "V" } else { "A" };
+    Trace::from_columns(
         time_s,
-        channels,
-        meta: TraceMeta::default(),
-    }
+        columns
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| (format!("ch{i}"), unit(i).to_string(), v)),
+    )
 }
 
 fn round_trip(t: &Trace, format: DatFormat) -> Trace {

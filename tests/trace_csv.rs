@@ -1,7 +1,9 @@
 //! CSV reader: the real DyCoV export, PowerFactory-style and generic dialects, round trips,
 //! hostile bytes, and each bad-input error naming its line.
 
-use gfmcheck::trace::{csv, Channel, Location, ReadOptions, Trace, TraceMeta};
+mod common;
+
+use gfmcheck::trace::{csv, Location, ReadOptions, Trace};
 use proptest::prelude::*;
 
 fn fixture(rel: &str) -> std::path::PathBuf {
@@ -122,40 +124,7 @@ fn keep_selects_channels_and_rejects_unknown_names() {
 }
 
 fn synthetic() -> impl Strategy<Value = Trace> {
-    (1usize..6, 2usize..80).prop_flat_map(|(n_ch, n)| {
-        (
-            proptest::collection::vec(1e-6f64..1e-2, n),
-            proptest::collection::vec(proptest::collection::vec(-1e6f64..1e6, n), n_ch),
-        )
-            .prop_map(move |(steps, vals)| {
-                let time_s = steps
-                    .iter()
-                    .scan(0.0, |t, h| {
-                        let now = *t;
-                        *t += h;
-                        Some(now)
-                    })
-                    .collect();
-                let channels = vals
-                    .into_iter()
-                    .enumerate()
-                    .map(|(i, values)| Channel {
-                        name: format!("Main:ch{i}"),
-                        unit: if i % 2 == 0 {
-                            "pu".into()
-                        } else {
-                            String::new()
-                        },
-                        values,
-                    })
-                    .collect();
-                Trace {
-                    time_s,
-                    channels,
-                    meta: TraceMeta::default(),
-                }
-            })
-    })
+    common::random_trace(6, 80, |i| format!("Main:ch{i}"), &["pu", ""])
 }
 
 proptest! {

@@ -142,19 +142,12 @@ fn topic_loc(topic: &str) -> Option<Location> {
 
 /// A trace with `time_s` and channels `(name, values)`.
 fn trace(time_s: Vec<f64>, channels: Vec<(&str, Vec<f64>)>) -> Trace {
-    let channels = channels
-        .into_iter()
-        .map(|(name, values)| Channel {
-            name: name.to_string(),
-            unit: String::new(),
-            values,
-        })
-        .collect();
-    Trace {
+    Trace::from_columns(
         time_s,
-        channels,
-        meta: TraceMeta::default(),
-    }
+        channels
+            .into_iter()
+            .map(|(n, v)| (n.to_string(), String::new(), v)),
+    )
 }
 
 // ---------------------------------------------------------------------------------------------

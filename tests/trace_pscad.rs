@@ -1,7 +1,9 @@
 //! PSCAD .inf/.out reader: the complete 24-channel SIM3 set, the partial 342-channel set with a
 //! decoy report, tokenizer traps, round trips and hostile bytes.
 
-use gfmcheck::trace::{pscad, read, Channel, Location, ReadOptions, Trace, TraceMeta};
+mod common;
+
+use gfmcheck::trace::{pscad, read, Location, ReadOptions, Trace};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -145,36 +147,7 @@ fn psout_is_refused_with_the_conversion_recipe() {
 }
 
 fn synthetic() -> impl Strategy<Value = Trace> {
-    (1usize..25, 2usize..40).prop_flat_map(|(n_ch, n)| {
-        (
-            proptest::collection::vec(1e-6f64..1e-2, n),
-            proptest::collection::vec(proptest::collection::vec(-1e6f64..1e6, n), n_ch),
-        )
-            .prop_map(move |(steps, vals)| {
-                let time_s = steps
-                    .iter()
-                    .scan(0.0, |t, h| {
-                        let now = *t;
-                        *t += h;
-                        Some(now)
-                    })
-                    .collect();
-                let channels = vals
-                    .into_iter()
-                    .enumerate()
-                    .map(|(i, values)| Channel {
-                        name: format!("G{}:s {i}", i % 3),
-                        unit: ["", "kA", "pu"][i % 3].into(),
-                        values,
-                    })
-                    .collect();
-                Trace {
-                    time_s,
-                    channels,
-                    meta: TraceMeta::default(),
-                }
-            })
-    })
+    common::random_trace(25, 40, |i| format!("G{}:s {i}", i % 3), &["", "kA", "pu"])
 }
 
 proptest! {

@@ -271,6 +271,23 @@ pub fn read_file(path: &Path) -> TraceResult<Vec<u8>> {
 }
 
 impl Trace {
+    /// A trace from a time axis and `(name, unit, values)` columns, with empty metadata
+    /// (synthetic traces and the writers' inputs). Not validated: readers go through `finish`.
+    pub fn from_columns(
+        time_s: Vec<f64>,
+        columns: impl IntoIterator<Item = (String, String, Vec<f64>)>,
+    ) -> Self {
+        let channels = columns
+            .into_iter()
+            .map(|(name, unit, values)| Channel { name, unit, values })
+            .collect();
+        Self {
+            time_s,
+            channels,
+            meta: TraceMeta::default(),
+        }
+    }
+
     /// The channel named `name`.
     pub fn channel(&self, name: &str) -> Option<&Channel> {
         self.channels.iter().find(|c| c.name == name)

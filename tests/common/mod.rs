@@ -39,3 +39,36 @@ pub fn rk4_held_voltage(p: &Plant, i0: Dq, vc: Dq, t_s: f64, n: usize) -> Dq {
     }
     i
 }
+
+/// Random traces for round trips: 1 to `max_ch − 1` channels named by `name(i)` with units
+/// cycling `units`, 2 to `max_n − 1` samples, strictly increasing time from 0 with random steps.
+pub fn random_trace(
+    max_ch: usize,
+    max_n: usize,
+    name: fn(usize) -> String,
+    units: &'static [&'static str],
+) -> impl proptest::strategy::Strategy<Value = gfmcheck::trace::Trace> {
+    use proptest::prelude::*;
+    (1usize..max_ch, 2usize..max_n).prop_flat_map(move |(n_ch, n)| {
+        (
+            proptest::collection::vec(1e-6f64..1e-2, n),
+            proptest::collection::vec(proptest::collection::vec(-1e6f64..1e6, n), n_ch),
+        )
+            .prop_map(move |(steps, vals)| {
+                let time_s = steps
+                    .iter()
+                    .scan(0.0, |t, h| {
+                        let now = *t;
+                        *t += h;
+                        Some(now)
+                    })
+                    .collect();
+                gfmcheck::trace::Trace::from_columns(
+                    time_s,
+                    vals.into_iter()
+                        .enumerate()
+                        .map(|(i, v)| (name(i), units[i % units.len()].to_string(), v)),
+                )
+            })
+    })
+}
