@@ -340,38 +340,11 @@ impl MappingSpec {
         values_peak: bool,
         prov: &mut Vec<String>,
     ) -> TraceResult<f64> {
-        let ka = match normalize_unit(unit).as_str() {
-            "pu" => {
-                prov.push("current in pu: used as is".into());
-                return Ok(1.0);
-            }
-            "ka" => 1.0,
-            "a" => 1e-3,
-            "" => {
-                return Err(err(
-                    file,
-                    "the current channel states no unit",
-                    "declare it with --i-unit kA|A|pu",
-                ))
-            }
-            other => {
-                return Err(err(
-                    file,
-                    format!("unknown current unit '{}'", sanitize(other)),
-                    "use kA, A or pu (--i-unit)",
-                ))
-            }
+        let Some(ka) = physical_factor(file, unit, &CURRENT_UNITS)? else {
+            prov.push("current in pu: used as is".into());
+            return Ok(1.0);
         };
-        let base = self
-            .i_base_ka
-            .filter(|b| *b > 0.0 && b.is_finite())
-            .ok_or_else(|| {
-                err(
-                    file,
-                    format!("current in {} but no current base", sanitize(unit)),
-                    "declare the rated current with --i-base-ka (RMS)",
-                )
-            })?;
+        let base = positive_base(file, self.i_base_ka, &CURRENT_UNITS, unit)?;
         let r2 = std::f64::consts::SQRT_2;
         let factor = match (values_peak, self.peak_base) {
             (true, false) => r2,
@@ -429,6 +402,68 @@ fn single(file: &str, trace: &Trace, key: &str, prov: &mut Vec<String>) -> Trace
     }
 }
 
+/// A quantity's physical units: name, flag, base flag and hint, and `(unit, factor)` pairs to
+/// the base's unit (MW or kA).
+struct Units {
+    what: &'static str,
+    flag: &'static str,
+    base_hint: &'static str,
+    table: &'static [(&'static str, f64)],
+}
+
+const POWER_UNITS: Units = Units {
+    what: "power",
+    flag: "--p-unit MW|kW|W|pu",
+    base_hint: "declare the plant rating with --p-base-mw",
+    table: &[("mw", 1.0), ("kw", 1e-3), ("w", 1e-6)],
+};
+const CURRENT_UNITS: Units = Units {
+    what: "current",
+    flag: "--i-unit kA|A|pu",
+    base_hint: "declare the rated current with --i-base-ka (RMS)",
+    table: &[("ka", 1.0), ("a", 1e-3)],
+};
+
+/// Factor from `unit` to the base's unit; `None` for pu; an error for no or unknown unit.
+fn physical_factor(file: &str, unit: &str, u: &Units) -> TraceResult<Option<f64>> {
+    match normalize_unit(unit).as_str() {
+        "pu" => Ok(None),
+        "" => Err(err(
+            file,
+            format!("the {} channel states no unit", u.what),
+            format!("declare it with {}", u.flag),
+        )),
+        n => u
+            .table
+            .iter()
+            .find(|(k, _)| *k == n)
+            .map(|&(_, f)| Some(f))
+            .ok_or_else(|| {
+                err(
+                    file,
+                    format!("unknown {} unit '{}'", u.what, sanitize(unit)),
+                    format!(
+                        "use {}",
+                        u.flag
+                            .trim_start_matches("--p-unit ")
+                            .trim_start_matches("--i-unit ")
+                    ),
+                )
+            }),
+    }
+}
+
+/// The declared base, required positive for a physical unit.
+fn positive_base(file: &str, base: Option<f64>, u: &Units, unit: &str) -> TraceResult<f64> {
+    base.filter(|b| *b > 0.0 && b.is_finite()).ok_or_else(|| {
+        err(
+            file,
+            format!("{} in {} but no {} base", u.what, sanitize(unit), u.what),
+            u.base_hint,
+        )
+    })
+}
+
 fn normalize_unit(u: &str) -> String {
     let u = u.trim().to_ascii_lowercase().replace(['.', ' '], "");
     if u == "pu" {
@@ -455,45 +490,16 @@ fn power_scale(
     inst: bool,
     prov: &mut Vec<String>,
 ) -> TraceResult<f64> {
-    let mw = match normalize_unit(unit).as_str() {
-        "pu" => {
-            prov.push(format!(
-                "power in pu{}: used as is",
-                if inst {
-                    " (product of pu quantities)"
-                } else {
-                    ""
-                }
-            ));
-            return Ok(1.0);
-        }
-        "mw" => 1.0,
-        "kw" => 1e-3,
-        "w" => 1e-6,
-        "" => {
-            return Err(err(
-                file,
-                "the power channel states no unit",
-                "declare it with --p-unit MW|kW|W|pu",
-            ))
-        }
-        other => {
-            return Err(err(
-                file,
-                format!("unknown power unit '{}'", sanitize(other)),
-                "use MW, kW, W or pu (--p-unit)",
-            ))
-        }
+    let Some(mw) = physical_factor(file, unit, &POWER_UNITS)? else {
+        let how = if inst {
+            " (product of pu quantities)"
+        } else {
+            ""
+        };
+        prov.push(format!("power in pu{how}: used as is"));
+        return Ok(1.0);
     };
-    let base = base_mw
-        .filter(|b| *b > 0.0 && b.is_finite())
-        .ok_or_else(|| {
-            err(
-                file,
-                format!("power in {} but no power base", sanitize(unit)),
-                "declare the plant rating with --p-base-mw",
-            )
-        })?;
+    let base = positive_base(file, base_mw, &POWER_UNITS, unit)?;
     prov.push(format!("power {} → pu: ÷ {base} MW", sanitize(unit)));
     Ok(mw / base)
 }
