@@ -168,7 +168,7 @@ pub struct CheckReport {
     pub conventions: BoundSettings,
     /// Channel choices and conversions.
     pub provenance: Vec<String>,
-    /// Trace warnings.
+    /// Trace warnings, then the pack's warnings about the declared test conditions.
     pub trace_warnings: Vec<String>,
     /// Plot series.
     #[serde(skip)]
@@ -392,6 +392,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
     })?;
     let plant = Plant::new(&input.conditions)?;
     let dip = proposition1(&plant);
+    let c = &input.conditions;
     let s = input.bound.clone().validate()?;
     let mut inputs = vec![(file.clone(), sha256_file(&input.trace_path)?)];
     for f in tr.meta.files.iter().skip(1) {
@@ -478,7 +479,25 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         conditions: input.conditions.clone(),
         conventions: s.clone(),
         provenance: measured.provenance.clone(),
-        trace_warnings: tr.meta.warnings.clone(),
+        trace_warnings: tr
+            .meta
+            .warnings
+            .iter()
+            .cloned()
+            .chain(
+                input
+                    .pack
+                    .condition_issues(
+                        c.f_nom_hz,
+                        Some(c.scr),
+                        Some(c.xr),
+                        c.p_pre_pu,
+                        c.dtheta_rad.to_degrees(),
+                    )
+                    .into_iter()
+                    .map(|w| format!("test conditions vs pack '{}': {w}", input.pack.id())),
+            )
+            .collect(),
         series: None,
     };
     let m = match m {
