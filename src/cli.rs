@@ -9,8 +9,11 @@ use gfmcheck::mono::MonoSettings;
 use gfmcheck::table::Format;
 use std::path::PathBuf;
 
-const EXIT_CODES: &str = "Exit codes: 0 success; 2 bad input or usage (the message names the flag and the accepted range); \
-3 the optimisation was not solved (the solver status is printed; no number is reported).";
+const EXIT_CODES: &str = "Exit codes: 0 success (check: compliant, or physical_limitation with no \
+failed criterion); 1 check found something (insufficient_margin, control_deficiency, \
+data_inconsistent, or a failed criterion); 2 bad input or usage (the message names the file or \
+flag, the place and the fix); 3 the optimisation was not solved, or a check is inconclusive (no \
+number is reported).";
 
 /// Audits grid-forming inverter phase-jump tests against the physical current-limit bound.
 #[derive(Debug, Parser)]
