@@ -21,6 +21,22 @@ use std::path::{Path, PathBuf};
 /// JSON report schema version (bump on any key change).
 pub const SCHEMA_VERSION: &str = "gfmcheck.report/1";
 
+/// Top-level JSON keys scripts depend on (`docs/report-schema.md`).
+pub const FIXED_KEYS: &[&str] = &[
+    "class",
+    "i_max_declared_pu",
+    "i_mono_pu",
+    "dip_measured_pu",
+    "dip_bound_pu",
+    "geometric_dip_predicted_pu",
+    "geometric_dip_measured_pu",
+    "p_pre_pu",
+    "criteria",
+    "robustness",
+    "traceability",
+    "schema_version",
+];
+
 /// Everything a check needs, resolved (file + flags + defaults).
 #[derive(Debug, Clone)]
 pub struct CheckInput {

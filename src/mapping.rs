@@ -125,6 +125,23 @@ impl MappingSpec {
             .map(|(_, v)| v.as_str())
     }
 
+    /// The declared expression for `key`, or the one channel the alias list proposes.
+    fn chosen(
+        &self,
+        key: &str,
+        file: &str,
+        trace: &Trace,
+        prov: &mut Vec<String>,
+    ) -> TraceResult<String> {
+        match self.get(key) {
+            Some(e) => {
+                prov.push(format!("{key} mapped to '{}' (declared)", sanitize(e)));
+                Ok(e.to_string())
+            }
+            None => single(file, trace, key, prov),
+        }
+    }
+
     /// Checks that every key is known.
     pub fn validate(&self, file: &str) -> TraceResult<()> {
         const KEYS: &[&str] = &[
@@ -228,13 +245,7 @@ impl MappingSpec {
                 .collect();
             (v, unit, true)
         } else {
-            let expr = match self.get("p_poi") {
-                Some(e) => {
-                    prov.push(format!("p_poi mapped to '{}' (declared)", sanitize(e)));
-                    e.to_string()
-                }
-                None => single(file, trace, "p_poi", &mut prov)?,
-            };
+            let expr = self.chosen("p_poi", file, trace, &mut prov)?;
             let parts: Vec<&Chan> = expr.split('+').map(col).collect::<TraceResult<_>>()?;
             if parts.len() > 1 {
                 prov.push(format!("P = sum of {}", sanitize(&expr)));
@@ -275,13 +286,7 @@ impl MappingSpec {
                 .collect();
             (v, c[0].unit.clone(), true)
         } else {
-            let name = match self.get("i2") {
-                Some(e) => {
-                    prov.push(format!("i2 mapped to '{}' (declared)", sanitize(e)));
-                    e.to_string()
-                }
-                None => single(file, trace, "i2", &mut prov)?,
-            };
+            let name = self.chosen("i2", file, trace, &mut prov)?;
             let c = col(&name)?;
             (c.values.clone(), c.unit.clone(), self.i_values_peak)
         };

@@ -66,19 +66,7 @@ fn every_demo_class_with_its_exit_code() {
         );
         assert_eq!(v["class"], class, "{case}: {}", v["reasons"]);
         assert_eq!(got, code, "{case}");
-        for k in [
-            "i_max_declared_pu",
-            "i_mono_pu",
-            "dip_measured_pu",
-            "dip_bound_pu",
-            "geometric_dip_predicted_pu",
-            "geometric_dip_measured_pu",
-            "p_pre_pu",
-            "criteria",
-            "robustness",
-            "traceability",
-            "schema_version",
-        ] {
+        for k in gfmcheck::check::FIXED_KEYS {
             assert!(v.get(k).is_some(), "{case}: key {k}");
         }
     }

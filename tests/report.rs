@@ -347,20 +347,7 @@ fn json_has_the_fixed_keys() {
     let r = report();
     let json = render(&r, ReportFormat::Json).unwrap();
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
-    for key in [
-        "class",
-        "i_max_declared_pu",
-        "i_mono_pu",
-        "dip_measured_pu",
-        "dip_bound_pu",
-        "geometric_dip_predicted_pu",
-        "geometric_dip_measured_pu",
-        "p_pre_pu",
-        "criteria",
-        "robustness",
-        "traceability",
-        "schema_version",
-    ] {
+    for key in gfmcheck::check::FIXED_KEYS {
         assert!(v.get(key).is_some(), "missing {key}");
     }
     assert_eq!(v["class"], "insufficient_margin");
