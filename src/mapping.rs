@@ -165,19 +165,13 @@ impl MappingSpec {
         let mut prov = Vec::new();
         let col = |name: &str| -> TraceResult<&Chan> {
             trace.channel(name.trim()).ok_or_else(|| {
-                let found: Vec<String> = trace
-                    .channels
-                    .iter()
-                    .take(30)
-                    .map(|c| sanitize(&c.name))
-                    .collect();
                 err(
                     file,
                     format!(
                         "mapped channel '{}' is not in the file",
                         sanitize(name.trim())
                     ),
-                    format!("channels found: {}", found.join(", ")),
+                    format!("channels found: {}", trace.channel_list()),
                 )
             })
         };
@@ -377,22 +371,14 @@ fn single(file: &str, trace: &Trace, key: &str, prov: &mut Vec<String>) -> Trace
             ));
             Ok(one.clone())
         }
-        [] => {
-            let found: Vec<String> = trace
-                .channels
-                .iter()
-                .take(30)
-                .map(|c| sanitize(&c.name))
-                .collect();
-            Err(err(
-                file,
-                format!("no channel looks like {key}"),
-                format!(
-                    "pass --map {key}=COLUMN; channels found: {}",
-                    found.join(", ")
-                ),
-            ))
-        }
+        [] => Err(err(
+            file,
+            format!("no channel looks like {key}"),
+            format!(
+                "pass --map {key}=COLUMN; channels found: {}",
+                trace.channel_list()
+            ),
+        )),
         many => Err(err(
             file,
             format!(

@@ -288,6 +288,16 @@ impl Trace {
         }
     }
 
+    /// The first 30 channel names, escaped and comma-separated, for error hints.
+    pub fn channel_list(&self) -> String {
+        self.channels
+            .iter()
+            .take(30)
+            .map(|c| sanitize(&c.name))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
     /// The channel named `name`.
     pub fn channel(&self, name: &str) -> Option<&Channel> {
         self.channels.iter().find(|c| c.name == name)
