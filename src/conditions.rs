@@ -27,6 +27,17 @@ pub enum PqReference {
     Terminal,
 }
 
+impl std::fmt::Display for PqReference {
+    /// The value as the command line spells it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Poi => "poi",
+            Self::Grid => "grid",
+            Self::Terminal => "terminal",
+        })
+    }
+}
+
 /// How the grid impedance follows from the SCR.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]

@@ -122,35 +122,35 @@ pub struct EnvelopeParams {
 }
 
 impl EnvelopeParams {
-    /// Checks every field; the error names the field as spelled on the command line.
+    /// Checks every field; the error names the field (its library name).
     pub fn validate(&self) -> Result<()> {
         let bad = |field: &'static str, value: f64, reason: &str| -> Result<()> {
-            Err(Error::Settings {
-                field,
+            Err(Error::Envelope {
+                param: field,
                 value,
                 reason: reason.to_string(),
             })
         };
         let finite = [
             ("d", self.d),
-            ("h", self.h_s),
-            ("xeff", self.xeff_pu),
+            ("h_s", self.h_s),
+            ("xeff_pu", self.xeff_pu),
             ("scr", self.scr),
-            ("dtheta", self.dtheta_rad),
-            ("p0", self.p0_pu),
-            ("ratio-min", self.ratio_min),
-            ("ratio-max", self.ratio_max),
-            ("margin-high", self.margin_high),
-            ("margin-low", self.margin_low),
-            ("tunnel-pn", self.tunnel_pn_pu),
-            ("tunnel-variation", self.tunnel_variation),
-            ("p-min", self.p_min_pu),
-            ("p-max", self.p_max_pu),
-            ("event-time", self.event_time_s),
-            ("emt-delay", self.emt_delay_s),
-            ("wb", self.wb_rad_s),
-            ("u0", self.u0_pu),
-            ("ugr", self.ugr_pu),
+            ("dtheta_rad", self.dtheta_rad),
+            ("p0_pu", self.p0_pu),
+            ("ratio_min", self.ratio_min),
+            ("ratio_max", self.ratio_max),
+            ("margin_high", self.margin_high),
+            ("margin_low", self.margin_low),
+            ("tunnel_pn_pu", self.tunnel_pn_pu),
+            ("tunnel_variation", self.tunnel_variation),
+            ("p_min_pu", self.p_min_pu),
+            ("p_max_pu", self.p_max_pu),
+            ("event_time_s", self.event_time_s),
+            ("emt_delay_s", self.emt_delay_s),
+            ("wb_rad_s", self.wb_rad_s),
+            ("u0_pu", self.u0_pu),
+            ("ugr_pu", self.ugr_pu),
         ];
         for (field, value) in finite {
             if !value.is_finite() {
@@ -158,25 +158,25 @@ impl EnvelopeParams {
             }
         }
         let positive = [
-            ("h", self.h_s, "the inertia constant H must be > 0 s"),
+            ("h_s", self.h_s, "the inertia constant H must be > 0 s"),
             ("scr", self.scr, "the short-circuit ratio must be > 0"),
             (
-                "ratio-min",
+                "ratio_min",
                 self.ratio_min,
                 "must be > 0 (it scales D and divides H)",
             ),
             (
-                "ratio-max",
+                "ratio_max",
                 self.ratio_max,
                 "must be > 0 (it scales D and divides H)",
             ),
             (
-                "wb",
+                "wb_rad_s",
                 self.wb_rad_s,
                 "the base angular frequency must be > 0 rad/s",
             ),
-            ("u0", self.u0_pu, "the converter voltage must be > 0 pu"),
-            ("ugr", self.ugr_pu, "the grid voltage must be > 0 pu"),
+            ("u0_pu", self.u0_pu, "the converter voltage must be > 0 pu"),
+            ("ugr_pu", self.ugr_pu, "the grid voltage must be > 0 pu"),
         ];
         for (field, value, reason) in positive {
             if value <= 0.0 {
@@ -186,21 +186,21 @@ impl EnvelopeParams {
         let non_negative = [
             ("d", self.d, "the damping constant D must be ≥ 0"),
             (
-                "xeff",
+                "xeff_pu",
                 self.xeff_pu,
                 "the effective reactance must be ≥ 0 pu",
             ),
-            ("margin-high", self.margin_high, "must be ≥ 0"),
-            ("margin-low", self.margin_low, "must be ≥ 0"),
-            ("tunnel-pn", self.tunnel_pn_pu, "must be ≥ 0 pu"),
-            ("tunnel-variation", self.tunnel_variation, "must be ≥ 0"),
+            ("margin_high", self.margin_high, "must be ≥ 0"),
+            ("margin_low", self.margin_low, "must be ≥ 0"),
+            ("tunnel_pn_pu", self.tunnel_pn_pu, "must be ≥ 0 pu"),
+            ("tunnel_variation", self.tunnel_variation, "must be ≥ 0"),
             (
-                "event-time",
+                "event_time_s",
                 self.event_time_s,
                 "must be ≥ 0 s (the time axis starts at 0 s)",
             ),
             (
-                "emt-delay",
+                "emt_delay_s",
                 self.emt_delay_s,
                 "must be ≥ 0 s (0 = RMS, no delay)",
             ),
@@ -212,21 +212,21 @@ impl EnvelopeParams {
         }
         if self.dtheta_rad == 0.0 || self.dtheta_rad.abs() > std::f64::consts::PI {
             return bad(
-                "dtheta",
+                "dtheta_rad",
                 self.dtheta_rad,
                 "the phase jump must be non-zero and within ±π rad (±180°); the library takes radians",
             );
         }
         if self.p_max_pu <= self.p_min_pu {
-            return Err(Error::Settings {
-                field: "p-max",
+            return Err(Error::Envelope {
+                param: "p_max_pu",
                 value: self.p_max_pu,
                 reason: format!("must be > p-min = {}", self.p_min_pu),
             });
         }
         if self.p0_pu < self.p_min_pu || self.p0_pu > self.p_max_pu {
-            return Err(Error::Settings {
-                field: "p0",
+            return Err(Error::Envelope {
+                param: "p0_pu",
                 value: self.p0_pu,
                 reason: format!(
                     "the pre-event power must lie within [p-min, p-max] = [{}, {}]",
@@ -502,8 +502,8 @@ fn sample_count(t_end: f64, dt: f64) -> Result<usize> {
         r.floor()
     };
     if steps + 1.0 > MAX_SAMPLES as f64 {
-        return Err(Error::Settings {
-            field: "dt",
+        return Err(Error::Envelope {
+            param: "dt_s",
             value: dt,
             reason: format!(
                 "t-end/dt = {r:.3e} gives more than {MAX_SAMPLES} samples; use a larger dt"
@@ -534,21 +534,21 @@ fn clip(x: f64, lo: f64, hi: f64) -> f64 {
 
 /// Computes the envelope on `t_i = i·dt`, `0 ≤ t_i ≤ t_end_s`.
 ///
-/// Errors ([`Error::Settings`], naming the field): any parameter out of range (see
+/// Errors ([`Error::Envelope`], naming the field): any parameter out of range (see
 /// [`EnvelopeParams::validate`]), `dt ≤ 0`, `t_end < event_time`, `dt > t_end` (fewer than
 /// two samples), or more than [`MAX_SAMPLES`] samples.
 pub fn compute(p: &EnvelopeParams, t_end_s: f64, dt_s: f64, compat: Compat) -> Result<Envelope> {
     p.validate()?;
     if !(dt_s.is_finite() && dt_s > 0.0) {
-        return Err(Error::Settings {
-            field: "dt",
+        return Err(Error::Envelope {
+            param: "dt_s",
             value: dt_s,
             reason: "the time step must be a finite number > 0 s".into(),
         });
     }
     if !(t_end_s.is_finite() && t_end_s >= p.event_time_s) {
-        return Err(Error::Settings {
-            field: "t-end",
+        return Err(Error::Envelope {
+            param: "t_end_s",
             value: t_end_s,
             reason: format!(
                 "must be a finite time ≥ the event time {} s",
@@ -557,8 +557,8 @@ pub fn compute(p: &EnvelopeParams, t_end_s: f64, dt_s: f64, compat: Compat) -> R
         });
     }
     if dt_s > t_end_s {
-        return Err(Error::Settings {
-            field: "dt",
+        return Err(Error::Envelope {
+            param: "dt_s",
             value: dt_s,
             reason: format!("must be ≤ t-end = {t_end_s} s (at least two samples)"),
         });
@@ -805,7 +805,7 @@ pub fn default_check_start_s(p: &EnvelopeParams) -> f64 {
 /// least one sample was checked and none violated. [`default_check_start_s`] gives the
 /// recommended `start_s`; `tol_pu` defaults to 0 on the command line.
 ///
-/// Errors ([`Error::Settings`]): `time_s` and `p_pu` of different lengths (field `p`), a
+/// Errors ([`Error::Envelope`]): `time_s` and `p_pu` of different lengths (field `p`), a
 /// non-finite `start_s` (field `start`), a negative or non-finite `tol_pu` (field `tol`), or an
 /// envelope with fewer than two samples or columns of different lengths (field `envelope`).
 pub fn check(
@@ -817,15 +817,15 @@ pub fn check(
 ) -> Result<EnvelopeCheck> {
     let m = env.time_s.len();
     if m < 2 || env.p_down_pu.len() != m || env.p_up_pu.len() != m || env.p_pcc_pu.len() != m {
-        return Err(Error::Settings {
-            field: "envelope",
+        return Err(Error::Envelope {
+            param: "envelope",
             value: m as f64,
             reason: "the envelope needs at least two samples and columns of equal length".into(),
         });
     }
     if time_s.len() != p_pu.len() {
-        return Err(Error::Settings {
-            field: "p",
+        return Err(Error::Envelope {
+            param: "p_pu",
             value: p_pu.len() as f64,
             reason: format!(
                 "the measured power has {} samples but its time axis has {}",
@@ -835,15 +835,15 @@ pub fn check(
         });
     }
     if !start_s.is_finite() {
-        return Err(Error::Settings {
-            field: "start",
+        return Err(Error::Envelope {
+            param: "start_s",
             value: start_s,
             reason: "the check window start must be a finite time".into(),
         });
     }
     if !(tol_pu.is_finite() && tol_pu >= 0.0) {
-        return Err(Error::Settings {
-            field: "tol",
+        return Err(Error::Envelope {
+            param: "tol_pu",
             value: tol_pu,
             reason: "the tolerance must be a finite number ≥ 0 pu".into(),
         });

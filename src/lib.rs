@@ -46,13 +46,15 @@ pub mod ideal;
 pub mod mapping;
 pub mod measure;
 pub mod mono;
+pub(crate) mod numfmt;
 pub mod plant;
 pub mod report;
 pub mod rules;
+pub mod series;
 pub mod sweep;
 pub mod synth;
 pub mod table;
 pub mod trace;
 pub mod verdict;
 
-pub use error::{Error, Result};
+pub use error::{Error, InputError, Location, Result};

@@ -22,7 +22,9 @@
 //! first-order low-pass (`filter_ms`) is applied exactly for any step; `vendor_filtered` records
 //! that the vendor already filtered. This module makes no verdict.
 
-use crate::trace::{sanitize, Trace, TraceError, TraceResult};
+use crate::error::{sanitize, InputError, InputResult};
+use crate::series::{detect_jump, low_pass};
+use crate::trace::Trace;
 use serde::Serialize;
 
 /// Sign convention of the power channels.
@@ -86,8 +88,8 @@ const I_ALIASES: &[&str] = &[
     "i2", "i2_pu", "i_poi", "ipoi", "i_mag", "imag", "i_pu", "irms", "i", "m:i1:bus", "s:i1",
 ];
 
-fn err(file: &str, msg: impl Into<String>, hint: impl Into<String>) -> TraceError {
-    TraceError::new(file, None, msg, hint)
+fn err(file: &str, msg: impl Into<String>, hint: impl Into<String>) -> InputError {
+    InputError::new(file, None, msg, hint)
 }
 
 /// Name without a trailing unit and without case, for alias matching.
@@ -132,7 +134,7 @@ impl MappingSpec {
         file: &str,
         trace: &Trace,
         prov: &mut Vec<String>,
-    ) -> TraceResult<String> {
+    ) -> InputResult<String> {
         match self.get(key) {
             Some(e) => {
                 prov.push(format!("{key} mapped to '{}' (declared)", sanitize(e)));
@@ -143,7 +145,7 @@ impl MappingSpec {
     }
 
     /// Checks that every key is known.
-    pub fn validate(&self, file: &str) -> TraceResult<()> {
+    pub fn validate(&self, file: &str) -> InputResult<()> {
         const KEYS: &[&str] = &[
             "p_poi", "p_abc", "p_dq", "i2", "i2_dq", "i2_abc", "time", "angle",
         ];
@@ -160,10 +162,10 @@ impl MappingSpec {
     }
 
     /// Applies the mapping to `trace` (read from `file`).
-    pub fn apply(&self, file: &str, trace: &Trace) -> TraceResult<Measured> {
+    pub fn apply(&self, file: &str, trace: &Trace) -> InputResult<Measured> {
         self.validate(file)?;
         let mut prov = Vec::new();
-        let col = |name: &str| -> TraceResult<&Chan> {
+        let col = |name: &str| -> InputResult<&Chan> {
             trace.channel(name.trim()).ok_or_else(|| {
                 err(
                     file,
@@ -175,7 +177,7 @@ impl MappingSpec {
                 )
             })
         };
-        let list = |expr: &str, n: usize, key: &str| -> TraceResult<Vec<&Chan>> {
+        let list = |expr: &str, n: usize, key: &str| -> InputResult<Vec<&Chan>> {
             let parts: Vec<&str> = expr.split(',').collect();
             if parts.len() != n {
                 return Err(err(
@@ -240,7 +242,7 @@ impl MappingSpec {
             (v, unit, true)
         } else {
             let expr = self.chosen("p_poi", file, trace, &mut prov)?;
-            let parts: Vec<&Chan> = expr.split('+').map(col).collect::<TraceResult<_>>()?;
+            let parts: Vec<&Chan> = expr.split('+').map(col).collect::<InputResult<_>>()?;
             if parts.len() > 1 {
                 prov.push(format!("P = sum of {}", sanitize(&expr)));
             }
@@ -338,7 +340,7 @@ impl MappingSpec {
         unit: &str,
         values_peak: bool,
         prov: &mut Vec<String>,
-    ) -> TraceResult<f64> {
+    ) -> InputResult<f64> {
         let Some(ka) = physical_factor(file, unit, &CURRENT_UNITS)? else {
             prov.push("current in pu: used as is".into());
             return Ok(1.0);
@@ -362,7 +364,7 @@ impl MappingSpec {
 }
 
 /// The one channel the alias list proposes for `key`, or an error listing the candidates.
-fn single(file: &str, trace: &Trace, key: &str, prov: &mut Vec<String>) -> TraceResult<String> {
+fn single(file: &str, trace: &Trace, key: &str, prov: &mut Vec<String>) -> InputResult<String> {
     match propose(trace, key).as_slice() {
         [one] => {
             prov.push(format!(
@@ -416,7 +418,7 @@ const CURRENT_UNITS: Units = Units {
 };
 
 /// Factor from `unit` to the base's unit; `None` for pu; an error for no or unknown unit.
-fn physical_factor(file: &str, unit: &str, u: &Units) -> TraceResult<Option<f64>> {
+fn physical_factor(file: &str, unit: &str, u: &Units) -> InputResult<Option<f64>> {
     match normalize_unit(unit).as_str() {
         "pu" => Ok(None),
         "" => Err(err(
@@ -445,7 +447,7 @@ fn physical_factor(file: &str, unit: &str, u: &Units) -> TraceResult<Option<f64>
 }
 
 /// The declared base, required positive for a physical unit.
-fn positive_base(file: &str, base: Option<f64>, u: &Units, unit: &str) -> TraceResult<f64> {
+fn positive_base(file: &str, base: Option<f64>, u: &Units, unit: &str) -> InputResult<f64> {
     base.filter(|b| *b > 0.0 && b.is_finite()).ok_or_else(|| {
         err(
             file,
@@ -480,7 +482,7 @@ fn power_scale(
     base_mw: Option<f64>,
     inst: bool,
     prov: &mut Vec<String>,
-) -> TraceResult<f64> {
+) -> InputResult<f64> {
     let Some(mw) = physical_factor(file, unit, &POWER_UNITS)? else {
         let how = if inst {
             " (product of pu quantities)"
@@ -502,30 +504,3 @@ pub fn space_vector(ia: f64, ib: f64, ic: f64) -> f64 {
     (2.0 / 3.0) * re.hypot(im)
 }
 
-/// First-order low-pass `τ dy/dt = x − y` with `y(t0) = x(t0)`, exact for an input that is
-/// linear between samples (any step length):
-/// `y_k = x_k − τs + (y_{k−1} − x_{k−1} + τs) e^{−h/τ}`, `s = (x_k − x_{k−1})/h`.
-pub fn low_pass(time_s: &[f64], x: &mut [f64], tau_s: f64) {
-    let Some(&first) = x.first() else { return };
-    let (mut y, mut x_prev) = (first, first);
-    for k in 1..x.len() {
-        let h = time_s[k] - time_s[k - 1];
-        let slope = (x[k] - x_prev) / h;
-        let e = (-h / tau_s).exp();
-        let y_new = x[k] - tau_s * slope + (y - x_prev + tau_s * slope) * e;
-        x_prev = x[k];
-        y = y_new;
-        x[k] = y;
-    }
-}
-
-/// Time of the largest step of an angle channel (deg, unwrapped across ±180°).
-pub fn detect_jump(time_s: &[f64], angle_deg: &[f64]) -> Option<f64> {
-    let step = |k: usize| {
-        let d = angle_deg[k] - angle_deg[k - 1];
-        (d + 180.0).rem_euclid(360.0) - 180.0
-    };
-    (1..angle_deg.len())
-        .max_by(|&a, &b| step(a).abs().total_cmp(&step(b).abs()))
-        .map(|k| time_s[k])
-}

@@ -22,6 +22,7 @@
 //! | `min_i2_pu` / `momentary_cessation` | `min |i2|` over `t ≥ t0`; cessation when it falls below `cessation_pu` |
 //! | `returns` | P is within `5·settle_band` of `P_pre` at the end of the trace (otherwise: no return / loss of synchronism) |
 
+use crate::series::idx_at;
 use serde::Serialize;
 
 /// Parameters of the measurements (defaults documented per field).
@@ -124,9 +125,6 @@ impl MeasureSpec {
     }
 }
 
-fn idx_at(time: &[f64], t: f64) -> usize {
-    time.partition_point(|&x| x < t)
-}
 
 /// Measures the response in `(time_s, p_pu, i2_pu)` to a jump at `t0_s`.
 pub fn measure(

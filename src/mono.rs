@@ -67,6 +67,18 @@ impl MonoStatus {
     }
 }
 
+impl std::fmt::Display for MonoStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// An I_mono search status, or `unsolved` when an OCP of the search was not solved (then no
+/// number exists): the JSON spelling of an optional status.
+pub fn status_or_unsolved(s: Option<MonoStatus>) -> &'static str {
+    s.map_or("unsolved", MonoStatus::as_str)
+}
+
 /// Result of the I_mono search.
 #[derive(Debug, Clone, Serialize)]
 pub struct Mono {

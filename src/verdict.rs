@@ -29,7 +29,8 @@
 //! best dip among controllers with that GFM objective, not among all controllers. A shallower
 //! measured dip is therefore flagged as inconsistent with the declaration, not proven impossible.
 
-use crate::rules::{CriterionResult, Outcome};
+use crate::mono::{status_or_unsolved, MonoStatus};
+use crate::rules::{CriterionResult, Metric, Outcome};
 use serde::Serialize;
 
 /// The six classes (JSON names are snake_case).
@@ -71,8 +72,8 @@ pub struct Evidence {
     pub i_max_declared_pu: f64,
     /// I_mono for these conditions; `None` when none exists or none is needed.
     pub i_mono_pu: Option<f64>,
-    /// Status of the I_mono search (`found`, `not_needed`, …).
-    pub i_mono_status: String,
+    /// Status of the I_mono search; `None` when an OCP of the search was not solved.
+    pub i_mono_status: Option<MonoStatus>,
     /// Measured Phase-2 dip depth (≥ 0).
     pub dip_measured_pu: f64,
     /// The bound's Phase-2 dip depth at the declared I_max (≥ 0); `None` when unsolved.
@@ -133,10 +134,15 @@ pub fn classify(e: &Evidence, criteria: &[CriterionResult], bound_error: Option<
     }
     let dip = e.dip_measured_pu > e.noise_pu;
     let db = e.dip_bound_pu.unwrap_or(0.0);
-    let above_mono = match (e.i_mono_status.as_str(), e.i_mono_pu) {
-        ("found", Some(m)) => e.i_max_declared_pu >= m,
-        ("not_needed" | "no_limiting_phase", _) => true,
+    let above_mono = match (e.i_mono_status, e.i_mono_pu) {
+        (Some(MonoStatus::Found), Some(m)) => e.i_max_declared_pu >= m,
+        (Some(MonoStatus::NotNeeded | MonoStatus::NoLimitingPhase), _) => true,
         _ => false,
+    };
+    let i_mono_text = || {
+        e.i_mono_pu.map_or(status_or_unsolved(e.i_mono_status).to_string(), |m| {
+            format!("{m:.3} pu")
+        })
     };
     if dip && e.dip_measured_pu > (1.0 + e.tol_rel) * db + e.noise_pu {
         reasons.push(format!(
@@ -148,7 +154,7 @@ pub fn classify(e: &Evidence, criteria: &[CriterionResult], bound_error: Option<
         return v(Class::ControlDeficiency, reasons);
     }
     if dip && above_mono {
-        reasons.push(format!("a Phase-2 dip of {:.4} pu exists although I_max = {:.3} pu ≥ I_mono ({}): the optimum has none", e.dip_measured_pu, e.i_max_declared_pu, e.i_mono_pu.map_or(e.i_mono_status.clone(), |m| format!("{m:.3} pu"))));
+        reasons.push(format!("a Phase-2 dip of {:.4} pu exists although I_max = {:.3} pu ≥ I_mono ({}): the optimum has none", e.dip_measured_pu, e.i_max_declared_pu, i_mono_text()));
         return v(Class::ControlDeficiency, reasons);
     }
     if !e.settles {
@@ -160,7 +166,7 @@ pub fn classify(e: &Evidence, criteria: &[CriterionResult], bound_error: Option<
         return v(Class::ControlDeficiency, reasons);
     }
     if dip {
-        reasons.push(format!("a Phase-2 dip of {:.4} pu is within {:.0} % of the bound's {:.4} pu, and I_max = {:.3} pu is below I_mono ({}): the inverter is near the physical limit; the remedy is current capability ≥ I_mono", e.dip_measured_pu, 100.0 * e.tol_rel, db, e.i_max_declared_pu, e.i_mono_pu.map_or(e.i_mono_status.clone(), |m| format!("{m:.3} pu"))));
+        reasons.push(format!("a Phase-2 dip of {:.4} pu is within {:.0} % of the bound's {:.4} pu, and I_max = {:.3} pu is below I_mono ({}): the inverter is near the physical limit; the remedy is current capability ≥ I_mono", e.dip_measured_pu, 100.0 * e.tol_rel, db, e.i_max_declared_pu, i_mono_text()));
         return v(Class::InsufficientMargin, reasons);
     }
     let failed: Vec<&CriterionResult> = criteria
@@ -172,7 +178,7 @@ pub fn classify(e: &Evidence, criteria: &[CriterionResult], bound_error: Option<
             <= e.tol_rel * e.geometric_dip_predicted_pu + e.noise_pu;
     let only_geometric = failed
         .iter()
-        .all(|c| matches!(c.metric.as_str(), "opposing_direction" | "rise_time"));
+        .all(|c| matches!(c.metric, Metric::OpposingDirection | Metric::RiseTime));
     if !failed.is_empty() && geometric && only_geometric && e.late_non_opposing_pu <= e.noise_pu {
         reasons.push(format!("only the Proposition-1 geometric dip fails ({}): measured {:.4} pu vs predicted {:.4} pu; physics, not control — the criterion should exempt the initial sub-cycle transient", failed.iter().map(|c| c.id.as_str()).collect::<Vec<_>>().join(", "), e.geometric_dip_measured_pu, e.geometric_dip_predicted_pu));
         return v(Class::PhysicalLimitation, reasons);

@@ -619,20 +619,20 @@ fn check_interpolates_and_ignores_pre_start_samples() {
 fn check_rejects_bad_inputs() {
     let env = envelope::compute(&resource_params(), 1.0, 0.005, Compat::Physical).unwrap();
     let field = |r: gfmcheck::Result<envelope::EnvelopeCheck>| match r {
-        Err(Error::Settings { field, .. }) => field,
+        Err(Error::Envelope { param, .. }) => param,
         other => panic!("expected a settings error, got {other:?}"),
     };
     assert_eq!(
         field(envelope::check(&env, &[0.3, 0.4], &[0.8], 0.22, 0.0)),
-        "p"
+        "p_pu"
     );
     assert_eq!(
         field(envelope::check(&env, &[0.3], &[0.8], 0.22, -1e-3)),
-        "tol"
+        "tol_pu"
     );
     assert_eq!(
         field(envelope::check(&env, &[0.3], &[0.8], f64::NAN, 0.0)),
-        "start"
+        "start_s"
     );
     let mut broken = env.clone();
     broken.p_up_pu.pop();
@@ -651,7 +651,7 @@ fn invalid_params_name_the_field() {
         let names: Vec<&'static str> = [Compat::Physical, Compat::Dycov0d1f7f26]
             .into_iter()
             .map(|compat| match envelope::compute(&p, t_end, dt, compat) {
-                Err(Error::Settings { field, reason, .. }) => {
+                Err(Error::Envelope { param: field, reason, .. }) => {
                     assert!(!reason.is_empty());
                     field
                 }
@@ -661,8 +661,8 @@ fn invalid_params_name_the_field() {
         assert_eq!(names[0], names[1]);
         names[0]
     };
-    assert_eq!(field(EnvelopeParams { h_s: 0.0, ..base }, 1.0, 0.005), "h");
-    assert_eq!(field(EnvelopeParams { h_s: -1.0, ..base }, 1.0, 0.005), "h");
+    assert_eq!(field(EnvelopeParams { h_s: 0.0, ..base }, 1.0, 0.005), "h_s");
+    assert_eq!(field(EnvelopeParams { h_s: -1.0, ..base }, 1.0, 0.005), "h_s");
     assert_eq!(
         field(EnvelopeParams { scr: 0.0, ..base }, 1.0, 0.005),
         "scr"
@@ -671,13 +671,13 @@ fn invalid_params_name_the_field() {
         field(EnvelopeParams { scr: -3.0, ..base }, 1.0, 0.005),
         "scr"
     );
-    assert_eq!(field(base, 1.0, 0.0), "dt");
-    assert_eq!(field(base, 1.0, -0.005), "dt");
-    assert_eq!(field(base, 1.0, f64::NAN), "dt");
-    assert_eq!(field(base, 1.0, 2.0), "dt");
-    assert_eq!(field(base, 1.0, 1e-9), "dt");
-    assert_eq!(field(base, 0.1, 0.005), "t-end");
-    assert_eq!(field(base, f64::INFINITY, 0.005), "t-end");
+    assert_eq!(field(base, 1.0, 0.0), "dt_s");
+    assert_eq!(field(base, 1.0, -0.005), "dt_s");
+    assert_eq!(field(base, 1.0, f64::NAN), "dt_s");
+    assert_eq!(field(base, 1.0, 2.0), "dt_s");
+    assert_eq!(field(base, 1.0, 1e-9), "dt_s");
+    assert_eq!(field(base, 0.1, 0.005), "t_end_s");
+    assert_eq!(field(base, f64::INFINITY, 0.005), "t_end_s");
     assert_eq!(field(EnvelopeParams { d: -1.0, ..base }, 1.0, 0.005), "d");
     assert_eq!(
         field(
@@ -699,7 +699,7 @@ fn invalid_params_name_the_field() {
             1.0,
             0.005
         ),
-        "dtheta"
+        "dtheta_rad"
     );
     assert_eq!(
         field(
@@ -710,7 +710,7 @@ fn invalid_params_name_the_field() {
             1.0,
             0.005
         ),
-        "dtheta"
+        "dtheta_rad"
     );
     assert_eq!(
         field(
@@ -721,7 +721,7 @@ fn invalid_params_name_the_field() {
             1.0,
             0.005
         ),
-        "wb"
+        "wb_rad_s"
     );
     assert_eq!(
         field(
@@ -732,7 +732,7 @@ fn invalid_params_name_the_field() {
             1.0,
             0.005
         ),
-        "ratio-min"
+        "ratio_min"
     );
     assert_eq!(
         field(
@@ -743,11 +743,11 @@ fn invalid_params_name_the_field() {
             1.0,
             0.005
         ),
-        "p-max"
+        "p_max_pu"
     );
     assert_eq!(
         field(EnvelopeParams { p0_pu: 1.5, ..base }, 1.0, 0.005),
-        "p0"
+        "p0_pu"
     );
     assert_eq!(
         field(
@@ -758,7 +758,7 @@ fn invalid_params_name_the_field() {
             1.0,
             0.005
         ),
-        "emt-delay"
+        "emt_delay_s"
     );
     assert_eq!(
         field(
@@ -769,7 +769,7 @@ fn invalid_params_name_the_field() {
             1.0,
             0.005
         ),
-        "event-time"
+        "event_time_s"
     );
     assert_eq!(
         field(
@@ -780,7 +780,7 @@ fn invalid_params_name_the_field() {
             1.0,
             0.005
         ),
-        "xeff"
+        "xeff_pu"
     );
 }
 

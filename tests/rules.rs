@@ -5,7 +5,8 @@
 
 use gfmcheck::envelope::{self, Compat, EnvelopeParams};
 use gfmcheck::measure::{MeasureSpec, Measurements};
-use gfmcheck::rules::{self, Context, CriterionResult, OnFail, Outcome, RulePack, RulesError};
+use gfmcheck::rules::{self, Context, CriterionResult, OnFail, Outcome, RulePack};
+use gfmcheck::InputError;
 
 // ---- helpers ---------------------------------------------------------------------------------
 
@@ -19,7 +20,7 @@ fn text(id: &str) -> &'static str {
 }
 
 /// Loads `text` expecting an error.
-fn load_err(text: &str) -> RulesError {
+fn load_err(text: &str) -> InputError {
     match RulePack::from_toml("test.toml", text) {
         Ok(_) => panic!("the pack should not load"),
         Err(e) => e,
@@ -130,7 +131,7 @@ fn shipped_packs_have_the_documented_criteria_counts() {
 fn resolve_rejects_an_unknown_id_and_lists_the_built_ins() {
     let e = RulePack::resolve("ercot").unwrap_err();
     assert!(
-        e.hint.contains("ercot-ags-esr") && e.hint.contains("two-tier"),
+        e.fix.contains("ercot-ags-esr") && e.fix.contains("two-tier"),
         "{e}"
     );
     assert_eq!(
@@ -153,7 +154,7 @@ fn unknown_key_in_a_criterion_is_an_error_naming_it() {
     let e = load_err(&bad);
     assert_eq!(e.key, "criteria[1].colour", "{e}");
     assert!(e.message.contains("colour"), "{e}");
-    assert!(e.line.is_some(), "{e}");
+    assert!(e.line().is_some(), "{e}");
     assert!(e.to_string().contains("test.toml"), "{e}");
 }
 
@@ -183,7 +184,7 @@ fn unknown_metric_parameter_is_an_error_naming_it() {
     let e = load_err(&bad);
     assert_eq!(e.key, "criteria[1].params.windw", "{e}");
     assert!(
-        e.hint.contains("window"),
+        e.fix.contains("window"),
         "the hint lists the metric's parameters: {e}"
     );
 }
@@ -221,7 +222,7 @@ fn unit_that_does_not_fit_the_metric_is_an_error() {
     );
     let e = load_err(&bad);
     assert_eq!(e.key, "criteria[1].threshold.min.unit", "{e}");
-    assert!(e.hint.contains("pu_per_deg"), "{e}");
+    assert!(e.fix.contains("pu_per_deg"), "{e}");
 }
 
 #[test]

@@ -31,6 +31,16 @@ pub enum RefOrigin {
     Jump,
 }
 
+impl std::fmt::Display for RefOrigin {
+    /// The value as the command line spells it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Tlim => "tlim",
+            Self::Jump => "jump",
+        })
+    }
+}
+
 /// Where the P_min window of eq. (Pmin) starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
@@ -46,6 +56,17 @@ pub enum WindowStart {
     /// the Proposition-1 geometric dip; never before `t_lim`). The same instant for every
     /// I_max, so the window cannot move to hide a Phase-2 dip. Default.
     IdealRecovery,
+}
+
+impl std::fmt::Display for WindowStart {
+    /// The value as the command line spells it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Tlim => "tlim",
+            Self::Recovery => "recovery",
+            Self::IdealRecovery => "ideal-recovery",
+        })
+    }
 }
 
 /// Settings of the bound computation. See the module table for defaults and reasons.

@@ -22,6 +22,16 @@ pub enum SolveStatus {
     AlmostSolved,
 }
 
+impl std::fmt::Display for SolveStatus {
+    /// Clarabel's own spelling (`Solved`, `AlmostSolved`), as in JSON.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Solved => "Solved",
+            Self::AlmostSolved => "AlmostSolved",
+        })
+    }
+}
+
 /// What Clarabel returned for an accepted solve.
 #[derive(Debug, Clone)]
 pub struct SolveOutput {

@@ -17,8 +17,8 @@ pub mod csv;
 pub mod mcap;
 pub mod pscad;
 
+pub use crate::error::{sanitize, InputError as TraceError, InputResult as TraceResult, Location};
 use serde::Serialize;
-use std::fmt;
 use std::path::{Path, PathBuf};
 
 /// A time series of named channels read from one test result.
@@ -71,94 +71,6 @@ pub struct TraceMeta {
     /// Oddities that did not prevent reading (each says what was done about it).
     pub warnings: Vec<String>,
 }
-
-/// Where in a file a problem is.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Location {
-    /// 1-based text line.
-    Line(usize),
-    /// 1-based data record (sample) number.
-    Record(usize),
-    /// 0-based byte offset.
-    Byte(u64),
-    /// A named channel or field.
-    Channel(String),
-}
-
-impl fmt::Display for Location {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Location::Line(n) => write!(f, "line {n}"),
-            Location::Record(n) => write!(f, "record {n}"),
-            Location::Byte(n) => write!(f, "byte {n}"),
-            Location::Channel(c) => write!(f, "channel '{c}'"),
-        }
-    }
-}
-
-/// A trace that could not be read: what, where, and how to fix it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct TraceError {
-    /// The file (as given by the user).
-    pub file: String,
-    /// The place in the file, when there is one.
-    pub location: Option<Location>,
-    /// What is wrong.
-    pub message: String,
-    /// What to do about it.
-    pub hint: String,
-}
-
-impl fmt::Display for TraceError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", sanitize(&self.file))?;
-        if let Some(l) = &self.location {
-            write!(f, ": {l}")?;
-        }
-        write!(f, ": {}", self.message)?;
-        if !self.hint.is_empty() {
-            write!(f, " (fix: {})", self.hint)?;
-        }
-        Ok(())
-    }
-}
-
-impl std::error::Error for TraceError {}
-
-/// Control characters in names and paths are shown escaped, so a hostile file name cannot
-/// rewrite the terminal.
-pub fn sanitize(s: &str) -> String {
-    s.chars()
-        .flat_map(|c| {
-            if c.is_control() {
-                c.escape_default().collect::<Vec<_>>()
-            } else {
-                vec![c]
-            }
-        })
-        .collect()
-}
-
-impl TraceError {
-    /// A new error for `file` at `location`.
-    pub fn new(
-        file: &str,
-        location: Option<Location>,
-        message: impl Into<String>,
-        hint: impl Into<String>,
-    ) -> Self {
-        Self {
-            file: file.to_string(),
-            location,
-            message: message.into(),
-            hint: hint.into(),
-        }
-    }
-}
-
-/// Result of a reader.
-pub type TraceResult<T> = std::result::Result<T, TraceError>;
 
 /// What to read.
 #[derive(Debug, Clone, Default)]

@@ -1,0 +1,195 @@
+//! What one check produces: the [`CheckReport`] (the JSON report is this struct, keys fixed by
+//! [`FIXED_KEYS`] and `docs/report-schema.md`), its parts, and the exit policy. Statuses stay
+//! typed here; they become strings only in serde's and the report's hands.
+
+use super::*;
+
+/// JSON report schema version (bump on any key change).
+pub const SCHEMA_VERSION: &str = "gfmcheck.report/1";
+
+/// Top-level JSON keys scripts depend on (`docs/report-schema.md`).
+pub const FIXED_KEYS: &[&str] = &[
+    "class",
+    "i_max_declared_pu",
+    "i_mono_pu",
+    "dip_measured_pu",
+    "dip_bound_pu",
+    "geometric_dip_predicted_pu",
+    "geometric_dip_measured_pu",
+    "p_pre_pu",
+    "criteria",
+    "robustness",
+    "traceability",
+    "schema_version",
+];
+
+
+/// The bound at the declared I_max, as the report needs it.
+#[derive(Debug, Clone, Serialize)]
+pub struct BoundSummary {
+    /// Whether there is a Phase 2 to bound.
+    pub status: BoundStatus,
+    /// Clarabel status (`Solved`/`AlmostSolved`) when solved.
+    pub solver_status: Option<SolveStatus>,
+    /// Interior-point iterations.
+    pub iterations: Option<u32>,
+    /// t_lim of the frozen response (s after the jump).
+    pub t_lim_s: Option<f64>,
+    /// P_poi(0−) of the declared conditions (pu).
+    pub p_pre_pu: f64,
+    /// P_min^ph2 at the declared I_max (pu).
+    pub p_min_ph2_pu: Option<f64>,
+    /// Window of P_min (s after the jump).
+    pub window_s: (f64, f64),
+    /// Notes of the bound.
+    pub notes: Vec<String>,
+}
+
+/// Whether the declared test has a current-limiting phase for the bound to solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundStatus {
+    /// The Phase-2 OCP was solved at the declared I_max.
+    Solved,
+    /// The frozen-voltage current never reaches I_th: no Phase 2, no bound dip.
+    NoLimitingPhase,
+}
+
+impl std::fmt::Display for BoundStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Solved => "solved",
+            Self::NoLimitingPhase => "no_limiting_phase",
+        })
+    }
+}
+
+fn unsolved_when_none<S: serde::Serializer>(s: &Option<MonoStatus>, out: S) -> std::result::Result<S::Ok, S::Error> {
+    out.serialize_str(crate::mono::status_or_unsolved(*s))
+}
+
+/// One robustness variation and its outcome.
+#[derive(Debug, Clone, Serialize)]
+pub struct Variation {
+    /// What was changed.
+    pub variation: String,
+    /// The class under it (or `inconclusive` with the error).
+    pub class: Class,
+    /// I_mono under it.
+    pub i_mono_pu: Option<f64>,
+}
+
+/// How robust the class is.
+#[derive(Debug, Clone, Serialize)]
+pub struct Robustness {
+    /// Whether every variation gives the same class.
+    pub class_stable: bool,
+    /// The variations.
+    pub variations: Vec<Variation>,
+}
+
+/// What the report prints about where the numbers came from.
+#[derive(Debug, Clone, Serialize)]
+pub struct Traceability {
+    /// gfmcheck version.
+    pub gfmcheck_version: String,
+    /// Git commit of the build (`unknown` outside a checkout).
+    pub git_commit: String,
+    /// Input files and their SHA-256.
+    pub inputs: Vec<(String, String)>,
+    /// Rule pack id.
+    pub pack_id: String,
+    /// Rule pack version.
+    pub pack_version: String,
+    /// Where the pack came from.
+    pub pack_source: String,
+    /// Solver status at the declared I_max.
+    pub solver_status: Option<SolveStatus>,
+    /// Solver iterations at the declared I_max.
+    pub solver_iterations: Option<u32>,
+}
+
+/// Series for the plots (trace time relative to the jump).
+#[derive(Debug, Clone, Serialize)]
+pub struct Series {
+    /// Measured time after the jump (s).
+    pub t_s: Vec<f64>,
+    /// Measured P_poi (pu).
+    pub p_poi_pu: Vec<f64>,
+    /// Measured |i2| (pu).
+    pub i2_pu: Vec<f64>,
+    /// Bound trajectory time after the jump (s).
+    pub bound_t_s: Vec<f64>,
+    /// Bound P_poi (pu), shifted so that its P_pre equals the measured P_pre.
+    pub bound_p_poi_pu: Vec<f64>,
+    /// Bound |i2| (pu).
+    pub bound_i2_pu: Vec<f64>,
+}
+
+/// The result of one check: the JSON report is this struct.
+#[derive(Debug, Clone, Serialize)]
+pub struct CheckReport {
+    /// Report schema.
+    pub schema_version: &'static str,
+    /// The class.
+    pub class: Class,
+    /// Why.
+    pub reasons: Vec<String>,
+    /// Declared I_max (pu).
+    pub i_max_declared_pu: f64,
+    /// I_mono for these conditions (pu).
+    pub i_mono_pu: Option<f64>,
+    /// Status of the I_mono search.
+    #[serde(serialize_with = "unsolved_when_none")]
+    pub i_mono_status: Option<MonoStatus>,
+    /// Measured Phase-2 dip (pu).
+    pub dip_measured_pu: Option<f64>,
+    /// Bound Phase-2 dip at the declared I_max (pu).
+    pub dip_bound_pu: Option<f64>,
+    /// Predicted geometric dip after the declared filter (pu).
+    pub geometric_dip_predicted_pu: f64,
+    /// Measured geometric dip (pu).
+    pub geometric_dip_measured_pu: Option<f64>,
+    /// Measured P_pre (pu).
+    pub p_pre_pu: Option<f64>,
+    /// Proposition 1 for the declared conditions (unfiltered, exact).
+    pub proposition1: Dip,
+    /// Criteria results.
+    pub criteria: Vec<CriterionResult>,
+    /// Robustness of the class.
+    pub robustness: Robustness,
+    /// Traceability.
+    pub traceability: Traceability,
+    /// The measurements (absent when inconclusive before measuring).
+    pub measurements: Option<Measurements>,
+    /// The bound at the declared I_max.
+    pub bound: Option<BoundSummary>,
+    /// Declared conditions.
+    pub conditions: TestConditions,
+    /// Bound conventions used.
+    pub conventions: BoundSettings,
+    /// Channel choices and conversions.
+    pub provenance: Vec<String>,
+    /// Trace warnings, then the pack's warnings about the declared test conditions.
+    pub trace_warnings: Vec<String>,
+    /// Plot series.
+    #[serde(skip)]
+    pub series: Option<Series>,
+}
+
+impl CheckReport {
+    /// Process exit code: 0 compliant/physical limitation with no failed criterion; 1 a
+    /// finding; 3 inconclusive.
+    pub fn exit_code(&self) -> u8 {
+        let failed = self
+            .criteria
+            .iter()
+            .any(|c| c.result == crate::rules::Outcome::Fail);
+        match self.class {
+            Class::Inconclusive => 3,
+            Class::Compliant | Class::PhysicalLimitation if !failed => 0,
+            _ => 1,
+        }
+    }
+}
+

@@ -1,0 +1,134 @@
+//! Renders a [`CheckReport`] for a reviewer (Markdown or a self-contained HTML page) or for a
+//! script (JSON). It makes no decisions: the class, the reasons, the criteria outcomes and the
+//! robustness come finished from [`crate::check`] and [`crate::verdict`]; this module only
+//! formats numbers, lays out tables and draws two plots.
+//!
+//! - **JSON** is `serde_json::to_string_pretty` of the report itself (keys fixed by the struct).
+//! - **Markdown** and **HTML** come from the minijinja templates `templates/report.md.j2` and
+//!   `templates/report.html.j2`, embedded in the binary. Every number is formatted here, to
+//!   four significant digits, before it reaches a template, so the output does not depend on
+//!   the template engine's float formatting.
+//! - The HTML page loads nothing: CSS is inline and the plots are inline SVG drawn by plotters
+//!   (P_poi against the OCP-optimal trajectory at the declared I_max, and |i2| against I_th and
+//!   I_max). Long series are decimated to a min/max pair per pixel column.
+//!
+//! Escaping: every string that came from input (channel names, paths, criterion quotes,
+//! reasons) is escaped by the template engine: HTML rules for `.html.j2`, and for `.md.j2`
+//! `&`, `<` and `>` become entities, `|` is backslash-escaped and line breaks become spaces,
+//! so input text can neither inject markup nor break a table. The SVG is the only string
+//! marked safe; it contains fixed labels and numbers formatted here, nothing from input.
+//!
+//! Output is deterministic: the same report gives byte-identical output in every format.
+
+mod fmt;
+mod plot;
+mod view;
+
+pub use fmt::flatten_value;
+
+
+use crate::check::{BoundSummary, CheckReport, Series};
+use crate::error::{Error, Result};
+use crate::rules::{CriterionResult, OnFail};
+use crate::verdict::Class;
+use minijinja::syntax::SyntaxConfig;
+use minijinja::value::{Serde, Value};
+use minijinja::{context, escape_formatter, AutoEscape, Environment, UndefinedBehavior};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use serde::Serialize;
+use fmt::*;
+use plot::*;
+use view::*;
+
+/// Output format of `gfmcheck check` (`--format md|html|json`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReportFormat {
+    /// Markdown for a review document.
+    Md,
+    /// One self-contained HTML file (inline CSS and SVG, no network).
+    Html,
+    /// The report struct as pretty-printed JSON.
+    Json,
+}
+
+/// Renders `report` in `format`. Errors (a template or plot failure: a bug, never user input)
+/// are [`Error::Render`].
+pub fn render(report: &CheckReport, format: ReportFormat) -> Result<String> {
+    match format {
+        ReportFormat::Json => Ok(serde_json::to_string_pretty(report).map_err(render_err)? + "\n"),
+        ReportFormat::Md => render_template(MD_NAME, MD_SOURCE, &View::new(report), None),
+        ReportFormat::Html => {
+            let plots = Plots::new(report)?;
+            render_template(HTML_NAME, HTML_SOURCE, &View::new(report), Some(plots))
+        }
+    }
+}
+
+const MD_NAME: &str = "report.md.j2";
+const MD_SOURCE: &str = include_str!("../../templates/report.md.j2");
+const HTML_NAME: &str = "report.html.j2";
+const HTML_SOURCE: &str = include_str!("../../templates/report.html.j2");
+/// Name of the custom auto-escape mode of the Markdown template.
+const MARKDOWN: &str = "markdown";
+
+/// The caveat of [`crate::verdict`], stated in every report.
+const CAVEAT: &str =
+    "The OCP bound minimises voltage-tracking error: its P_min is the best dip among \
+    controllers with that grid-forming objective, not among all controllers. A measured dip \
+    shallower than the bound is therefore flagged as inconsistent with the declaration, not \
+    proven impossible.";
+
+const MANDATE: &str = "I_mono is the test's implied overload mandate: the smallest current \
+    capability at which the voltage-tracking-optimal controller has no Phase-2 dip.";
+
+fn render_err(e: impl std::fmt::Display) -> Error {
+    Error::Render(e.to_string())
+}
+
+fn environment() -> Result<Environment<'static>> {
+    let mut env = Environment::new();
+    env.set_undefined_behavior(UndefinedBehavior::Strict);
+    let syntax = SyntaxConfig::builder()
+        .trim_blocks(true)
+        .lstrip_blocks(true)
+        .keep_trailing_newline(true)
+        .build();
+    env.set_syntax(syntax.map_err(render_err)?);
+    env.set_auto_escape_callback(|name| match name {
+        HTML_NAME => AutoEscape::Html,
+        MD_NAME => AutoEscape::Custom(MARKDOWN.into()),
+        _ => AutoEscape::None,
+    });
+    env.set_formatter(|out, state, value| match state.auto_escape() {
+        AutoEscape::Custom(name) if name == MARKDOWN && !value.is_safe() => {
+            let text = value
+                .as_str()
+                .map_or_else(|| value.to_string(), str::to_string);
+            out.write_str(&md_escape(&text))
+                .map_err(minijinja::Error::from)
+        }
+        _ => escape_formatter(out, state, value),
+    });
+    Ok(env)
+}
+
+fn render_template(
+    name: &str,
+    source: &'static str,
+    view: &View,
+    plots: Option<Plots>,
+) -> Result<String> {
+    let env = environment()?;
+    let template = env
+        .template_from_named_str(name, source)
+        .map_err(render_err)?;
+    let plots = plots.unwrap_or_default();
+    let ctx = context! {
+        r => Value::from(Serde(view)),
+        power_svg => Value::from_safe_string(plots.power),
+        current_svg => Value::from_safe_string(plots.current),
+    };
+    template.render(ctx).map_err(render_err)
+}
+

@@ -1,0 +1,424 @@
+//! The view: everything the templates print, as finished strings (labels, meanings, rows of
+//! key numbers, criteria, robustness, bound and traceability). No decisions: it words what
+//! [`crate::check`] decided.
+
+use super::*;
+use crate::mono::status_or_unsolved;
+
+/// A labelled value with an optional note.
+#[derive(Debug, Serialize)]
+pub(super) struct Row {
+    name: String,
+    value: String,
+    note: String,
+}
+
+impl Row {
+    fn new(name: &str, value: String, note: &str) -> Self {
+        Self {
+            name: name.into(),
+            value,
+            note: note.into(),
+        }
+    }
+}
+
+/// One criterion, formatted.
+#[derive(Debug, Serialize)]
+pub(super) struct CriterionView {
+    id: String,
+    metric: String,
+    result: String,
+    /// Severity `info`: shown, never part of a verdict.
+    info: bool,
+    value: String,
+    threshold: String,
+    provenance: String,
+    source: String,
+    source_title: String,
+    locator: String,
+    quote: String,
+    note: String,
+}
+
+/// One robustness variation, formatted.
+#[derive(Debug, Serialize)]
+pub(super) struct VariationView {
+    variation: String,
+    class: &'static str,
+    i_mono: String,
+    same_class: bool,
+}
+
+/// One input file and its SHA-256.
+#[derive(Debug, Serialize)]
+pub(super) struct InputView {
+    path: String,
+    sha256: String,
+}
+
+/// Traceability, formatted.
+#[derive(Debug, Serialize)]
+pub(super) struct TraceView {
+    gfmcheck_version: String,
+    git_commit: String,
+    inputs: Vec<InputView>,
+    pack_id: String,
+    pack_version: String,
+    pack_source: String,
+    solver_status: String,
+    solver_iterations: String,
+}
+
+/// Everything the templates print. Input-derived strings stay plain (never marked safe).
+#[derive(Debug, Serialize)]
+pub(super) struct View {
+    schema_version: &'static str,
+    class: &'static str,
+    class_label: &'static str,
+    class_meaning: &'static str,
+    reasons: Vec<String>,
+    i_max: String,
+    i_mono: String,
+    mandate: String,
+    exit_code: u8,
+    exit_meaning: &'static str,
+    caveat: &'static str,
+    key_numbers: Vec<Row>,
+    plot_notes: Vec<String>,
+    criteria: Vec<CriterionView>,
+    class_stable: bool,
+    variations: Vec<VariationView>,
+    conditions: Vec<Row>,
+    conventions: Vec<Row>,
+    proposition1: Vec<Row>,
+    bound: Vec<Row>,
+    bound_notes: Vec<String>,
+    measurements: Vec<Row>,
+    provenance: Vec<String>,
+    trace_warnings: Vec<String>,
+    trace: TraceView,
+}
+
+impl View {
+    pub(super) fn new(r: &CheckReport) -> Self {
+        Self {
+            schema_version: r.schema_version,
+            class: r.class.as_str(),
+            class_label: class_label(r.class),
+            class_meaning: class_meaning(r.class),
+            reasons: r.reasons.clone(),
+            i_max: qty(Some(r.i_max_declared_pu), "pu"),
+            i_mono: i_mono(r),
+            mandate: mandate(r),
+            exit_code: r.exit_code(),
+            exit_meaning: exit_meaning(r.exit_code()),
+            caveat: CAVEAT,
+            key_numbers: key_numbers(r),
+            plot_notes: plot_notes(r),
+            criteria: r.criteria.iter().map(criterion_view).collect(),
+            class_stable: r.robustness.class_stable,
+            variations: r
+                .robustness
+                .variations
+                .iter()
+                .map(|v| variation_view(v, r.class))
+                .collect(),
+            conditions: flattened(&r.conditions),
+            conventions: conventions(r),
+            proposition1: flattened(&r.proposition1),
+            bound: r.bound.as_ref().map_or_else(Vec::new, bound_rows),
+            bound_notes: r.bound.as_ref().map_or_else(Vec::new, |b| b.notes.clone()),
+            measurements: r.measurements.as_ref().map_or_else(Vec::new, flattened),
+            provenance: r.provenance.clone(),
+            trace_warnings: r.trace_warnings.clone(),
+            trace: trace_view(r),
+        }
+    }
+}
+
+pub(super) fn class_label(c: Class) -> &'static str {
+    match c {
+        Class::DataInconsistent => "Data inconsistent",
+        Class::Inconclusive => "Inconclusive",
+        Class::ControlDeficiency => "Control deficiency",
+        Class::InsufficientMargin => "Insufficient margin",
+        Class::PhysicalLimitation => "Physical limitation",
+        Class::Compliant => "Compliant",
+    }
+}
+
+/// One sentence per class (the class definitions of [`crate::verdict`], for a reader).
+pub(super) fn class_meaning(c: Class) -> &'static str {
+    match c {
+        Class::DataInconsistent => {
+            "The measurements beat the physical bound at the declared I_max, or exceed the \
+             declared current: the declaration or the data is wrong."
+        }
+        Class::Inconclusive => {
+            "No verdict could be formed: the bound or the measurements could not be computed."
+        }
+        Class::ControlDeficiency => {
+            "The response is worse than the best voltage-tracking controller allows at the \
+             declared I_max, or does not recover: the control, not the physics, is at fault."
+        }
+        Class::InsufficientMargin => {
+            "The dip is the physical one of a current limit below I_mono: only more current \
+             capability removes it."
+        }
+        Class::PhysicalLimitation => {
+            "Only the Proposition-1 geometric dip fails a criterion: physics, not control; the \
+             criterion should exempt the initial sub-cycle transient."
+        }
+        Class::Compliant => "No Phase-2 dip and every applicable criterion passes.",
+    }
+}
+
+/// What the process exit code of `gfmcheck check` means ([`CheckReport::exit_code`]).
+pub(super) fn exit_meaning(code: u8) -> &'static str {
+    match code {
+        0 => "no finding: no criterion failed and the class is compliant or a physical limitation",
+        3 => "inconclusive: no verdict could be formed",
+        _ => "a finding: the class or a failed criterion needs the reviewer's attention",
+    }
+}
+
+/// I_mono with its unit, or `none (<search status>)`.
+pub(super) fn i_mono(r: &CheckReport) -> String {
+    match r.i_mono_pu {
+        Some(m) => qty(Some(m), "pu"),
+        None => format!("none ({})", status_or_unsolved(r.i_mono_status)),
+    }
+}
+
+/// I_max declared against I_mono, in one sentence.
+pub(super) fn mandate(r: &CheckReport) -> String {
+    let i_max = num(r.i_max_declared_pu);
+    match r.i_mono_pu {
+        Some(m) => {
+            let side = if r.i_max_declared_pu >= m {
+                "at or above"
+            } else {
+                "below"
+            };
+            let ratio = num(m / r.i_max_declared_pu);
+            format!(
+                "{MANDATE} Here I_mono = {} pu; the declared I_max = {i_max} pu is {side} it \
+                 (I_mono / I_max = {ratio}).",
+                num(m)
+            )
+        }
+        None => format!(
+            "{MANDATE} Here the search found none (status {}); the declared I_max = {i_max} pu.",
+            status_or_unsolved(r.i_mono_status)
+        ),
+    }
+}
+
+pub(super) fn key_numbers(r: &CheckReport) -> Vec<Row> {
+    vec![
+        Row::new(
+            "I_max declared",
+            qty(Some(r.i_max_declared_pu), "pu"),
+            "terminal current capability",
+        ),
+        Row::new("I_mono", i_mono(r), "the test's implied overload mandate"),
+        Row::new(
+            "Phase-2 dip, measured",
+            qty(r.dip_measured_pu, "pu"),
+            "P_pre − min P_poi in the Phase-2 window",
+        ),
+        Row::new(
+            "Phase-2 dip, bound",
+            qty(r.dip_bound_pu, "pu"),
+            "OCP optimum at the declared I_max",
+        ),
+        Row::new(
+            "Geometric dip, measured",
+            qty(r.geometric_dip_measured_pu, "pu"),
+            "non-opposing excursion in the first half cycle",
+        ),
+        Row::new(
+            "Geometric dip, predicted",
+            qty(Some(r.geometric_dip_predicted_pu), "pu"),
+            "Proposition 1 after the declared filter",
+        ),
+        Row::new(
+            "P_pre, measured",
+            qty(r.p_pre_pu, "pu"),
+            "mean P_poi before the jump",
+        ),
+    ]
+}
+
+pub(super) fn criterion_view(c: &CriterionResult) -> CriterionView {
+    CriterionView {
+        id: c.id.clone(),
+        metric: c.metric.as_str().to_string(),
+        result: c.result.as_str().into(),
+        info: c.severity == OnFail::Info,
+        value: qty(c.value, &c.value_unit),
+        threshold: c.threshold.clone(),
+        provenance: c.provenance.as_str().into(),
+        source: c.source.clone(),
+        source_title: c.source_title.clone(),
+        locator: c.locator.clone(),
+        quote: c.quote.clone(),
+        note: c.note.clone(),
+    }
+}
+
+pub(super) fn variation_view(v: &crate::check::Variation, class: Class) -> VariationView {
+    VariationView {
+        variation: v.variation.clone(),
+        class: v.class.as_str(),
+        i_mono: qty(v.i_mono_pu, "pu"),
+        same_class: v.class == class,
+    }
+}
+
+/// Every field of a serde struct as `name = value` rows (nested objects with dotted names).
+pub(super) fn flattened<T: Serialize>(value: &T) -> Vec<Row> {
+    let mut rows = Vec::new();
+    match serde_json::to_value(value) {
+        Ok(v) => {
+            for (key, leaf_value) in flatten_value(&v) {
+                let note = match leaf_value.as_f64() {
+                    Some(rad) if key.ends_with("_rad") => format!("{} °", num(rad.to_degrees())),
+                    _ => String::new(),
+                };
+                rows.push(Row::new(&key, leaf(&leaf_value), &note));
+            }
+        }
+        Err(e) => rows.push(Row::new("error", e.to_string(), "")),
+    }
+    rows
+}
+
+pub(super) fn leaf(v: &serde_json::Value) -> String {
+    use serde_json::Value as J;
+    match v {
+        J::Null => "—".into(),
+        J::String(s) => s.clone(),
+        J::Number(n) => n.as_f64().map_or_else(|| n.to_string(), num),
+        J::Array(a) => a.iter().map(leaf).collect::<Vec<_>>().join(", "),
+        other => other.to_string(),
+    }
+}
+
+pub(super) fn conventions(r: &CheckReport) -> Vec<Row> {
+    let mut rows = flattened(&r.conventions);
+    rows.push(Row::new(
+        "horizon used",
+        ms(r.conventions.horizon()),
+        "T (horizon_s, or 3·τ_sync when unset)",
+    ));
+    rows.push(Row::new(
+        "initial (geometric-dip) window",
+        ms(half_cycle_s(r)),
+        "half a cycle, 0.5 / f_nom",
+    ));
+    rows
+}
+
+pub(super) fn bound_rows(b: &BoundSummary) -> Vec<Row> {
+    vec![
+        Row::new("status", b.status.to_string(), ""),
+        Row::new(
+            "solver status",
+            b.solver_status.map_or_else(|| "—".into(), |s| s.to_string()),
+            "Clarabel",
+        ),
+        Row::new(
+            "iterations",
+            b.iterations.map_or_else(|| "—".into(), |i| i.to_string()),
+            "",
+        ),
+        Row::new(
+            "t_lim",
+            b.t_lim_s.map_or_else(|| "—".into(), ms),
+            "limiter engagement of the frozen response",
+        ),
+        Row::new(
+            "P_pre (bound)",
+            qty(Some(b.p_pre_pu), "pu"),
+            "P_poi(0−) of the declared conditions",
+        ),
+        Row::new(
+            "P_min^ph2",
+            qty(b.p_min_ph2_pu, "pu"),
+            "at the declared I_max",
+        ),
+        Row::new(
+            "Phase-2 window",
+            format!("{} … {}", ms(b.window_s.0), ms(b.window_s.1)),
+            "after the jump",
+        ),
+    ]
+}
+
+pub(super) fn trace_view(r: &CheckReport) -> TraceView {
+    let t = &r.traceability;
+    TraceView {
+        gfmcheck_version: t.gfmcheck_version.clone(),
+        git_commit: t.git_commit.clone(),
+        inputs: t
+            .inputs
+            .iter()
+            .map(|(path, sha256)| InputView {
+                path: path.clone(),
+                sha256: sha256.clone(),
+            })
+            .collect(),
+        pack_id: t.pack_id.clone(),
+        pack_version: t.pack_version.clone(),
+        pack_source: t.pack_source.clone(),
+        solver_status: t.solver_status.map_or_else(|| "—".into(), |s| s.to_string()),
+        solver_iterations: t
+            .solver_iterations
+            .map_or_else(|| "—".into(), |i| i.to_string()),
+    }
+}
+
+/// Half a nominal cycle (s): the initial window in which the geometric dip is measured.
+pub(super) fn half_cycle_s(r: &CheckReport) -> f64 {
+    0.5 / r.conditions.f_nom_hz
+}
+
+/// What the plots show, in words (the windows and lines with their values).
+pub(super) fn plot_notes(r: &CheckReport) -> Vec<String> {
+    let mut notes = vec![format!(
+        "Geometric-dip window: 0 … {} after the jump (half a cycle).",
+        ms(half_cycle_s(r))
+    )];
+    match &r.bound {
+        Some(b) => notes.push(format!(
+            "Phase-2 window: {} … {} (the bound's P_min window).",
+            ms(b.window_s.0),
+            ms(b.window_s.1)
+        )),
+        None => notes.push("Phase-2 window: none (the bound was not computed).".into()),
+    }
+    notes.push(format!(
+        "P_pre line: {}; I_th = {}; I_max = {}.",
+        qty(p_pre(r), "pu"),
+        qty(Some(r.conventions.i_th_pu), "pu"),
+        qty(Some(r.i_max_declared_pu), "pu")
+    ));
+    if r.series.as_ref().is_none_or(|s| s.bound_t_s.is_empty()) {
+        notes.push(
+            "No bound trajectory to draw (no limiting phase, or the bound was not computed)."
+                .into(),
+        );
+    }
+    notes
+}
+
+/// The P_pre line of the plot: measured, else the bound's.
+pub(super) fn p_pre(r: &CheckReport) -> Option<f64> {
+    r.p_pre_pu.or(r.bound.as_ref().map(|b| b.p_pre_pu))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Plots
+

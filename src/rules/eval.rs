@@ -1,0 +1,654 @@
+//! Evaluation of one criterion on one test: the [`Context`] (measurements and declared test),
+//! the metric readings against their thresholds, and the [`CriterionResult`] with its
+//! provenance. No verdict is drawn here.
+
+use super::*;
+
+// ---------------------------------------------------------------------------------------------
+// Evaluation inputs and outputs
+// ---------------------------------------------------------------------------------------------
+
+/// Everything a criterion is evaluated against: one trace's measurements and the declared
+/// test. The series are the mapped trace (empty slices are allowed: metrics that need them
+/// then report that they could not be evaluated).
+#[derive(Debug, Clone, Copy)]
+pub struct Context<'a> {
+    /// Measurements of the trace (src/measure.rs), made with [`RulePack::measurement_overrides`]
+    /// applied to the `MeasureSpec`.
+    pub m: &'a Measurements,
+    /// Declared jump (deg, signed).
+    pub dtheta_deg: f64,
+    /// Declared pre-disturbance P (pu); what [`When::p_pre_pu`] tests.
+    pub p_pre_pu: f64,
+    /// The test reached the current limit (see [`RulePack::current_limited`]).
+    pub current_limited: bool,
+    /// Nominal frequency of the test (Hz); `cycle = 1/f_nom_hz`.
+    pub f_nom_hz: f64,
+    /// Declared terminal current limit I_max (pu).
+    pub i_max_declared_pu: f64,
+    /// OCP bound's Phase-2 dip depth at the declared I_max (pu); `None`: no limiting phase or
+    /// not solved.
+    pub dip_bound_pu: Option<f64>,
+    /// Proposition-1 predicted non-opposing step at the POI (pu, ≥ 0).
+    pub geometric_dip_predicted_pu: f64,
+    /// Declared SCR of the test network; the envelope metric falls back to `[test_network].scr`.
+    pub scr: Option<f64>,
+    /// Time of the mapped trace (s).
+    pub time_s: &'a [f64],
+    /// P_poi (pu).
+    pub p_poi_pu: &'a [f64],
+    /// |i2| (pu).
+    pub i2_pu: &'a [f64],
+}
+
+/// Result of one criterion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Met.
+    Pass,
+    /// Not met, `on_fail = "fail"`.
+    Fail,
+    /// Not met, `on_fail = "warn"` or `"info"`.
+    Warn,
+    /// The criterion's `when` does not match the test (or its metric has nothing to compare).
+    NotApplicable,
+}
+
+impl Outcome {
+    /// The outcome as printed.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Pass => "pass",
+            Outcome::Fail => "fail",
+            Outcome::Warn => "warn",
+            Outcome::NotApplicable => "not_applicable",
+        }
+    }
+}
+
+impl fmt::Display for Outcome {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One criterion evaluated on one test.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CriterionResult {
+    /// Criterion id.
+    pub id: String,
+    /// Metric.
+    pub metric: Metric,
+    /// Outcome.
+    pub result: Outcome,
+    /// Measured value, in `value_unit`; `None` when there is none (not measured, or the
+    /// criterion does not apply).
+    pub value: Option<f64>,
+    /// Unit of `value` (`pu`, `s`, `ratio` or empty).
+    pub value_unit: String,
+    /// The threshold as applied, with units, e.g. `≥ 0.5 pu (0.02 pu/deg × 25°)`.
+    pub threshold: String,
+    /// Provenance of the threshold.
+    pub provenance: Provenance,
+    /// Source id.
+    pub source: String,
+    /// Source title.
+    pub source_title: String,
+    /// Locator in the source.
+    pub locator: String,
+    /// Quote from the source.
+    pub quote: String,
+    /// How the value was obtained, why it does not apply, and the criterion's own note.
+    pub note: String,
+    /// The criterion's `on_fail` (`info`: never part of a verdict).
+    pub severity: OnFail,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Metric evaluation
+// ---------------------------------------------------------------------------------------------
+
+/// A metric's reading on one test. `met`: `None` nothing to compare (not applicable).
+#[derive(Debug, Clone, Default)]
+pub(super) struct Eval {
+    pub(super) value: Option<f64>,
+    pub(super) unit: &'static str,
+    pub(super) met: Option<bool>,
+    /// Threshold text when the metric builds its own (metrics without a `threshold`).
+    pub(super) threshold: String,
+    pub(super) note: String,
+}
+
+impl Eval {
+    pub(super) fn not_applicable(why: String) -> Eval {
+        let period = if why.ends_with('.') { "" } else { "." };
+        Eval {
+            note: format!("{why}{period}"),
+            ..Eval::default()
+        }
+    }
+
+    /// The metric could not be evaluated: counts as not met (so `on_fail` decides).
+    pub(super) fn unevaluable(why: impl fmt::Display) -> Eval {
+        Eval {
+            met: Some(false),
+            note: format!("not evaluated: {why}."),
+            ..Eval::default()
+        }
+    }
+
+    pub(super) fn compared(
+        value: Option<f64>,
+        unit: &'static str,
+        bounds: Option<&Bounds>,
+        note: String,
+    ) -> Eval {
+        let met = match (value, bounds) {
+            (Some(v), Some(b)) => b.contains(v),
+            _ => false,
+        };
+        Eval {
+            value,
+            unit,
+            met: Some(met),
+            threshold: String::new(),
+            note,
+        }
+    }
+}
+
+/// A threshold resolved for one test: base-unit bounds and their text.
+#[derive(Debug, Clone)]
+pub(super) struct Bounds {
+    pub(super) min: Option<(f64, String)>,
+    pub(super) max: Option<(f64, String)>,
+}
+
+impl Bounds {
+    pub(super) fn resolve(t: &Threshold, ctx: &Context) -> Bounds {
+        Bounds {
+            min: t.min.map(|q| resolve_quantity(&q, ctx)),
+            max: t.max.map(|q| resolve_quantity(&q, ctx)),
+        }
+    }
+
+    pub(super) fn contains(&self, v: f64) -> bool {
+        Range {
+            min: self.min.as_ref().map(|m| m.0),
+            max: self.max.as_ref().map(|m| m.0),
+        }
+        .contains(v)
+    }
+
+    pub(super) fn text(&self) -> String {
+        let parts: Vec<String> = [("≥", &self.min), ("≤", &self.max)]
+            .into_iter()
+            .filter_map(|(op, b)| b.as_ref().map(|(_, t)| format!("{op} {t}")))
+            .collect();
+        parts.join(" and ")
+    }
+}
+
+/// A quantity in its base unit (pu, s, ratio, deg) and its human text.
+pub(super) fn resolve_quantity(q: &Quantity, ctx: &Context) -> (f64, String) {
+    let v = q.value;
+    match q.unit {
+        Unit::Pu => (v, format!("{} pu", num(v))),
+        Unit::PuPerDeg => {
+            let abs = ctx.dtheta_deg.abs();
+            (
+                v * abs,
+                format!("{} pu ({} pu/deg × {}°)", num(v * abs), num(v), num(abs)),
+            )
+        }
+        Unit::Deg => (v, format!("{}°", num(v))),
+        Unit::S => (v, format!("{} s", num(v))),
+        Unit::Ms => (v * 1e-3, format!("{} s ({} ms)", num(v * 1e-3), num(v))),
+        Unit::Cycle => {
+            let s = v / ctx.f_nom_hz;
+            let plural = if v == 1.0 { "cycle" } else { "cycles" };
+            (
+                s,
+                format!(
+                    "{} s ({} {plural} at {} Hz)",
+                    num(s),
+                    num(v),
+                    num(ctx.f_nom_hz)
+                ),
+            )
+        }
+        Unit::Ratio => (v, num(v)),
+    }
+}
+
+pub(super) fn evaluate_metric(k: &Compiled, b: Option<&Bounds>, ctx: &Context) -> Eval {
+    match k {
+        Compiled::Direction(p) => eval_direction(p, ctx),
+        Compiled::Peak => eval_peak(b, ctx),
+        Compiled::Rise(p) => eval_rise(p, b, ctx),
+        Compiled::Sustain(p) => eval_sustain(p, b, ctx),
+        Compiled::Settle => eval_settle(b, ctx),
+        Compiled::Damping => eval_damping(b, ctx),
+        Compiled::Trip(p) => eval_trip(p, ctx),
+        Compiled::Cessation(p) => eval_cessation(p, ctx),
+        Compiled::Limit(p) => eval_limit(p, ctx),
+        Compiled::Envelope(cfg) => eval_envelope(cfg, ctx),
+        Compiled::Consistency(p) => eval_consistency(p, ctx),
+        Compiled::DipRatio(p) => eval_dip_ratio(p, b, ctx),
+    }
+}
+
+/// Exemption after t0 (s): the parameter, or half a cycle (the src/measure.rs default).
+pub(super) fn exempt_s(q: Option<Quantity>, ctx: &Context) -> f64 {
+    q.and_then(|q| q.seconds(ctx.f_nom_hz))
+        .unwrap_or(0.5 / ctx.f_nom_hz)
+}
+
+/// `opposing_direction`: after the exemption P moves against the jump
+/// (`initial_change_pu > 0` and `peak_opposing_change_pu > 0`); with
+/// `excursion_tolerance_rel` the exempt non-opposing excursion must also stay within
+/// `(1 + rel)·` the Proposition-1 prediction (+ 1e-3 pu); `rel = −1` allows none at all.
+pub(super) fn eval_direction(p: &DirectionParams, ctx: &Context) -> Eval {
+    let m = ctx.m;
+    let ex_ms = exempt_s(p.exempt_initial, ctx) * 1e3;
+    let opposes = m.initial_change_pu > 0.0 && m.peak_opposing_change_pu > 0.0;
+    let limit = p
+        .excursion_tolerance_rel
+        .map(|r| (1.0 + r) * ctx.geometric_dip_predicted_pu + 1e-3);
+    let excursion_ok = limit.is_none_or(|l| m.initial_excursion_pu <= l);
+    let mut threshold = format!(
+        "initial change > 0 pu (opposing, after the exempt first {} ms)",
+        num(ex_ms)
+    );
+    if let Some(l) = limit {
+        threshold.push_str(&format!("; exempt excursion ≤ {} pu", num(l)));
+    }
+    Eval {
+        value: Some(m.initial_change_pu),
+        unit: "pu",
+        met: Some(opposes && excursion_ok),
+        threshold,
+        note: format!(
+            "Non-opposing excursion in the exempt window {} pu (Proposition 1 predicts {} pu); peak opposing change {} pu.",
+            num(m.initial_excursion_pu),
+            num(ctx.geometric_dip_predicted_pu),
+            num(m.peak_opposing_change_pu)
+        ),
+    }
+}
+
+/// `peak_opposing_change`: `m.peak_opposing_change_pu` against the threshold.
+pub(super) fn eval_peak(b: Option<&Bounds>, ctx: &Context) -> Eval {
+    let m = ctx.m;
+    let note = format!("Peak at t0 + {} s.", num(m.t_peak_s));
+    Eval::compared(Some(m.peak_opposing_change_pu), "pu", b, note)
+}
+
+/// `rise_time`: `m.rise_time_s`, or, for another fraction or `global_peak`, the same
+/// definition recomputed on the series.
+pub(super) fn eval_rise(p: &RiseParams, b: Option<&Bounds>, ctx: &Context) -> Eval {
+    let m = ctx.m;
+    let fraction = p.fraction.unwrap_or(0.9);
+    let reference = p.reference.unwrap_or_default();
+    let (reference_pu, ref_name) = match reference {
+        RiseReference::FirstPeak => (m.initial_change_pu, "initial change (first peak)"),
+        RiseReference::GlobalPeak => (m.peak_opposing_change_pu, "peak"),
+    };
+    let standard = (fraction - 0.9).abs() < 1e-12 && reference == RiseReference::FirstPeak;
+    let rise = if standard {
+        m.rise_time_s
+    } else {
+        match series(ctx) {
+            Some((t, pw, _)) => rise_on_series(
+                t,
+                pw,
+                ctx,
+                exempt_s(p.exempt_initial, ctx),
+                fraction * reference_pu,
+            ),
+            None => {
+                return Eval::unevaluable("a non-default fraction/reference needs the time series")
+            }
+        }
+    };
+    let note = match rise {
+        Some(_) => format!(
+            "{} % of the {ref_name} {} pu.",
+            num(fraction * 100.0),
+            num(reference_pu)
+        ),
+        None => format!(
+            "Never reached {} % of the {ref_name} {} pu.",
+            num(fraction * 100.0),
+            num(reference_pu)
+        ),
+    };
+    Eval::compared(rise, "s", b, note)
+}
+
+/// First `t ≥ t0 + exempt` with `d(t) ≥ level` (src/measure.rs `rise_time_s` with another level).
+pub(super) fn rise_on_series(t: &[f64], p: &[f64], ctx: &Context, exempt: f64, level: f64) -> Option<f64> {
+    let m = ctx.m;
+    let dir = if ctx.dtheta_deg < 0.0 { 1.0 } else { -1.0 };
+    let k_ex = idx_at(t, m.t0_s + exempt).min(t.len() - 1);
+    (k_ex..t.len())
+        .find(|&k| level > 0.0 && dir * (p[k] - m.p_pre_pu) >= level)
+        .map(|k| t[k] - m.t0_s)
+}
+
+/// `sustained_displacement`: `m.displaced_s` (from the rise) or `rise_time_s + displaced_s`
+/// (from the jump).
+pub(super) fn eval_sustain(p: &SustainParams, b: Option<&Bounds>, ctx: &Context) -> Eval {
+    let m = ctx.m;
+    let from = p.from.unwrap_or_default();
+    let value = match from {
+        DisplacedFrom::Rise => m.displaced_s,
+        DisplacedFrom::Jump => m.rise_time_s.zip(m.displaced_s).map(|(r, d)| r + d),
+    };
+    let note = match (value, from) {
+        (None, _) => {
+            "The response never rose to 90 % of its initial change, so it was never displaced."
+                .to_string()
+        }
+        (Some(_), DisplacedFrom::Rise) => "Counted from the rise time.".to_string(),
+        (Some(_), DisplacedFrom::Jump) => {
+            "Counted from the jump (rise time + displaced time).".to_string()
+        }
+    };
+    Eval::compared(value, "s", b, note)
+}
+
+/// `settles_to_pre`: `m.settling_time_s`; `None` (still outside at the end) is not met.
+pub(super) fn eval_settle(b: Option<&Bounds>, ctx: &Context) -> Eval {
+    let m = ctx.m;
+    let note = match m.settling_time_s {
+        Some(_) => String::new(),
+        None => "P is still outside the settling band at the end of the trace.".to_string(),
+    };
+    Eval::compared(m.settling_time_s, "s", b, note)
+}
+
+/// `damping_ratio`: `m.damping_ratio`; `None` (fewer than two extrema) is met: no oscillation.
+pub(super) fn eval_damping(b: Option<&Bounds>, ctx: &Context) -> Eval {
+    match ctx.m.damping_ratio {
+        Some(z) => Eval::compared(Some(z), "ratio", b, String::new()),
+        None => Eval {
+            unit: "ratio",
+            met: Some(true),
+            note: "Fewer than two extrema after the peak: no oscillation to damp.".into(),
+            ..Eval::default()
+        },
+    }
+}
+
+/// `no_trip`: not (|i2| < `i_min_pu` over the last `tail` while the pre-disturbance |i2| was
+/// ≥ `i_min_pu`), and, with `require_return` (default), `m.returns`.
+pub(super) fn eval_trip(p: &TripParams, ctx: &Context) -> Eval {
+    let m = ctx.m;
+    let i_min = p.i_min_pu.unwrap_or(0.05);
+    let tail = p.tail.and_then(|q| q.seconds(ctx.f_nom_hz)).unwrap_or(0.1);
+    let require_return = p.require_return.unwrap_or(true);
+    let return_ok = !require_return || m.returns;
+    let mut threshold = format!("|i2| ≥ {} pu over the last {} s", num(i_min), num(tail));
+    if require_return {
+        threshold.push_str(" and P back near P_pre");
+    }
+    let Some((t, _, i2)) = series(ctx) else {
+        return Eval::unevaluable("no_trip needs the |i2| series");
+    };
+    let n = t.len();
+    let t_end = t[n - 1];
+    let k_tail = idx_at(t, (t_end - tail).max(m.t0_s)).min(n - 1);
+    let final_i = i2[k_tail..].iter().copied().fold(0.0, f64::max);
+    let pre: Vec<f64> = (idx_at(t, m.t0_s - tail)..idx_at(t, m.t0_s))
+        .map(|k| i2[k])
+        .collect();
+    let pre_i = if pre.is_empty() {
+        f64::INFINITY
+    } else {
+        pre.iter().sum::<f64>() / pre.len() as f64
+    };
+    let tripped = final_i < i_min && pre_i >= i_min;
+    Eval {
+        value: Some(final_i),
+        unit: "pu",
+        met: Some(!tripped && return_ok),
+        threshold,
+        note: format!(
+            "Largest |i2| over the last {} s: {} pu (pre-disturbance {} pu); P returns: {}.",
+            num(tail),
+            num(final_i),
+            if pre.is_empty() {
+                "unknown".to_string()
+            } else {
+                num(pre_i)
+            },
+            m.returns
+        ),
+    }
+}
+
+/// `no_momentary_cessation`: `m.min_i2_pu ≥ i_min_pu` (or `!m.momentary_cessation` without
+/// `i_min_pu`); with `exempt_initial`, the minimum over `t ≥ t0 + exempt` of the series.
+pub(super) fn eval_cessation(p: &CessationParams, ctx: &Context) -> Eval {
+    let m = ctx.m;
+    let (min_i2, where_) = match p.exempt_initial.and_then(|q| q.seconds(ctx.f_nom_hz)) {
+        None => (m.min_i2_pu, "after the jump".to_string()),
+        Some(ex) => match series(ctx) {
+            Some((t, _, i2)) => {
+                let k = idx_at(t, m.t0_s + ex).min(t.len() - 1);
+                (
+                    i2[k..].iter().copied().fold(f64::INFINITY, f64::min),
+                    format!("from t0 + {} s", num(ex)),
+                )
+            }
+            None => return Eval::unevaluable("an exempt_initial needs the |i2| series"),
+        },
+    };
+    let (met, threshold) = match p.i_min_pu {
+        Some(x) => (min_i2 >= x, format!("min |i2| ≥ {} pu {where_}", num(x))),
+        None => (
+            !m.momentary_cessation,
+            "min |i2| ≥ the measurement's cessation threshold".to_string(),
+        ),
+    };
+    Eval {
+        value: Some(min_i2),
+        unit: "pu",
+        met: Some(met),
+        threshold,
+        note: String::new(),
+    }
+}
+
+/// `current_within_declared_limit`: `m.i2_max_pu ≤ I_max + tolerance_pu`, and with
+/// `require_not_engaged` the test is not current-limited.
+pub(super) fn eval_limit(p: &LimitParams, ctx: &Context) -> Eval {
+    let m = ctx.m;
+    let i_max = ctx.i_max_declared_pu;
+    if !(i_max.is_finite() && i_max > 0.0) {
+        return Eval::unevaluable(format!(
+            "the declared I_max {} pu is not a positive number",
+            num(i_max)
+        ));
+    }
+    let tol = p.tolerance_pu.unwrap_or(0.0);
+    let require = p.require_not_engaged.unwrap_or(false);
+    let within = m.i2_max_pu <= (i_max + tol) * (1.0 + GUARD);
+    let engaged = require && ctx.current_limited;
+    let mut threshold = format!(
+        "|i2|max ≤ {} pu (declared I_max {} pu + {} pu)",
+        num(i_max + tol),
+        num(i_max),
+        num(tol)
+    );
+    if require {
+        threshold.push_str(" and no current limiting");
+    }
+    let note = if engaged {
+        "The test reached the current limit."
+    } else {
+        ""
+    };
+    Eval {
+        value: Some(m.i2_max_pu),
+        unit: "pu",
+        met: Some(within && !engaged),
+        threshold,
+        note: note.into(),
+    }
+}
+
+/// `ocp_bound_consistency`: the data must not beat the physical bound: measured Phase-2 dip
+/// ≥ bound dip − `tolerance_pu` (value: bound − measured, pu) and `m.i2_max_pu` ≤ declared
+/// I_max + `i_tolerance_pu`.
+pub(super) fn eval_consistency(p: &ConsistencyParams, ctx: &Context) -> Eval {
+    let m = ctx.m;
+    let tol = p.tolerance_pu.unwrap_or(0.01);
+    let itol = p.i_tolerance_pu.unwrap_or(0.01);
+    let i_max = ctx.i_max_declared_pu;
+    let i_known = i_max.is_finite() && i_max > 0.0;
+    let i_ok = !i_known || m.i2_max_pu <= (i_max + itol) * (1.0 + GUARD);
+    let shortfall = ctx.dip_bound_pu.map(|b| b - m.dip_window_pu);
+    let dip_ok = shortfall.is_none_or(|s| s <= tol * (1.0 + GUARD));
+    let dip_text = match ctx.dip_bound_pu {
+        Some(b) => format!("measured dip ≥ bound {} pu − {} pu", num(b), num(tol)),
+        None => "no Phase-2 bound (no limiting phase or not solved): dip not compared".into(),
+    };
+    let i_text = if i_known {
+        format!(
+            "|i2|max ≤ {} pu (I_max {} + {} pu)",
+            num(i_max + itol),
+            num(i_max),
+            num(itol)
+        )
+    } else {
+        "I_max not declared: current not compared".into()
+    };
+    Eval {
+        value: shortfall,
+        unit: "pu",
+        met: Some(dip_ok && i_ok),
+        threshold: format!("{dip_text}; {i_text}"),
+        note: format!(
+            "Value = bound dip − measured dip. Measured dip {} pu, |i2|max {} pu.",
+            num(m.dip_window_pu),
+            num(m.i2_max_pu)
+        ),
+    }
+}
+
+/// `dip_vs_ocp_bound`: `m.dip_window_pu / max(bound, floor_pu)`; not applicable without a bound.
+pub(super) fn eval_dip_ratio(p: &DipRatioParams, b: Option<&Bounds>, ctx: &Context) -> Eval {
+    let Some(bound) = ctx.dip_bound_pu else {
+        return Eval::not_applicable(
+            "No Phase-2 OCP bound at the declared I_max (no limiting phase or not solved).".into(),
+        );
+    };
+    let floor = p.floor_pu.unwrap_or(0.005);
+    let ratio = ctx.m.dip_window_pu / bound.max(floor);
+    let note = format!(
+        "Measured dip {} pu / bound dip {} pu (floor {} pu).",
+        num(ctx.m.dip_window_pu),
+        num(bound),
+        num(floor)
+    );
+    Eval::compared(Some(ratio), "ratio", b, note)
+}
+
+/// `envelope`: P_poi inside the DyCoV envelope (src/envelope.rs) computed with the event at
+/// the jump (t0 → 0), P0 = measured P_pre, Δθ and SCR of the test; checked from
+/// `emt_delay + start_offset` after the jump to `horizon` (or the trace's end).
+pub(super) fn eval_envelope(cfg: &EnvelopeCfg, ctx: &Context) -> Eval {
+    let Some((t, p, _)) = series(ctx) else {
+        return Eval::unevaluable("the envelope needs the P_poi series");
+    };
+    let f = ctx.f_nom_hz;
+    let r = &cfg.raw;
+    let secs = |q: Option<Quantity>, default: f64| q.and_then(|q| q.seconds(f)).unwrap_or(default);
+    let emt = secs(r.emt_delay, cfg.emt_default_s);
+    let start = emt + secs(r.start_offset, 0.0);
+    let tol = r.tol_pu.unwrap_or(0.0);
+    let shifted: Vec<f64> = t.iter().map(|x| x - ctx.m.t0_s).collect();
+    let t_last = shifted[shifted.len() - 1];
+    let t_end = r
+        .horizon
+        .and_then(|q| q.seconds(f))
+        .map_or(t_last, |h| h.min(t_last));
+    let params = envelope_params(cfg, ctx, emt);
+    let compat = match r.compat {
+        Some(CompatName::Dycov0d1f7f26) => Compat::Dycov0d1f7f26,
+        _ => Compat::Physical,
+    };
+    let env = match envelope::compute(&params, t_end, secs(r.dt, 1e-3), compat) {
+        Ok(env) => env,
+        Err(e) => return Eval::unevaluable(format!("envelope: {e}")),
+    };
+    let chk = match envelope::check(&env, &shifted, p, start, tol) {
+        Ok(c) => c,
+        Err(e) => return Eval::unevaluable(format!("envelope check: {e}")),
+    };
+    let first = chk
+        .first_violation_s
+        .map_or("none".to_string(), |v| format!("t0 + {} s", num(v)));
+    Eval {
+        value: Some(chk.worst_excursion_pu),
+        unit: "pu",
+        met: Some(chk.pass),
+        threshold: format!(
+            "every sample inside [P_down − {0} pu, P_up + {0} pu] from t0 + {1} s to t0 + {2} s ({3})",
+            num(tol),
+            num(start),
+            num(t_end),
+            compat
+        ),
+        note: format!(
+            "Value = worst excursion outside the band. {} of {} samples outside; first violation {first}. p_peak {} pu, eps {} ({:?}).",
+            chk.violations,
+            chk.samples_checked,
+            num(env.summary.p_peak_pu),
+            num(env.summary.epsilon),
+            env.summary.regime
+        ),
+    }
+}
+
+pub(super) fn envelope_params(cfg: &EnvelopeCfg, ctx: &Context, emt_delay_s: f64) -> EnvelopeParams {
+    let r = &cfg.raw;
+    EnvelopeParams {
+        d: r.d,
+        h_s: r.h_s,
+        xeff_pu: r.xeff_pu,
+        scr: ctx.scr.unwrap_or(cfg.scr_default),
+        dtheta_rad: ctx.dtheta_deg.to_radians(),
+        p0_pu: ctx.m.p_pre_pu,
+        ratio_min: r.ratio_min.unwrap_or(0.9),
+        ratio_max: r.ratio_max.unwrap_or(1.1),
+        margin_high: r.margin_high.unwrap_or(0.5),
+        margin_low: r.margin_low.unwrap_or(0.5),
+        tunnel_pn_pu: r.tunnel_pn_pu.unwrap_or(0.02),
+        tunnel_variation: r.tunnel_variation.unwrap_or(0.05),
+        p_min_pu: r.p_min_pu.unwrap_or(-1.0),
+        p_max_pu: r.p_max_pu.unwrap_or(1.0),
+        event_time_s: 0.0,
+        emt_delay_s,
+        wb_rad_s: r.wb_rad_s.unwrap_or(envelope::DYCOV_WB_RAD_S),
+        u0_pu: r.u0_pu.unwrap_or(envelope::DEFAULT_U0_PU),
+        ugr_pu: r.ugr_pu.unwrap_or(envelope::DEFAULT_UGR_PU),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Series helpers
+// ---------------------------------------------------------------------------------------------
+
+/// The context's series when present and of equal lengths.
+pub(super) fn series<'a>(ctx: &Context<'a>) -> Option<(&'a [f64], &'a [f64], &'a [f64])> {
+    let n = ctx.time_s.len();
+    (n > 0 && ctx.p_poi_pu.len() == n && ctx.i2_pu.len() == n).then_some((
+        ctx.time_s,
+        ctx.p_poi_pu,
+        ctx.i2_pu,
+    ))
+}

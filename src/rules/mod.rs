@@ -1,0 +1,388 @@
+//! Grid-code rule packs (`schema = "gfmcheck.rulepack/1"`) and their evaluator.
+//!
+//! A rule pack is one TOML file per code or test (`rules/*.toml`, documented key by key in
+//! `rules/README.md`). It states the test it describes (network, operating point, jump
+//! sequence), how to measure (`[measurement]`, `[current_limit]`) and a list of
+//! `[[criteria]]`. Each criterion names a metric from a **closed catalogue** ([`Metric`]),
+//! a threshold with a unit ([`Unit`]), when it applies ([`When`]), what a miss means
+//! ([`OnFail`]) and where the threshold comes from ([`Provenance`], source, locator, quote).
+//! Unknown keys, metrics, units or schema versions are load errors ([`InputError`], naming the
+//! file, the key and the line), never silently ignored.
+//!
+//! Inputs: pack text (a file, or a pack shipped inside the binary: [`builtin`]) and, for
+//! [`RulePack::evaluate`], a [`Context`]: the [`Measurements`] of one trace (src/measure.rs,
+//! whose definitions every metric uses), the declared test and the OCP bound's dip.
+//! Output: one [`CriterionResult`] per criterion, in pack order, with the provenance printed
+//! beside it. This module draws no overall verdict (that is the caller's, e.g. with
+//! [`RulePack::classify`]) and never reads a trace itself.
+//!
+//! Units: `pu` (plant rating), `pu_per_deg` (scaled by `|Δθ|`), `deg`, `s`, `ms`, `cycle`
+//! (`1/f_nom` of the test), `ratio`. Values are reported in `pu`, `s` or as a ratio.
+//!
+//! ```
+//! use gfmcheck::rules::{self, RulePack};
+//! let (file, text) = rules::builtin("ercot-ags-esr").expect("shipped pack");
+//! let pack = RulePack::from_toml(file, text)?;
+//! assert_eq!(pack.id(), "ercot-ags-esr");
+//! // A typo is an error naming the key, not a silently ignored line:
+//! let bad = text.replace("metric = \"rise_time\"", "metric = \"rise_tme\"");
+//! let err = RulePack::from_toml("bad.toml", &bad).unwrap_err();
+//! assert!(err.key.ends_with(".metric"), "{err}");
+//! # Ok::<(), gfmcheck::InputError>(())
+//! ```
+
+use crate::envelope::{self, Compat, EnvelopeParams};
+use crate::measure::{MeasureSpec, Measurements};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::fmt;
+use std::path::Path;
+
+/// The schema version this module reads.
+pub const SCHEMA: &str = "gfmcheck.rulepack/1";
+/// Id of the default pack (the paper's two-tier test).
+pub const DEFAULT_PACK: &str = "two-tier";
+
+
+mod builtin;
+mod eval;
+mod load;
+mod metric;
+mod overrides;
+mod quantity;
+mod schema;
+mod validate;
+
+pub use builtin::{builtin, builtin_list};
+pub use eval::{Context, CriterionResult, Outcome};
+pub use metric::Metric;
+pub use overrides::MeasureOverrides;
+pub use quantity::{Quantity, Range, Threshold, Unit};
+pub use schema::*;
+
+use crate::error::{InputError, Location};
+use crate::numfmt::short as num;
+use crate::series::{held_above, idx_at};
+use eval::*;
+use load::*;
+use metric::*;
+use overrides::*;
+use validate::*;
+
+/// Relative guard on threshold and range comparisons (so `0.02 pu/deg × 10°` meets `0.2 pu`).
+const GUARD: f64 = 1e-9;
+
+
+// ---------------------------------------------------------------------------------------------
+// The pack
+// ---------------------------------------------------------------------------------------------
+
+/// A parsed and validated rule pack.
+#[derive(Debug, Clone)]
+pub struct RulePack {
+    file: String,
+    doc: PackFile,
+    compiled: Vec<Compiled>,
+}
+
+impl RulePack {
+    /// Reads and validates the pack at `path`.
+    pub fn load(path: &Path) -> Result<RulePack, InputError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            InputError::new(
+                &file,
+                None,
+                format!("cannot read the file: {e}"),
+                format!(
+                    "give a rule-pack path or a built-in id ({})",
+                    builtin_list().join(", ")
+                ),
+            )
+        })?;
+        RulePack::from_toml(&file, &text)
+    }
+
+    /// Parses and validates pack `text`; `name` is used in errors.
+    pub fn from_toml(name: &str, text: &str) -> Result<RulePack, InputError> {
+        let spans = Spans::parse(text);
+        check_schema(name, text, &spans)?;
+        let doc: PackFile = toml::from_str(text).map_err(|e| de_error(name, &spans, &e))?;
+        let compiled = Validator {
+            file: name,
+            spans: &spans,
+        }
+        .pack(&doc)?;
+        Ok(RulePack {
+            file: name.to_string(),
+            doc,
+            compiled,
+        })
+    }
+
+    /// A path if it exists, otherwise a built-in id (`two-tier` or `two-tier.toml`): what
+    /// `--rules` accepts.
+    pub fn resolve(arg: &str) -> Result<RulePack, InputError> {
+        let path = Path::new(arg);
+        if path.exists() {
+            return RulePack::load(path);
+        }
+        let id = arg.strip_suffix(".toml").unwrap_or(arg);
+        match builtin(id) {
+            Some((file, text)) => RulePack::from_toml(&format!("{file} (built-in)"), text),
+            None => Err(InputError::new(
+                arg,
+                None,
+                "no such file, and no built-in rule pack has this id",
+                format!("built-in packs: {}", builtin_list().join(", ")),
+            )),
+        }
+    }
+
+    /// The default pack ([`DEFAULT_PACK`]).
+    pub fn default_pack() -> Result<RulePack, InputError> {
+        RulePack::resolve(DEFAULT_PACK)
+    }
+
+    /// Pack id.
+    pub fn id(&self) -> &str {
+        &self.doc.pack.id
+    }
+
+    /// Pack version.
+    pub fn version(&self) -> &str {
+        &self.doc.pack.version
+    }
+
+    /// Pack name.
+    pub fn name(&self) -> &str {
+        &self.doc.pack.name
+    }
+
+    /// The file (or built-in name) the pack was read from.
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+
+    /// The whole document (serialisable, for `rules show`).
+    pub fn document(&self) -> &PackFile {
+        &self.doc
+    }
+
+    /// The criteria, in pack order.
+    pub fn criteria(&self) -> &[Criterion] {
+        &self.doc.criteria
+    }
+
+    /// A cited source by id.
+    pub fn source(&self, id: &str) -> Option<&Source> {
+        self.doc.pack.sources.iter().find(|s| s.id == id)
+    }
+
+    /// Relative tolerance of the measured Phase-2 dip against the bound's, for
+    /// classification (`[classification].tolerance_rel`, default 0.15).
+    pub fn tolerance_rel(&self) -> f64 {
+        self.doc.classification.tolerance_rel.unwrap_or(0.15)
+    }
+
+    /// The `[current_limit]` settings (defaults filled in).
+    pub fn current_limit(&self) -> CurrentLimit {
+        self.doc.current_limit
+    }
+
+    /// Measurement settings the pack fixes, with `cycle` converted at `f_nom_hz` (when two
+    /// criteria ask for different values, the first in pack order wins; at the pack's own
+    /// nominal frequency that is a load error).
+    pub fn measurement_overrides(&self, f_nom_hz: f64) -> MeasureOverrides {
+        collect_overrides(&self.doc, f_nom_hz).0
+    }
+
+    /// Whether the test reached the current limit, by the pack's `[current_limit]` rule:
+    /// `declared`: |i2| reached the declared limiter threshold I_th (`m.t_lim_s` is set);
+    /// `i_fraction`: |i2| ≥ `fraction`·`i_max_declared_pu` for at least `min_duration_s`
+    /// after `m.t0_s` in the series; `either`: one or the other.
+    pub fn current_limited(
+        &self,
+        m: &Measurements,
+        i_max_declared_pu: f64,
+        time_s: &[f64],
+        i2_pu: &[f64],
+    ) -> bool {
+        let cl = self.doc.current_limit;
+        let by_threshold = m.t_lim_s.is_some();
+        let by_fraction = || {
+            i_max_declared_pu.is_finite()
+                && i_max_declared_pu > 0.0
+                && held_above(
+                    time_s,
+                    i2_pu,
+                    m.t0_s,
+                    cl.fraction * i_max_declared_pu,
+                    cl.min_duration_s,
+                )
+        };
+        match cl.detection {
+            Detection::Declared => by_threshold,
+            Detection::IFraction => by_fraction(),
+            Detection::Either => by_threshold || by_fraction(),
+        }
+    }
+
+    /// Where the declared test departs from what the pack prescribes (nominal frequency,
+    /// network of `[test_network]` or of any case, operating point, jump sequence); empty when
+    /// it matches. Advisory: criteria are still evaluated.
+    pub fn condition_issues(
+        &self,
+        f_nom_hz: f64,
+        scr: Option<f64>,
+        x_over_r: Option<f64>,
+        p_pre_pu: f64,
+        dtheta_deg: f64,
+    ) -> Vec<String> {
+        let doc = &self.doc;
+        let net = &doc.test_network;
+        let tol = net.tolerance;
+        let mut out = Vec::new();
+        if (f_nom_hz - doc.pack.nominal_frequency_hz).abs() > GUARD * f_nom_hz.abs() {
+            out.push(format!(
+                "f_nom {} Hz differs from the pack's {} Hz",
+                num(f_nom_hz),
+                num(doc.pack.nominal_frequency_hz)
+            ));
+        }
+        let scrs: Vec<f64> = net
+            .scr
+            .into_iter()
+            .chain(doc.cases.iter().filter_map(|c| c.scr))
+            .collect();
+        let xrs: Vec<f64> = net
+            .x_over_r
+            .into_iter()
+            .chain(doc.cases.iter().filter_map(|c| c.x_over_r))
+            .collect();
+        out.extend(mismatch("SCR", scr, &scrs, tol.and_then(|t| t.scr_rel)));
+        out.extend(mismatch(
+            "X/R",
+            x_over_r,
+            &xrs,
+            tol.and_then(|t| t.x_over_r_rel),
+        ));
+        if let Some(r) = doc
+            .operating_point
+            .p_pre_pu
+            .filter(|r| !r.contains(p_pre_pu))
+        {
+            out.push(format!(
+                "P_pre {} pu is outside the pack's operating point {} pu",
+                num(p_pre_pu),
+                r.text()
+            ));
+        }
+        let jumps: Vec<f64> = doc
+            .cases
+            .iter()
+            .flat_map(|c| c.delta_theta_deg.iter().copied())
+            .collect();
+        out.extend(mismatch("Δθ (deg)", Some(dtheta_deg), &jumps, Some(0.005)));
+        out
+    }
+
+    /// Evaluates every criterion on `ctx`, in pack order.
+    pub fn evaluate(&self, ctx: &Context) -> Vec<CriterionResult> {
+        self.doc
+            .criteria
+            .iter()
+            .zip(&self.compiled)
+            .map(|(c, k)| self.evaluate_one(c, k, ctx))
+            .collect()
+    }
+
+    /// The first verdict class of `[classification]` with a listed criterion whose result is
+    /// `fail` or `warn` (severity `info` excluded), in the fixed order `data_inconsistent`,
+    /// `control_deficiency`, `insufficient_margin`; `None` when no class matches.
+    pub fn classify(&self, results: &[CriterionResult]) -> Option<&'static str> {
+        let c = &self.doc.classification;
+        let missed = |ids: &[String]| {
+            results.iter().any(|r| {
+                ids.contains(&r.id)
+                    && r.severity != OnFail::Info
+                    && matches!(r.result, Outcome::Fail | Outcome::Warn)
+            })
+        };
+        [
+            ("data_inconsistent", &c.data_inconsistent),
+            ("control_deficiency", &c.control_deficiency),
+            ("insufficient_margin", &c.insufficient_margin),
+        ]
+        .into_iter()
+        .find(|(_, ids)| missed(ids))
+        .map(|(name, _)| name)
+    }
+
+    fn evaluate_one(&self, c: &Criterion, k: &Compiled, ctx: &Context) -> CriterionResult {
+        let bounds = c.threshold.map(|t| Bounds::resolve(&t, ctx));
+        let (result, eval) = match c.when.excludes(ctx) {
+            Some(why) => (Outcome::NotApplicable, Eval::not_applicable(why)),
+            None => {
+                let e = evaluate_metric(k, bounds.as_ref(), ctx);
+                let r = match e.met {
+                    None => Outcome::NotApplicable,
+                    Some(true) => Outcome::Pass,
+                    Some(false) => c.on_fail.outcome(),
+                };
+                (r, e)
+            }
+        };
+        let threshold = if eval.threshold.is_empty() {
+            bounds.map(|b| b.text()).unwrap_or_default()
+        } else {
+            eval.threshold.clone()
+        };
+        let note = [eval.note.as_str(), c.note.as_str()]
+            .iter()
+            .filter(|s| !s.is_empty())
+            .copied()
+            .collect::<Vec<_>>()
+            .join(" ");
+        CriterionResult {
+            id: c.id.clone(),
+            metric: c.metric,
+            result,
+            value: eval.value,
+            value_unit: eval.unit.to_string(),
+            threshold,
+            provenance: c.provenance,
+            source: c.source.clone(),
+            source_title: self
+                .source(&c.source)
+                .map(|s| s.title.clone())
+                .unwrap_or_default(),
+            locator: c.locator.clone(),
+            quote: c.quote.clone(),
+            note,
+            severity: c.on_fail,
+        }
+    }
+}
+
+
+/// `got` is within `rel` (relative; default 1e-9) of none of `wants`: the sentence saying so.
+fn mismatch(what: &str, got: Option<f64>, wants: &[f64], rel: Option<f64>) -> Option<String> {
+    let g = got?;
+    let rel = rel.unwrap_or(GUARD);
+    let close = |w: &f64| (g - w).abs() <= rel * w.abs().max(GUARD);
+    if wants.is_empty() || wants.iter().any(close) {
+        return None;
+    }
+    let mut sorted = wants.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted.dedup();
+    let listed: Vec<String> = sorted.iter().map(|w| num(*w)).collect();
+    Some(format!(
+        "{what} {} is none of the pack's {} (tolerance {} %)",
+        num(g),
+        listed.join(", "),
+        num(rel * 100.0)
+    ))
+}
+

@@ -1,0 +1,457 @@
+//! The TOML document of a rule pack (`schema = "gfmcheck.rulepack/1"`), as serde reads it:
+//! pack metadata and sources, the test it describes, measurement settings, `[[criteria]]`
+//! with applicability ([`When`]), consequence ([`OnFail`]) and provenance, and
+//! `[classification]`. Every table denies unknown keys. Range checks beyond types are
+//! `validate`'s; metric parameters are typed in `metric`.
+
+use super::*;
+
+/// Sign of the jump for [`When::sign`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sign {
+    /// `Δθ < 0` (the grid angle steps back; P must rise).
+    Neg,
+    /// `Δθ > 0`.
+    Pos,
+}
+
+/// When a criterion applies; every key present must hold, an absent key matches anything.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct When {
+    /// Declared pre-disturbance P (pu), [`Context::p_pre_pu`].
+    pub p_pre_pu: Option<Range>,
+    /// `|Δθ|` (deg).
+    pub abs_delta_theta_deg: Option<Range>,
+    /// The test reached the current limit ([`Context::current_limited`]).
+    pub current_limited: Option<bool>,
+    /// Sign of the jump.
+    pub sign: Option<Sign>,
+}
+
+impl When {
+    /// `None` when the criterion applies to `ctx`, otherwise why not.
+    pub fn excludes(&self, ctx: &Context) -> Option<String> {
+        if let Some(r) = self.p_pre_pu.filter(|r| !r.contains(ctx.p_pre_pu)) {
+            return Some(format!(
+                "applies for P_pre in {} pu; the test has {} pu",
+                r.text(),
+                num(ctx.p_pre_pu)
+            ));
+        }
+        let abs = ctx.dtheta_deg.abs();
+        if let Some(r) = self.abs_delta_theta_deg.filter(|r| !r.contains(abs)) {
+            return Some(format!(
+                "applies for |Δθ| in {} deg; the test has {}°",
+                r.text(),
+                num(abs)
+            ));
+        }
+        if let Some(want) = self.current_limited.filter(|&w| w != ctx.current_limited) {
+            let what = if want {
+                "current-limited"
+            } else {
+                "not current-limited"
+            };
+            return Some(format!("applies only when the test is {what}"));
+        }
+        match self.sign {
+            Some(Sign::Neg) if ctx.dtheta_deg >= 0.0 => {
+                Some("applies to negative jumps only".into())
+            }
+            Some(Sign::Pos) if ctx.dtheta_deg <= 0.0 => {
+                Some("applies to positive jumps only".into())
+            }
+            _ => None,
+        }
+    }
+}
+
+/// What a criterion that is not met does to its result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnFail {
+    /// Result `fail` (default).
+    #[default]
+    Fail,
+    /// Result `warn`.
+    Warn,
+    /// Result `warn` with severity `info`: shown, but never part of a verdict
+    /// ([`RulePack::classify`] ignores it).
+    Info,
+}
+
+impl OnFail {
+    pub(super) fn outcome(self) -> Outcome {
+        match self {
+            OnFail::Fail => Outcome::Fail,
+            OnFail::Warn | OnFail::Info => Outcome::Warn,
+        }
+    }
+}
+
+/// Where a threshold comes from (printed beside each result).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Provenance {
+    /// The code's text was read; the quote is verbatim. Requires a source with `read = true`.
+    Verbatim,
+    /// A third-party summary of the code.
+    Secondary,
+    /// Only the paper's summary of the code.
+    Paper,
+    /// gfmcheck's reading: the code gives no number or no definition.
+    Interpretation,
+}
+
+impl Provenance {
+    /// The provenance as spelled in a pack.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Provenance::Verbatim => "verbatim",
+            Provenance::Secondary => "secondary",
+            Provenance::Paper => "paper",
+            Provenance::Interpretation => "interpretation",
+        }
+    }
+}
+
+impl fmt::Display for Provenance {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Maturity of a pack.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Numbers not all checked against the official text.
+    Draft,
+    /// Every threshold checked against the official text.
+    Verified,
+    /// The code revision has been replaced.
+    Superseded,
+}
+
+/// Power base of the pack's `pu`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PowerBase {
+    /// Rated active power (MW).
+    RatedActivePower,
+    /// Rated apparent power (MVA, `Snom`).
+    RatedApparentPower,
+}
+
+/// A document a pack cites.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Source {
+    /// Id used by `criteria.source`.
+    pub id: String,
+    /// Title.
+    pub title: String,
+    /// Where to get it (may be empty).
+    #[serde(default)]
+    pub url: String,
+    /// Section/page.
+    #[serde(default)]
+    pub locator: String,
+    /// The pack author read the text itself (required for `provenance = "verbatim"`).
+    pub read: bool,
+    /// Free text.
+    #[serde(default)]
+    pub note: String,
+}
+
+/// `[pack]`: identity of the pack.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PackInfo {
+    /// Id (`[a-z0-9._-]+`); a shipped pack's id is its file stem.
+    pub id: String,
+    /// Human name.
+    pub name: String,
+    /// Pack version (semver of the pack, not of the code).
+    pub version: String,
+    /// Code revision the pack transcribes.
+    #[serde(default)]
+    pub code_revision: String,
+    /// Maturity.
+    pub status: Status,
+    /// Nominal frequency the code assumes (Hz); converts `cycle` at load-time checks.
+    pub nominal_frequency_hz: f64,
+    /// Power base of `pu`.
+    pub power_base: PowerBase,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Cited documents.
+    #[serde(default)]
+    pub sources: Vec<Source>,
+}
+
+/// Measurement point of the code's criteria.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MeasurementPoint {
+    /// Point of interconnection.
+    Poi,
+    /// Point of measurement.
+    Pom,
+    /// Grid entry point.
+    Gep,
+    /// Inverter terminal.
+    Terminal,
+}
+
+/// Relative tolerances on the declared network.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkTolerance {
+    /// Allowed relative SCR deviation.
+    pub scr_rel: Option<f64>,
+    /// Allowed relative X/R deviation.
+    pub x_over_r_rel: Option<f64>,
+}
+
+/// `[test_network]`: the network the code prescribes (all optional).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TestNetwork {
+    /// Short-circuit ratio.
+    pub scr: Option<f64>,
+    /// X/R of the grid impedance.
+    pub x_over_r: Option<f64>,
+    /// Where the criteria are measured.
+    pub measurement_point: Option<MeasurementPoint>,
+    /// Tolerances on `scr`, `x_over_r`.
+    pub tolerance: Option<NetworkTolerance>,
+}
+
+/// `[operating_point]`: the pre-disturbance point the code prescribes (pu ranges).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperatingPoint {
+    /// Active power (pu).
+    pub p_pre_pu: Option<Range>,
+    /// Reactive power (pu).
+    pub q_pre_pu: Option<Range>,
+    /// Voltage (pu).
+    pub v_pre_pu: Option<Range>,
+}
+
+/// `[[cases]]`: one part of the code's test sequence.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Id.
+    pub id: String,
+    /// Pre-disturbance P of this case (pu), when it differs from `[operating_point]`.
+    pub p_pre_pu: Option<f64>,
+    /// Jumps in sequence (deg, signed).
+    pub delta_theta_deg: Vec<f64>,
+    /// Time between jumps (s).
+    pub spacing_s: Option<f64>,
+    /// SCR of this case, when it differs from `[test_network]`.
+    pub scr: Option<f64>,
+    /// X/R of this case, when it differs from `[test_network]`.
+    pub x_over_r: Option<f64>,
+    /// Free text.
+    #[serde(default)]
+    pub note: String,
+}
+
+/// The power channel the metrics read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PSignal {
+    /// P at the POI (pu), as mapped by src/mapping.rs.
+    PPoiPu,
+}
+
+/// The current channel the metrics read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ISignal {
+    /// |i2| (pu), as mapped by src/mapping.rs.
+    I2Pu,
+}
+
+/// How the jump instant is found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum T0Mode {
+    /// The declared jump time.
+    Declared,
+    /// Detected from the grid-angle channel.
+    Detect,
+}
+
+/// Measurement filter kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FilterKind {
+    /// No filter.
+    None,
+    /// First-order low-pass with `tau_s`.
+    Lowpass1,
+}
+
+/// `filter = { kind, tau_s }`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Filter {
+    /// Kind.
+    pub kind: FilterKind,
+    /// Time constant (s), required for `lowpass1`.
+    pub tau_s: Option<f64>,
+}
+
+/// `[measurement]`: how the pack wants the trace measured (see [`MeasureOverrides`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Measurement {
+    /// Power channel.
+    pub p_signal: Option<PSignal>,
+    /// Current channel.
+    pub i_signal: Option<ISignal>,
+    /// Jump instant.
+    pub t0: Option<T0Mode>,
+    /// Pre-window `[a, b]` relative to t0 (s); `b` must be 0 (src/measure.rs ends it at t0).
+    pub pre_window_s: Option<[f64; 2]>,
+    /// Filter applied before measuring.
+    pub filter: Option<Filter>,
+    /// EMT delay (s): the envelope metric's default `emt_delay`.
+    pub emt_delay_s: Option<f64>,
+}
+
+/// How the current-limited state is decided ([`RulePack::current_limited`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Detection {
+    /// |i2| reached the declared limiter threshold I_th (`Measurements::t_lim_s` is set).
+    Declared,
+    /// |i2| ≥ `fraction`·I_max (declared) for ≥ `min_duration_s`.
+    IFraction,
+    /// Either of the two (default).
+    #[default]
+    Either,
+}
+
+/// `[current_limit]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurrentLimit {
+    /// Detection rule (default `either`).
+    #[serde(default)]
+    pub detection: Detection,
+    /// Fraction of I_max for `i_fraction` (default 0.98).
+    #[serde(default = "default_fraction")]
+    pub fraction: f64,
+    /// Minimum time above it (s, default 0.002).
+    #[serde(default = "default_min_duration")]
+    pub min_duration_s: f64,
+}
+
+pub(super) fn default_fraction() -> f64 {
+    0.98
+}
+
+pub(super) fn default_min_duration() -> f64 {
+    0.002
+}
+
+impl Default for CurrentLimit {
+    fn default() -> Self {
+        Self {
+            detection: Detection::Either,
+            fraction: default_fraction(),
+            min_duration_s: default_min_duration(),
+        }
+    }
+}
+
+/// `[classification]`: verdict classes from criterion outcomes ([`RulePack::classify`]).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Classification {
+    /// Relative tolerance of the measured dip against the bound's (default 0.15).
+    pub tolerance_rel: Option<f64>,
+    /// Criteria whose miss means the data or the declaration is wrong (checked first).
+    #[serde(default)]
+    pub data_inconsistent: Vec<String>,
+    /// Criteria whose miss means a control deficiency (checked second).
+    #[serde(default)]
+    pub control_deficiency: Vec<String>,
+    /// Criteria whose miss means insufficient current margin (checked third).
+    #[serde(default)]
+    pub insufficient_margin: Vec<String>,
+}
+
+/// `[[criteria]]`: one acceptance criterion.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Criterion {
+    /// Id (unique in the pack).
+    pub id: String,
+    /// Metric.
+    pub metric: Metric,
+    /// Acceptance bounds (required for metrics with a value, forbidden otherwise).
+    pub threshold: Option<Threshold>,
+    /// Applicability (absent: always).
+    #[serde(default)]
+    pub when: When,
+    /// Metric-specific parameters (`rules/README.md`).
+    #[serde(default)]
+    pub params: toml::Table,
+    /// What a miss does (default `fail`).
+    #[serde(default)]
+    pub on_fail: OnFail,
+    /// Where the threshold comes from.
+    pub provenance: Provenance,
+    /// Id of a `[[pack.sources]]` entry.
+    pub source: String,
+    /// Section/page in the source.
+    #[serde(default)]
+    pub locator: String,
+    /// The source's words (verbatim for `provenance = "verbatim"`).
+    #[serde(default)]
+    pub quote: String,
+    /// Free text (printed with the result).
+    #[serde(default)]
+    pub note: String,
+}
+
+/// The whole TOML document of a pack.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PackFile {
+    /// Schema version, [`SCHEMA`].
+    pub schema: String,
+    /// `[pack]`.
+    pub pack: PackInfo,
+    /// `[test_network]`.
+    #[serde(default)]
+    pub test_network: TestNetwork,
+    /// `[operating_point]`.
+    #[serde(default)]
+    pub operating_point: OperatingPoint,
+    /// `[[cases]]`.
+    #[serde(default)]
+    pub cases: Vec<Case>,
+    /// `[measurement]`.
+    #[serde(default)]
+    pub measurement: Measurement,
+    /// `[current_limit]`.
+    #[serde(default)]
+    pub current_limit: CurrentLimit,
+    /// `[[criteria]]`.
+    #[serde(default)]
+    pub criteria: Vec<Criterion>,
+    /// `[classification]`.
+    #[serde(default)]
+    pub classification: Classification,
+}

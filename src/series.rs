@@ -1,0 +1,65 @@
+//! Signal helpers on sampled series (time in seconds, strictly increasing): index lookup,
+//! held-above detection, the first-order low-pass every filter in gfmcheck uses, jump
+//! detection on an angle channel and the non-opposing excursion. They know nothing of
+//! channels, units or packs; callers pass plain slices.
+
+/// First index with `time[k] ≥ t` (`time.len()` when none).
+pub fn idx_at(time: &[f64], t: f64) -> usize {
+    time.partition_point(|&x| x < t)
+}
+
+/// |i2| ≥ `level` on consecutive samples spanning at least `min_duration_s`, after `t0_s`.
+pub fn held_above(time_s: &[f64], i2_pu: &[f64], t0_s: f64, level: f64, min_duration_s: f64) -> bool {
+    let n = time_s.len().min(i2_pu.len());
+    let mut run_start: Option<usize> = None;
+    for k in idx_at(&time_s[..n], t0_s)..n {
+        if i2_pu[k] >= level {
+            let s = *run_start.get_or_insert(k);
+            if time_s[k] - time_s[s] >= min_duration_s - 1e-12 {
+                return true;
+            }
+        } else {
+            run_start = None;
+        }
+    }
+    false
+}
+
+/// First-order low-pass `τ dy/dt = x − y` with `y(t0) = x(t0)`, exact for an input that is
+/// linear between samples (any step length):
+/// `y_k = x_k − τs + (y_{k−1} − x_{k−1} + τs) e^{−h/τ}`, `s = (x_k − x_{k−1})/h`.
+pub fn low_pass(time_s: &[f64], x: &mut [f64], tau_s: f64) {
+    let Some(&first) = x.first() else { return };
+    let (mut y, mut x_prev) = (first, first);
+    for k in 1..x.len() {
+        let h = time_s[k] - time_s[k - 1];
+        let slope = (x[k] - x_prev) / h;
+        let e = (-h / tau_s).exp();
+        let y_new = x[k] - tau_s * slope + (y - x_prev + tau_s * slope) * e;
+        x_prev = x[k];
+        y = y_new;
+        x[k] = y;
+    }
+}
+
+/// Time of the largest step of an angle channel (deg, unwrapped across ±180°).
+pub fn detect_jump(time_s: &[f64], angle_deg: &[f64]) -> Option<f64> {
+    let step = |k: usize| {
+        let d = angle_deg[k] - angle_deg[k - 1];
+        (d + 180.0).rem_euclid(360.0) - 180.0
+    };
+    (1..angle_deg.len())
+        .max_by(|&a, &b| step(a).abs().total_cmp(&step(b).abs()))
+        .map(|k| time_s[k])
+}
+
+/// The non-opposing excursion of `p` below `p_pre` over `[t0, t0 + end_s]` (≥ 0).
+pub fn excursion(time_s: &[f64], p: &[f64], p_pre: f64, t0: f64, end_s: f64, dir: f64) -> f64 {
+    time_s
+        .iter()
+        .zip(p)
+        .filter(|(&t, _)| t >= t0 && t <= t0 + end_s)
+        .map(|(_, &v)| dir * (v - p_pre))
+        .fold(0.0, f64::min)
+        .abs()
+}
