@@ -11,11 +11,12 @@
 //! nominal angular frequency with its d axis on the infinite-bus voltage, |vg| = 1.
 
 use crate::error::{Error, Result};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Where the declared pre-disturbance P and Q are referenced. The paper states
 /// `Q_pre = 0` without saying where; the answer moves with this choice.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum PqReference {
     /// At the point of interconnection (between L2 and the grid impedance). Default: grid
@@ -39,7 +40,8 @@ impl std::fmt::Display for PqReference {
 }
 
 /// How the grid impedance follows from the SCR.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum GridImpedance {
     /// `Lg = 1/SCR`, `Rg = Lg/(X/R)`: the paper's convention (sec. II). Default.

@@ -47,7 +47,7 @@
 //! ```
 
 use crate::error::{Error, Result};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Base angular frequency DyCoV uses for RTE (rad/s): `Wb = 314` in PCS_RTE-IGFM1 and in the
 /// test resource (note §2, §3). It is 314 exactly, not 2π·50 = 314.159…
@@ -255,7 +255,8 @@ impl EnvelopeParams {
 }
 
 /// Which semantics [`compute`] follows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Compat {
     /// Physically consistent form (default). Corrections of DyCoV 0d1f7f26 (note §1):
     /// 1. Time is measured from the event, `τ = t − te` (DyCoV evaluates at absolute `t`, so
@@ -285,7 +286,8 @@ pub enum Compat {
     /// heads (0, except the underdamped "max" curve which holds `(1 + MarginHigh)·ppk`), the
     /// static tunnel `tv`, and the clip of `P_PCC` to `[Pmin, Pmax]`.
     #[default]
-    #[value(name = "physical")]
+    #[cfg_attr(feature = "cli", value(name = "physical"))]
+    #[serde(rename(deserialize = "physical"))]
     Physical,
     /// DyCoV at commit `0d1f7f26` exactly, quirks included (note §1, §5): absolute time, the
     /// `(s − 1)/ωd` term, sample shifts of `max(1, int(τ/dt))`, `(1 + MarginLow)·ΔP` and
@@ -297,7 +299,8 @@ pub enum Compat {
     /// loses all precision and its critically damped limit `e^{−st}(1 + st)` is used. Time
     /// comparisons (`t < te`, `int(τ/dt)`) carry a 1e-9·dt guard against rounding. The EMT
     /// delay is the parameter `emt_delay_s` (DyCoV hard-codes 0.02 s; 0 means `EMT = False`).
-    #[value(name = "dycov-0d1f7f26")]
+    #[cfg_attr(feature = "cli", value(name = "dycov-0d1f7f26"))]
+    #[serde(rename(deserialize = "dycov-0d1f7f26"))]
     Dycov0d1f7f26,
 }
 

@@ -25,10 +25,11 @@
 use crate::error::{sanitize, InputError, InputResult};
 use crate::series::{detect_jump, low_pass};
 use crate::trace::Trace;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Sign convention of the power channels.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum SignConvention {
     /// Positive = export to the grid (the checker's convention). Default.

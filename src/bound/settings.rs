@@ -19,10 +19,11 @@
 //! This module validates ranges; it does not build or solve anything.
 
 use crate::error::{Error, Result};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Time origin of the voltage reference of eq. (vc_ref).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum RefOrigin {
     /// The reference starts relaxing at `t_lim` (OCP time 0). Default.
@@ -42,7 +43,8 @@ impl std::fmt::Display for RefOrigin {
 }
 
 /// Where the P_min window of eq. (Pmin) starts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum WindowStart {
     /// At `t_lim`, as eq. (Pmin) is written. When t_lim comes before the geometric dip has
@@ -55,6 +57,7 @@ pub enum WindowStart {
     /// At the first time the *frozen-voltage* response's P_poi is back at P_pre (the end of
     /// the Proposition-1 geometric dip; never before `t_lim`). The same instant for every
     /// I_max, so the window cannot move to hide a Phase-2 dip. Default.
+    #[serde(alias = "ideal-recovery")]
     IdealRecovery,
 }
 

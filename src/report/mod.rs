@@ -42,7 +42,8 @@ use plot::*;
 use view::*;
 
 /// Output format of `gfmcheck check` (`--format md|html|json`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum ReportFormat {
     /// Markdown for a review document.
     Md,

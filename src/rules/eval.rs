@@ -577,10 +577,7 @@ pub(super) fn eval_envelope(cfg: &EnvelopeCfg, ctx: &Context) -> Eval {
         .and_then(|q| q.seconds(f))
         .map_or(t_last, |h| h.min(t_last));
     let params = envelope_params(cfg, ctx, emt);
-    let compat = match r.compat {
-        Some(CompatName::Dycov0d1f7f26) => Compat::Dycov0d1f7f26,
-        _ => Compat::Physical,
-    };
+    let compat = r.compat.unwrap_or_default();
     let env = match envelope::compute(&params, t_end, secs(r.dt, 1e-3), compat) {
         Ok(env) => env,
         Err(e) => return Eval::unevaluable(format!("envelope: {e}")),

@@ -205,15 +205,6 @@ pub(super) struct DipRatioParams {
     pub(super) floor_pu: Option<f64>,
 }
 
-/// Envelope semantics, as spelled in a pack.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-pub(super) enum CompatName {
-    #[serde(rename = "physical")]
-    Physical,
-    #[serde(rename = "dycov-0d1f7f26")]
-    Dycov0d1f7f26,
-}
-
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct EnvelopeRaw {
@@ -232,7 +223,7 @@ pub(super) struct EnvelopeRaw {
     pub(super) u0_pu: Option<f64>,
     pub(super) ugr_pu: Option<f64>,
     pub(super) emt_delay: Option<Quantity>,
-    pub(super) compat: Option<CompatName>,
+    pub(super) compat: Option<Compat>,
     pub(super) dt: Option<Quantity>,
     pub(super) horizon: Option<Quantity>,
     pub(super) start_offset: Option<Quantity>,

@@ -18,7 +18,7 @@ pub mod mcap;
 pub mod pscad;
 
 pub use crate::error::{sanitize, InputError as TraceError, InputResult as TraceResult, Location};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// A time series of named channels read from one test result.
@@ -45,7 +45,8 @@ pub struct Channel {
 }
 
 /// Supported input formats.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum Format {
     /// Delimited text (generic, PowerFactory, PSCAD graph export).
