@@ -5,7 +5,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use gfmcheck::trace::comtrade::{self, DatFormat};
-use gfmcheck::trace::{csv, pscad, Channel, ReadOptions, Trace, TraceMeta};
+use gfmcheck::trace::{delimited, pscad, Channel, ReadOptions, Trace, TraceMeta};
 use std::hint::black_box;
 
 const ROWS: usize = 1_000_000;
@@ -49,10 +49,12 @@ fn benches(c: &mut Criterion) {
     let opts = ReadOptions::default();
     let mut g = c.benchmark_group("readers_1M_rows_10_channels");
     g.sample_size(10);
-    let text = csv::write(&t, ',', false);
+    let text = delimited::write(&t, ',', false);
     g.throughput(Throughput::Bytes(text.len() as u64));
     g.bench_function("csv", |b| {
-        b.iter(|| csv::parse_bytes("bench.csv", black_box(text.as_bytes()), &opts).expect("reads"))
+        b.iter(|| {
+            delimited::parse_bytes("bench.csv", black_box(text.as_bytes()), &opts).expect("reads")
+        })
     });
     let out = pscad_out(&t);
     g.throughput(Throughput::Bytes(out.len() as u64));

@@ -1,7 +1,7 @@
 //! End-to-end tests of `gfmcheck check` on the demo fixtures (one per class), on the same
 //! trace written in the other readers' formats, and on hostile inputs.
 
-use gfmcheck::trace::{comtrade, csv, mcap, pscad, ReadOptions};
+use gfmcheck::trace::{comtrade, delimited, mcap, pscad, ReadOptions};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -110,7 +110,7 @@ fn two_tier_applies_tier_a_at_reduced_and_tier_b_at_rated_dispatch() {
 #[test]
 fn the_same_trace_in_every_reader_format_gets_the_same_class() {
     let src = root().join("fixtures/demo/control_deficiency.csv");
-    let t = csv::parse_bytes(
+    let t = delimited::parse_bytes(
         "cd.csv",
         &std::fs::read(&src).unwrap(),
         &ReadOptions::default(),

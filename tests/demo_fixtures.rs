@@ -13,7 +13,7 @@ use gfmcheck::mono::MonoSettings;
 use gfmcheck::plant::Plant;
 use gfmcheck::rules::RulePack;
 use gfmcheck::synth::{trace, Degrade, Sampling};
-use gfmcheck::trace::{csv, ReadOptions};
+use gfmcheck::trace::{delimited, ReadOptions};
 use std::path::{Path, PathBuf};
 
 struct Case {
@@ -117,7 +117,7 @@ fn trace_csv(c: &Case) -> String {
         t_end_s: c.t_end_s,
     };
     let t = trace(&plant, &BoundSettings::default(), c.i_max_pu, c.degrade, sm).unwrap();
-    csv::write(&t, ',', false)
+    delimited::write(&t, ',', false)
 }
 
 #[test]

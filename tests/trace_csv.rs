@@ -3,7 +3,7 @@
 
 mod common;
 
-use gfmcheck::trace::{csv, Location, ReadOptions, Trace};
+use gfmcheck::trace::{delimited, Location, ReadOptions, Trace};
 use proptest::prelude::*;
 
 fn fixture(rel: &str) -> std::path::PathBuf {
@@ -13,7 +13,7 @@ fn fixture(rel: &str) -> std::path::PathBuf {
 }
 
 fn parse(text: &str) -> Result<Trace, gfmcheck::trace::TraceError> {
-    csv::parse_bytes("t.csv", text.as_bytes(), &ReadOptions::default())
+    delimited::parse_bytes("t.csv", text.as_bytes(), &ReadOptions::default())
 }
 
 #[test]
@@ -101,7 +101,7 @@ fn dedupe_keeps_the_last_repeated_sample() {
         dedupe_time: true,
         ..ReadOptions::default()
     };
-    let t = csv::parse_bytes("t.csv", b"t,p\n0,1\n1,2\n1,3\n2,4\n", &opts).unwrap();
+    let t = delimited::parse_bytes("t.csv", b"t,p\n0,1\n1,2\n1,3\n2,4\n", &opts).unwrap();
     assert_eq!(t.time_s, vec![0.0, 1.0, 2.0]);
     assert_eq!(t.channels[0].values, vec![1.0, 3.0, 4.0]);
 }
@@ -112,14 +112,14 @@ fn keep_selects_channels_and_rejects_unknown_names() {
         keep: Some(vec!["b".into()]),
         ..ReadOptions::default()
     };
-    let t = csv::parse_bytes("t.csv", b"t,a,b\n0,1,2\n1,3,4\n", &opts).unwrap();
+    let t = delimited::parse_bytes("t.csv", b"t,a,b\n0,1,2\n1,3,4\n", &opts).unwrap();
     assert_eq!(t.channels.len(), 1);
     assert_eq!(t.channels[0].values, vec![2.0, 4.0]);
     let opts = ReadOptions {
         keep: Some(vec!["zz".into()]),
         ..ReadOptions::default()
     };
-    let e = csv::parse_bytes("t.csv", b"t,a,b\n0,1,2\n1,3,4\n", &opts).unwrap_err();
+    let e = delimited::parse_bytes("t.csv", b"t,a,b\n0,1,2\n1,3,4\n", &opts).unwrap_err();
     assert!(e.hint.contains("a, b"), "{e}");
 }
 
@@ -131,8 +131,8 @@ proptest! {
     #[test]
     fn csv_round_trips_exactly(t in synthetic(), dialect in 0usize..3) {
         let (sep, comma) = [(',', false), (';', true), ('\t', false)][dialect];
-        let text = csv::write(&t, sep, comma);
-        let back = csv::parse_bytes("rt.csv", text.as_bytes(), &ReadOptions::default()).unwrap();
+        let text = delimited::write(&t, sep, comma);
+        let back = delimited::parse_bytes("rt.csv", text.as_bytes(), &ReadOptions::default()).unwrap();
         prop_assert_eq!(&back.time_s, &t.time_s);
         prop_assert_eq!(back.channels.len(), t.channels.len());
         for (a, b) in back.channels.iter().zip(&t.channels) {
@@ -143,11 +143,11 @@ proptest! {
 
     #[test]
     fn random_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
-        let _ = csv::parse_bytes("fuzz.csv", &bytes, &ReadOptions::default());
+        let _ = delimited::parse_bytes("fuzz.csv", &bytes, &ReadOptions::default());
     }
 
     #[test]
     fn random_text_never_panics(text in "[0-9a-z,;\t .\n\r#eE+-]{0,300}") {
-        let _ = csv::parse_bytes("fuzz.csv", text.as_bytes(), &ReadOptions::default());
+        let _ = delimited::parse_bytes("fuzz.csv", text.as_bytes(), &ReadOptions::default());
     }
 }

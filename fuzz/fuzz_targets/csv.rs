@@ -3,5 +3,5 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = gfmcheck::trace::csv::parse_bytes("fuzz.csv", data, &Default::default());
+    let _ = gfmcheck::trace::delimited::parse_bytes("fuzz.csv", data, &Default::default());
 });

@@ -2,7 +2,7 @@
 //!
 //! A `Trace` is a strictly increasing time axis in seconds plus named channels (values in the
 //! unit the file states), with metadata saying what was read and what was odd about it. One
-//! module per format produces it: [`csv`] (generic, PowerFactory, PSCAD graph export),
+//! module per format produces it: [`delimited`] (generic CSV, PowerFactory, PSCAD graph export),
 //! [`pscad`] (`.inf` + `.out` sets), [`comtrade`] (C37.111 1991/1999/2013, `.cfg`+`.dat` or
 //! `.cff`) and [`mcap`] (JSON and protobuf messages). Every reader has a byte-level entry
 //! point (`parse…`) used by the file-level [`read`] and by the fuzz targets.
@@ -13,7 +13,7 @@
 //! never a shortened or silently repaired trace.
 
 pub mod comtrade;
-pub mod csv;
+pub mod delimited;
 pub mod mcap;
 pub mod pscad;
 
@@ -214,7 +214,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> TraceResult<Trace> {
     match format {
         Format::Csv => {
             let (f, len) = open(path)?;
-            csv::parse(
+            delimited::parse(
                 &file,
                 std::io::BufReader::with_capacity(1 << 16, f),
                 len,
