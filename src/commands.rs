@@ -6,7 +6,7 @@ use gfmcheck::bound::{self, trajectory::Sample, BoundOutcome};
 use gfmcheck::ideal::IdealResponse;
 use gfmcheck::plant::Plant;
 use gfmcheck::sweep::{self, SweepGrid};
-use gfmcheck::table::{self, object, Format};
+use crate::table::{self, object, Format};
 use gfmcheck::{dip, mono};
 use serde_json::{json, Value};
 use std::path::Path;
@@ -37,12 +37,12 @@ fn run_simple(cmd: &Command) -> Result<String> {
         } => ideal(common, trajectory.as_deref(), *t_end),
         Command::Bound {
             common,
-            i_max,
+            i_max_pu,
             trajectory,
-        } => bound_cmd(common, *i_max, trajectory.as_deref()),
+        } => bound_cmd(common, *i_max_pu, trajectory.as_deref()),
         Command::Mono { common, search } => {
             let plant = plant(common)?;
-            let m = mono::search(&plant, &common.conventions.resolve(), &search.resolve())?;
+            let m = mono::search(&plant, &common.settings.resolve().bound, &search.resolve())?;
             if common.format == Format::Text {
                 let mut v = serde_json::to_value(&m)?;
                 v.as_object_mut().map(|o| o.remove("evaluations"));
@@ -61,12 +61,15 @@ fn run_simple(cmd: &Command) -> Result<String> {
             files,
             read,
             format,
-        } => inspect(files, &read.resolve(), *format),
+        } => {
+            let mut opts = gfmcheck::trace::ReadOptions::default();
+            read.apply(&mut opts);
+            inspect(files, &opts, *format)
+        }
         Command::Rules { command } => rules_cmd(command),
-        Command::Check(a) => check(a).map(|(s, _)| s),
-        Command::Demo { out } => demo(out).map(|(s, _)| s),
+        Command::Check(_) | Command::Demo { .. } => unreachable!("dispatched by run"),
         Command::Envelope(a) => {
-            let env = gfmcheck::envelope::compute(&a.params(), a.t_end, a.dt, a.compat)?;
+            let env = gfmcheck::envelope::compute(&a.params(), a.t_end_s, a.dt_s, a.compat)?;
             if a.format == Format::Csv {
                 return Ok(env.to_csv());
             }
@@ -86,8 +89,8 @@ fn run_simple(cmd: &Command) -> Result<String> {
             p_pre_list,
             i_max_list,
         } => {
-            let base = common.conditions.resolve();
-            let settings = common.conventions.resolve();
+            let resolved = common.settings.resolve();
+            let (base, settings) = (resolved.conditions, resolved.bound);
             let mut grid =
                 if dtheta_list.is_none() && i_th_list.is_none() && horizon_tau_list.is_none() {
                     SweepGrid::paper(&base)
@@ -133,7 +136,7 @@ fn run_simple(cmd: &Command) -> Result<String> {
 }
 
 fn plant(c: &Common) -> Result<Plant> {
-    Ok(Plant::new(&c.conditions.resolve())?)
+    Ok(Plant::new(&c.settings.resolve().conditions)?)
 }
 
 fn render<T: serde::Serialize>(v: &T, f: Format) -> Result<String> {
@@ -142,7 +145,7 @@ fn render<T: serde::Serialize>(v: &T, f: Format) -> Result<String> {
 
 fn ideal(c: &Common, trajectory: Option<&Path>, t_end: f64) -> Result<String> {
     let plant = plant(c)?;
-    let s = c.conventions.resolve().validate()?;
+    let s = c.settings.resolve().bound.validate()?;
     let ideal = IdealResponse::new(&plant);
     let (i_peak, t_peak) = ideal.peak();
     let t_lim = ideal.t_lim_s(s.i_th_pu);
@@ -176,7 +179,7 @@ fn ideal(c: &Common, trajectory: Option<&Path>, t_end: f64) -> Result<String> {
 
 fn bound_cmd(c: &Common, i_max: f64, trajectory: Option<&Path>) -> Result<String> {
     let plant = plant(c)?;
-    let s = c.conventions.resolve();
+    let s = c.settings.resolve().bound;
     match bound::compute(&plant, &s, Some(i_max))? {
         BoundOutcome::NoLimitingPhase { i_max_ideal_pu } => {
             if trajectory.is_some() {
@@ -203,8 +206,16 @@ fn trajectory_csv(samples: &[Sample]) -> Result<String> {
     Ok(table::rows(samples, Format::Csv)?)
 }
 
+/// Writes `body` to `path`; `-` is standard output.
 fn write_file(path: &Path, body: &str) -> Result<()> {
-    std::fs::write(path, body).with_context(|| format!("cannot write {}", path.display()))
+    if path == Path::new("-") {
+        return crate::output::stdout(body);
+    }
+    match std::fs::write(path, body) {
+        // A reader of a pipe (`--trajectory /dev/stdout | head`) that stopped reading.
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => std::process::exit(0),
+        r => r.with_context(|| format!("cannot write {}", path.display())),
+    }
 }
 
 /// `a,b,c` or `start:stop:step` (inclusive of stop within half a step).
@@ -288,74 +299,26 @@ fn inspect_record(t: &gfmcheck::trace::Trace) -> Value {
     })
 }
 
-/// `gfmcheck check`: file, then flags, then defaults; returns the rendered report and the
-/// exit code.
+/// `gfmcheck check`: the library resolves file, then flags, then defaults; returns the
+/// rendered report and the exit code.
 pub fn check(a: &crate::cli::CheckArgs) -> Result<(String, u8)> {
-    use gfmcheck::declaration::Declaration;
-    let decl = match &a.conditions_file {
-        Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .with_context(|| format!("cannot read conditions file {}", p.display()))?;
-            Declaration::parse(&p.display().to_string(), &text)?
-        }
-        None => Declaration::default(),
-    };
-    let mut conditions = gfmcheck::conditions::TestConditions::new();
-    decl.apply_conditions(&mut conditions);
-    a.conditions.apply(&mut conditions);
-    let mut bound = gfmcheck::bound::BoundSettings::default();
-    decl.apply_bound(&mut bound);
-    a.conventions.apply(&mut bound);
-    let mut read = gfmcheck::trace::ReadOptions::default();
-    decl.apply_read(&mut read);
-    a.read.apply(&mut read);
-    let mut mapping = gfmcheck::mapping::MappingSpec::default();
-    decl.apply_mapping(&mut mapping);
+    let mut flags = a.settings.declaration();
+    flags.trace = a.trace_settings.clone();
+    flags.test.i_max_pu = a.i_max_pu;
+    flags.test.jump_time_s = a.jump_time_s;
     for m in &a.map {
         let (k, v) = m
             .split_once('=')
             .with_context(|| format!("--map {m}: expected KEY=EXPR, e.g. --map p_poi=P_POI"))?;
-        mapping
-            .map
-            .push((k.trim().to_string(), v.trim().to_string()));
+        flags.trace.map.insert(k.trim().to_string(), v.trim().to_string());
     }
-    mapping.filter_ms = a.filter_ms.or(mapping.filter_ms);
-    mapping.vendor_filtered |= a.vendor_filtered;
-    mapping.p_unit = a.p_unit.clone().or(mapping.p_unit.take());
-    mapping.i_unit = a.i_unit.clone().or(mapping.i_unit.take());
-    mapping.p_base_mw = a.p_base_mw.or(mapping.p_base_mw);
-    mapping.i_base_ka = a.i_base_ka.or(mapping.i_base_ka);
-    mapping.peak_base |= a.peak_base;
-    mapping.i_values_peak |= a.i_values_peak;
-    if let Some(s) = a.sign {
-        mapping.sign = s;
-    }
-    mapping.jump_time_s = a.jump_time.or(mapping.jump_time_s);
-    let i_max_pu = a.i_max.or(decl.test.i_max_pu).context(
-        "no declared I_max: pass --i-max PU or set [test] i_max_pu in the conditions file",
-    )?;
-    let pack_arg = a
-        .rules
-        .clone()
-        .unwrap_or_else(|| gfmcheck::rules::DEFAULT_PACK.to_string());
-    let pack = gfmcheck::rules::RulePack::resolve(&pack_arg).map_err(gfmcheck::Error::from)?;
-    let pack_source = if std::path::Path::new(&pack_arg).is_file() {
-        pack_arg.clone()
-    } else {
-        format!("builtin:{}", pack.id())
-    };
-    let input = gfmcheck::check::CheckInput {
+    let input = gfmcheck::check::CheckInput::resolve(gfmcheck::check::CheckRequest {
         trace_path: a.trace.clone(),
-        read,
-        mapping,
-        conditions,
-        bound,
-        mono: a.search.resolve(),
-        i_max_pu,
-        pack,
-        pack_source,
         conditions_path: a.conditions_file.clone(),
-    };
+        flags,
+        rules: a.rules.clone(),
+        mono: a.search.resolve(),
+    })?;
     let report = gfmcheck::check::run(&input)?;
     let text = gfmcheck::report::render(&report, a.format)?;
     let code = report.exit_code();
@@ -368,7 +331,11 @@ pub fn check(a: &crate::cli::CheckArgs) -> Result<(String, u8)> {
     match &a.output {
         Some(path) => {
             write_file(path, &text)?;
-            eprintln!("{summary}\ngfmcheck: report written to {}", path.display());
+            if path != Path::new("-") {
+                eprintln!("{summary}\ngfmcheck: report written to {}", path.display());
+            } else {
+                eprintln!("{summary}");
+            }
             Ok((String::new(), code))
         }
         None => {
@@ -391,18 +358,19 @@ fn rules_cmd(cmd: &crate::cli::RulesCommand) -> Result<String> {
                 .collect();
             Ok(table::rows(&rows, Format::Text)?)
         }
+        // The order of `RulePack::resolve`: a path first, then a built-in id.
+        RulesCommand::Show { pack } if Path::new(pack).exists() => {
+            let p = RulePack::load(Path::new(pack))?;
+            Ok(serde_json::to_string_pretty(&p.document())? + "\n")
+        }
         RulesCommand::Show { pack } => match builtin(pack.trim_end_matches(".toml")) {
             Some((_, text)) => Ok(text.to_string()),
-            None => {
-                let p =
-                    RulePack::load(std::path::Path::new(pack)).map_err(gfmcheck::Error::from)?;
-                Ok(serde_json::to_string_pretty(&p.document())? + "\n")
-            }
+            None => Ok(RulePack::resolve(pack).map(|_| String::new())?),
         },
         RulesCommand::Validate { files } => {
             let mut out = String::new();
             for f in files {
-                let p = RulePack::load(f).map_err(gfmcheck::Error::from)?;
+                let p = RulePack::load(f)?;
                 out.push_str(&format!(
                     "{}: ok ({} {} , {} criteria)\n",
                     f.display(),

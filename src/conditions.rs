@@ -132,29 +132,29 @@ impl TestConditions {
         let dtheta_deg = self.dtheta_rad.to_degrees();
         if !dtheta_deg.is_finite() || dtheta_deg.abs() >= 180.0 {
             return Err(bad(
-                "dtheta",
+                "dtheta_deg",
                 dtheta_deg,
                 "a phase jump must satisfy |Δθ| < 180°",
             ));
         }
         positive("scr", self.scr)?;
         positive("xr", self.xr)?;
-        nonnegative("l2", self.l2_pu)?;
+        nonnegative("l2_pu", self.l2_pu)?;
         if let Some(r2) = self.r2_pu {
-            nonnegative("r2", r2)?;
+            nonnegative("r2_pu", r2)?;
         }
         if let Some(f) = &self.filter {
-            positive("l1", f.l1_pu)?;
-            nonnegative("r1", f.r1_pu)?;
-            positive("cf", f.cf_pu)?;
-            nonnegative("rf", f.rf_pu)?;
+            positive("l1_pu", f.l1_pu)?;
+            nonnegative("r1_pu", f.r1_pu)?;
+            positive("cf_pu", f.cf_pu)?;
+            nonnegative("rf_pu", f.rf_pu)?;
         }
-        for (field, v) in [("p-pre", self.p_pre_pu), ("q-pre", self.q_pre_pu)] {
+        for (field, v) in [("p_pre_pu", self.p_pre_pu), ("q_pre_pu", self.q_pre_pu)] {
             if !v.is_finite() {
                 return Err(bad(field, v, "must be a finite number of pu"));
             }
         }
-        positive("f-nom", self.f_nom_hz)?;
+        positive("f_nom_hz", self.f_nom_hz)?;
         Ok(self)
     }
 }

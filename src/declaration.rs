@@ -1,7 +1,11 @@
-//! The conditions file of `gfmcheck check`: what the vendor declares about one test, in TOML
-//! (`schema = "gfmcheck.conditions/1"`). Unknown keys are errors. Every field is optional
-//! here; command-line flags override the file, and whatever neither gives takes the library
-//! default (the paper's base case, [`crate::bound::BoundSettings::default`]).
+//! What the vendor declares about one test, as overrides over the library defaults: the
+//! conditions file of `gfmcheck check` (TOML, `schema = "gfmcheck.conditions/1"`) and the
+//! command-line flags are the same types. Each section below is one group of settings,
+//! written once: serde reads it from the file, and with the `cli` feature clap derives its
+//! flags from the same fields (the doc comments are the flags' help). Each group has one
+//! `apply` that writes the fields it holds onto the library's settings, so "file, then flags,
+//! then defaults" is: defaults, `apply(file)`, `apply(flags)` ([`Declaration::apply`]).
+//! Unknown keys are errors naming the key and its line.
 //!
 //! ```toml
 //! schema = "gfmcheck.conditions/1"
@@ -40,11 +44,13 @@
 //! rate_anchor = true
 //! ```
 //!
-//! This module parses and validates the file; it does not read traces or solve anything.
+//! This module parses and applies declarations; it does not read traces or solve anything.
 
 use crate::bound::{BoundSettings, RefOrigin, WindowStart};
 use crate::conditions::{GridImpedance, LcFilter, PqReference, TestConditions};
+use crate::error::{sanitize, InputError, Location};
 use crate::mapping::{MappingSpec, SignConvention};
+use crate::toml_spans::Spans;
 use crate::trace::{Format, ReadOptions};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -52,11 +58,12 @@ use std::collections::BTreeMap;
 /// The schema string this version reads.
 pub const SCHEMA: &str = "gfmcheck.conditions/1";
 
-/// A parsed conditions file.
+/// A declaration: the conditions file, or the flags, or both merged by applying one after the
+/// other.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Declaration {
-    /// Must be [`SCHEMA`].
+    /// Must be [`SCHEMA`] when present.
     pub schema: Option<String>,
     /// The test itself.
     #[serde(default)]
@@ -75,345 +82,360 @@ pub struct Declaration {
     pub bound: BoundSection,
 }
 
-/// `[test]`.
+/// `[test]`: the jump and the declared current capability.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct TestSection {
-    /// Phase jump (deg).
+    /// Phase jump of the infinite bus (degrees; negative = grid angle steps back) [default: -25]
+    #[cfg_attr(feature = "cli", arg(long = "dtheta", value_name = "DEG", allow_hyphen_values = true))]
     pub dtheta_deg: Option<f64>,
-    /// Jump instant in trace time (s).
+    /// Jump instant in trace time (s) (`check --jump-time`).
+    #[cfg_attr(feature = "cli", arg(skip))]
     pub jump_time_s: Option<f64>,
-    /// Declared terminal current capability I_max (pu).
+    /// Declared terminal current capability I_max (pu) (`check --i-max`).
+    #[cfg_attr(feature = "cli", arg(skip))]
     pub i_max_pu: Option<f64>,
-    /// Limiter engagement threshold I_th (pu).
+    /// Limiter engagement threshold I_th (pu) [default: 1.2]
+    #[cfg_attr(feature = "cli", arg(long = "i-th", value_name = "PU"))]
     pub i_th_pu: Option<f64>,
 }
 
-/// `[network]`.
+/// `[network]`: the test network (defaults: the paper's base case).
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct NetworkSection {
-    /// Short-circuit ratio.
+    /// Short-circuit ratio at the POI [default: 3]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub scr: Option<f64>,
-    /// X/R of the grid impedance.
+    /// X/R ratio of the grid impedance [default: 6]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub xr: Option<f64>,
-    /// Transformer reactance (pu).
+    /// Transformer (MVT+GSU) reactance L2 (pu) [default: 0.15]
+    #[cfg_attr(feature = "cli", arg(long = "l2", value_name = "PU"))]
     pub l2_pu: Option<f64>,
-    /// Transformer resistance (pu).
+    /// Transformer resistance R2 (pu) [default: L2/(X/R)]
+    #[cfg_attr(feature = "cli", arg(long = "r2", value_name = "PU"))]
     pub r2_pu: Option<f64>,
-    /// SCR convention.
-    pub zg: Option<GridImpedanceName>,
-    /// Nominal frequency (Hz).
+    /// SCR to grid impedance: `reactance` Lg = 1/SCR (paper), `magnitude` |Zg| = 1/SCR [default: reactance]
+    #[cfg_attr(feature = "cli", arg(long, value_enum))]
+    pub zg: Option<GridImpedance>,
+    /// Nominal frequency (Hz) [default: 60]
+    #[cfg_attr(feature = "cli", arg(long = "f-nom", value_name = "HZ"))]
     pub f_nom_hz: Option<f64>,
-    /// LC filter.
+    /// Optional inverter LC filter.
+    #[cfg_attr(feature = "cli", command(flatten))]
     pub filter: Option<FilterSection>,
 }
 
-/// SCR convention names in the file.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum GridImpedanceName {
-    /// `Lg = 1/SCR`.
-    Reactance,
-    /// `|Zg| = 1/SCR`.
-    Magnitude,
-}
-
-/// `[network.filter]`.
+/// `[network] filter = { … }`: the optional LC filter (needs L1 and Cf).
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct FilterSection {
-    /// L1 (pu).
-    pub l1_pu: f64,
-    /// R1 (pu).
-    #[serde(default)]
-    pub r1_pu: f64,
-    /// Cf (pu).
-    pub cf_pu: f64,
-    /// Rf (pu).
-    #[serde(default)]
-    pub rf_pu: f64,
+    /// LC filter: inverter-side choke reactance L1 (pu); needs --cf
+    #[cfg_attr(feature = "cli", arg(long = "l1", value_name = "PU", requires = "cf_pu"))]
+    #[serde(deserialize_with = "present")]
+    pub l1_pu: Option<f64>,
+    /// LC filter: choke resistance R1 (pu) [default: 0]
+    #[cfg_attr(feature = "cli", arg(long = "r1", value_name = "PU", requires = "l1_pu"))]
+    pub r1_pu: Option<f64>,
+    /// LC filter: capacitor susceptance Cf (pu); needs --l1
+    #[cfg_attr(feature = "cli", arg(long = "cf", value_name = "PU", requires = "l1_pu"))]
+    #[serde(deserialize_with = "present")]
+    pub cf_pu: Option<f64>,
+    /// LC filter: capacitor ESR Rf (pu) [default: 0]
+    #[cfg_attr(feature = "cli", arg(long = "rf", value_name = "PU", requires = "l1_pu"))]
+    pub rf_pu: Option<f64>,
 }
 
-/// `[operating_point]`.
+/// `[operating_point]`: the pre-disturbance operating point.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct OperatingPointSection {
-    /// P_pre (pu).
+    /// Pre-disturbance active power (pu, generator convention) [default: 1]
+    #[cfg_attr(feature = "cli", arg(long = "p-pre", value_name = "PU", allow_hyphen_values = true))]
     pub p_pre_pu: Option<f64>,
-    /// Q_pre (pu).
+    /// Pre-disturbance reactive power (pu, generator convention) [default: 0]
+    #[cfg_attr(feature = "cli", arg(long = "q-pre", value_name = "PU", allow_hyphen_values = true))]
     pub q_pre_pu: Option<f64>,
-    /// Where P_pre/Q_pre are referenced.
-    pub pq_ref: Option<PqRefName>,
+    /// Where P_pre and Q_pre are referenced [default: poi]
+    #[cfg_attr(feature = "cli", arg(long, value_enum))]
+    pub pq_ref: Option<PqReference>,
 }
 
-/// Reference-point names in the file.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum PqRefName {
-    /// POI.
-    Poi,
-    /// Infinite bus.
-    Grid,
-    /// Terminal.
-    Terminal,
-}
-
-/// `[trace]`.
+/// `[trace]`: how to read and map the trace.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct TraceSection {
-    /// Channel mapping `key = "expression"`.
+    /// Channel mapping `key = "expression"` (`check --map KEY=EXPR`).
+    #[cfg_attr(feature = "cli", arg(skip))]
     #[serde(default)]
     pub map: BTreeMap<String, String>,
-    /// Power unit when the file states none.
+    /// Power unit when the file states none (MW, kW, W, pu)
+    #[cfg_attr(feature = "cli", arg(long))]
     pub p_unit: Option<String>,
-    /// Current unit when the file states none.
+    /// Current unit when the file states none (kA, A, pu)
+    #[cfg_attr(feature = "cli", arg(long))]
     pub i_unit: Option<String>,
-    /// Power base (MW).
+    /// Power base (MW)
+    #[cfg_attr(feature = "cli", arg(long, value_name = "MW"))]
     pub p_base_mw: Option<f64>,
-    /// Current base (kA).
+    /// Current base, rated RMS unless --peak-base (kA)
+    #[cfg_attr(feature = "cli", arg(long, value_name = "KA"))]
     pub i_base_ka: Option<f64>,
-    /// The current base is a peak.
+    /// The current base is a peak value
+    #[cfg_attr(feature = "cli", arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL"))]
     pub peak_base: Option<bool>,
-    /// A magnitude channel holds peaks.
+    /// A current-magnitude channel holds peak values
+    #[cfg_attr(feature = "cli", arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL"))]
     pub i_values_peak: Option<bool>,
-    /// `generator` or `load`.
-    pub sign: Option<SignName>,
-    /// Low-pass applied by gfmcheck (ms).
+    /// Sign convention of the file's power
+    #[cfg_attr(feature = "cli", arg(long, value_enum))]
+    pub sign: Option<SignConvention>,
+    /// First-order low-pass applied to P_poi and |i2| (ms)
+    #[cfg_attr(feature = "cli", arg(long, value_name = "MS"))]
     pub filter_ms: Option<f64>,
-    /// The vendor already filtered.
+    /// The vendor already filtered the data
+    #[cfg_attr(feature = "cli", arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL"))]
     pub vendor_filtered: Option<bool>,
-    /// Input format override.
-    pub input_format: Option<FormatName>,
-    /// MCAP time field.
-    pub mcap_time_field: Option<String>,
-    /// Keep the last of repeated time stamps.
-    pub dedupe_time: Option<bool>,
+    /// Reader settings (also what `inspect` takes).
+    #[cfg_attr(feature = "cli", command(flatten))]
+    #[serde(flatten)]
+    pub read: ReadSection,
 }
 
-/// Sign-convention names in the file.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum SignName {
-    /// Positive = export.
-    Generator,
-    /// Positive = import.
-    Load,
-}
-
-/// Input-format names in the file.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum FormatName {
-    /// CSV.
-    Csv,
-    /// PSCAD.
-    Pscad,
-    /// COMTRADE.
-    Comtrade,
-    /// MCAP.
-    Mcap,
-}
-
-/// `[bound]`: the bound commands' convention flags.
+/// The reader part of `[trace]`.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+pub struct ReadSection {
+    /// Input format, overriding detection from extension and magic bytes
+    #[cfg_attr(feature = "cli", arg(long, value_enum, value_name = "FORMAT"))]
+    pub input_format: Option<Format>,
+    /// MCAP: message field holding simulation time in seconds (default: log_time)
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FIELD"))]
+    pub mcap_time_field: Option<String>,
+    /// On repeated time stamps keep the last sample instead of failing
+    #[cfg_attr(feature = "cli", arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL"))]
+    pub dedupe_time: Option<bool>,
+    /// Keep only this channel (repeatable; e.g. an MCAP `/topic.field`); the others are not
+    /// retained in memory
+    #[cfg_attr(feature = "cli", arg(long, value_name = "CHANNEL"))]
+    #[serde(default)]
+    pub keep: Vec<String>,
+}
+
+/// `[bound]`: conventions and weights of the bound (defaults and reasons:
+/// [`BoundSettings`] and docs/paper-reproduction.md).
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
 pub struct BoundSection {
-    /// `--rate-anchor`.
+    /// Price the step from vc(0+) to the first Phase-2 voltage in the rate term [default: on]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "on|off", value_parser = clap::builder::BoolishValueParser::new()))]
     pub rate_anchor: Option<bool>,
-    /// `--window-start`: `tlim`, `recovery`, `ideal_recovery`.
-    pub window_start: Option<WindowStartName>,
-    /// `--window-tail` (s).
+    /// Seconds excluded at the end of the horizon from the P_min window [default: 0.01]
+    #[cfg_attr(feature = "cli", arg(long = "window-tail", value_name = "S"))]
     pub window_tail_s: Option<f64>,
-    /// `--ref-origin`: `tlim`, `jump`.
-    pub ref_origin: Option<RefOriginName>,
-    /// `--step` (s).
+    /// Start of the P_min window [default: ideal-recovery]
+    #[cfg_attr(feature = "cli", arg(long, value_enum))]
+    pub window_start: Option<WindowStart>,
+    /// Time origin of the voltage reference vc_ref [default: tlim]
+    #[cfg_attr(feature = "cli", arg(long, value_enum))]
+    pub ref_origin: Option<RefOrigin>,
+    /// Finest discretisation step, at t_lim (s) [default: 5e-5]
+    #[cfg_attr(feature = "cli", arg(long = "step", value_name = "S"))]
     pub step_s: Option<f64>,
-    /// `--grading` (s).
+    /// Grading length: the step has doubled this long after t_lim (s) [default: 0.005]
+    #[cfg_attr(feature = "cli", arg(long = "grading", value_name = "S"))]
     pub grading_s: Option<f64>,
-    /// `--horizon` (s).
+    /// OCP horizon T (s) [default: 3·tau-sync]
+    #[cfg_attr(feature = "cli", arg(long = "horizon", value_name = "S"))]
     pub horizon_s: Option<f64>,
-    /// `--v-max` (pu).
+    /// Terminal-voltage limit V_max (pu) [default: 1.3]
+    #[cfg_attr(feature = "cli", arg(long = "v-max", value_name = "PU"))]
     pub v_max_pu: Option<f64>,
-    /// `--w-t`.
+    /// Terminal-penalty weight w_T [default: 10]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub w_t: Option<f64>,
-    /// `--w-r`.
+    /// Rate-regulariser weight w_r (s²) [default: 1e-4]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub w_r: Option<f64>,
-    /// `--tau-sync` (s).
+    /// Re-synchronisation time constant τ_sync (s) [default: 0.02]
+    #[cfg_attr(feature = "cli", arg(long = "tau-sync", value_name = "S"))]
     pub tau_sync_s: Option<f64>,
-    /// `--q-radial`.
+    /// Radial (magnitude) weight of Q_T [default: 1]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub q_radial: Option<f64>,
-    /// `--q-tangential`.
+    /// Tangential (angle, per rad²) weight of Q_T [default: 0.5]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub q_tangential: Option<f64>,
-    /// `--dip-tol` (pu).
+    /// A Phase-2 excursion below P_pre by more than this is a dip (pu) [default: 1e-4]
+    #[cfg_attr(feature = "cli", arg(long = "dip-tol", value_name = "PU"))]
     pub dip_tol_pu: Option<f64>,
 }
 
-/// Window-start names in the file.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum WindowStartName {
-    /// At t_lim.
-    Tlim,
-    /// At the trajectory's recovery.
-    Recovery,
-    /// At the frozen-voltage recovery.
-    IdealRecovery,
+/// A key that must be present although its type is optional (the flag's is).
+fn present<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    f64::deserialize(d).map(Some)
 }
 
-/// Reference-origin names in the file.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum RefOriginName {
-    /// At t_lim.
-    Tlim,
-    /// At the jump.
-    Jump,
-}
-
-/// A conditions file that could not be read.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{file}: {message} (fix: {hint})")]
-pub struct DeclarationError {
-    /// The file.
-    pub file: String,
-    /// What is wrong (with the key or line when known).
-    pub message: String,
-    /// What to do.
-    pub hint: String,
-}
-
-fn set<T: Copy>(slot: &mut T, v: Option<T>) {
+/// Writes `v` into `slot` when given.
+fn set<T>(slot: &mut T, v: Option<T>) {
     if let Some(v) = v {
         *slot = v;
     }
 }
 
+impl TestSection {
+    /// The jump onto the conditions (degrees converted here) and I_th onto the bound.
+    pub fn apply(&self, c: &mut TestConditions, s: &mut BoundSettings) {
+        set(&mut c.dtheta_rad, self.dtheta_deg.map(f64::to_radians));
+        set(&mut s.i_th_pu, self.i_th_pu);
+    }
+}
+
+impl NetworkSection {
+    /// The network onto the conditions.
+    pub fn apply(&self, c: &mut TestConditions) {
+        set(&mut c.scr, self.scr);
+        set(&mut c.xr, self.xr);
+        set(&mut c.l2_pu, self.l2_pu);
+        c.r2_pu = self.r2_pu.or(c.r2_pu);
+        set(&mut c.zg, self.zg);
+        set(&mut c.f_nom_hz, self.f_nom_hz);
+        // Both are present: clap `requires` them of each other, serde requires them in a file.
+        if let Some((f, l1_pu, cf_pu)) = self
+            .filter
+            .and_then(|f| Some((f, f.l1_pu?, f.cf_pu?)))
+        {
+            c.filter = Some(LcFilter {
+                l1_pu,
+                r1_pu: f.r1_pu.unwrap_or(0.0),
+                cf_pu,
+                rf_pu: f.rf_pu.unwrap_or(0.0),
+            });
+        }
+    }
+}
+
+impl OperatingPointSection {
+    /// The operating point onto the conditions.
+    pub fn apply(&self, c: &mut TestConditions) {
+        set(&mut c.p_pre_pu, self.p_pre_pu);
+        set(&mut c.q_pre_pu, self.q_pre_pu);
+        set(&mut c.pq_ref, self.pq_ref);
+    }
+}
+
+impl ReadSection {
+    /// The reader settings onto the options.
+    pub fn apply(&self, o: &mut ReadOptions) {
+        o.format = self.input_format.or(o.format);
+        o.mcap_time_field = self.mcap_time_field.clone().or(o.mcap_time_field.take());
+        set(&mut o.dedupe_time, self.dedupe_time);
+        if !self.keep.is_empty() {
+            o.keep = Some(self.keep.clone());
+        }
+    }
+}
+
+impl TraceSection {
+    /// The mapping settings onto the spec (the jump instant comes from `[test]`).
+    pub fn apply(&self, m: &mut MappingSpec) {
+        m.map
+            .extend(self.map.iter().map(|(k, v)| (k.clone(), v.clone())));
+        m.p_unit = self.p_unit.clone().or(m.p_unit.take());
+        m.i_unit = self.i_unit.clone().or(m.i_unit.take());
+        m.p_base_mw = self.p_base_mw.or(m.p_base_mw);
+        m.i_base_ka = self.i_base_ka.or(m.i_base_ka);
+        set(&mut m.peak_base, self.peak_base);
+        set(&mut m.i_values_peak, self.i_values_peak);
+        set(&mut m.sign, self.sign);
+        m.filter_ms = self.filter_ms.or(m.filter_ms);
+        set(&mut m.vendor_filtered, self.vendor_filtered);
+    }
+}
+
+impl BoundSection {
+    /// The conventions onto the bound settings.
+    pub fn apply(&self, s: &mut BoundSettings) {
+        set(&mut s.rate_anchor, self.rate_anchor);
+        set(&mut s.window_tail_s, self.window_tail_s);
+        set(&mut s.window_start, self.window_start);
+        set(&mut s.ref_origin, self.ref_origin);
+        set(&mut s.step_s, self.step_s);
+        set(&mut s.grading_s, self.grading_s);
+        s.horizon_s = self.horizon_s.or(s.horizon_s);
+        set(&mut s.v_max_pu, self.v_max_pu);
+        set(&mut s.w_t, self.w_t);
+        set(&mut s.w_r, self.w_r);
+        set(&mut s.tau_sync_s, self.tau_sync_s);
+        set(&mut s.q_radial, self.q_radial);
+        set(&mut s.q_tangential, self.q_tangential);
+        set(&mut s.dip_tol_pu, self.dip_tol_pu);
+    }
+}
+
+/// The library settings a declaration resolves to.
+#[derive(Debug, Clone, Default)]
+pub struct Resolved {
+    /// Declared test conditions.
+    pub conditions: TestConditions,
+    /// Bound settings (I_th and conventions).
+    pub bound: BoundSettings,
+    /// Reader options.
+    pub read: ReadOptions,
+    /// Channel mapping.
+    pub mapping: MappingSpec,
+}
+
 impl Declaration {
-    /// Parses `text` of the file `file`.
-    pub fn parse(file: &str, text: &str) -> Result<Self, DeclarationError> {
-        let d: Declaration = toml::from_str(text).map_err(|e| DeclarationError {
-            file: file.into(),
-            message: e.to_string().trim().replace('\n', " "),
-            hint: "see the schema in `gfmcheck check --help` and docs/conditions.md; unknown keys are errors".into(),
+    /// Parses `text` of the file `file`; errors name the key and its line.
+    pub fn parse(file: &str, text: &str) -> Result<Self, InputError> {
+        let spans = Spans::parse(text);
+        let d: Declaration = toml::from_str(text).map_err(|e| {
+            spans.error(
+                file,
+                &e,
+                "see the schema in docs/conditions.md; unknown keys are errors",
+            )
         })?;
         match d.schema.as_deref() {
             None | Some(SCHEMA) => Ok(d),
-            Some(other) => Err(DeclarationError {
-                file: file.into(),
-                message: format!(
-                    "schema '{}' is not supported",
-                    crate::trace::sanitize(other)
-                ),
-                hint: format!("use schema = \"{SCHEMA}\""),
-            }),
+            Some(other) => Err(InputError::new(
+                file,
+                spans.line("schema").map(Location::Line),
+                format!("schema '{}' is not supported", sanitize(other)),
+                format!("use schema = \"{SCHEMA}\""),
+            )
+            .at_key("schema")),
         }
     }
 
-    /// Applies the file onto test conditions.
-    pub fn apply_conditions(&self, c: &mut TestConditions) {
-        if let Some(d) = self.test.dtheta_deg {
-            c.dtheta_rad = d.to_radians();
-        }
-        let n = &self.network;
-        set(&mut c.scr, n.scr);
-        set(&mut c.xr, n.xr);
-        set(&mut c.l2_pu, n.l2_pu);
-        c.r2_pu = n.r2_pu.or(c.r2_pu);
-        set(&mut c.f_nom_hz, n.f_nom_hz);
-        if let Some(z) = n.zg {
-            c.zg = match z {
-                GridImpedanceName::Reactance => GridImpedance::Reactance,
-                GridImpedanceName::Magnitude => GridImpedance::Magnitude,
-            };
-        }
-        if let Some(f) = n.filter {
-            c.filter = Some(LcFilter {
-                l1_pu: f.l1_pu,
-                r1_pu: f.r1_pu,
-                cf_pu: f.cf_pu,
-                rf_pu: f.rf_pu,
-            });
-        }
-        let o = &self.operating_point;
-        set(&mut c.p_pre_pu, o.p_pre_pu);
-        set(&mut c.q_pre_pu, o.q_pre_pu);
-        if let Some(r) = o.pq_ref {
-            c.pq_ref = match r {
-                PqRefName::Poi => PqReference::Poi,
-                PqRefName::Grid => PqReference::Grid,
-                PqRefName::Terminal => PqReference::Terminal,
-            };
-        }
+    /// Writes every field this declaration gives onto `r` (others are left as they are).
+    pub fn apply(&self, r: &mut Resolved) {
+        self.test.apply(&mut r.conditions, &mut r.bound);
+        self.network.apply(&mut r.conditions);
+        self.operating_point.apply(&mut r.conditions);
+        self.bound.apply(&mut r.bound);
+        self.trace.read.apply(&mut r.read);
+        self.trace.apply(&mut r.mapping);
+        r.mapping.jump_time_s = self.test.jump_time_s.or(r.mapping.jump_time_s);
     }
 
-    /// Applies the file onto bound settings (I_th and the `[bound]` overrides).
-    pub fn apply_bound(&self, s: &mut BoundSettings) {
-        set(&mut s.i_th_pu, self.test.i_th_pu);
-        let b = &self.bound;
-        set(&mut s.rate_anchor, b.rate_anchor);
-        if let Some(w) = b.window_start {
-            s.window_start = match w {
-                WindowStartName::Tlim => WindowStart::Tlim,
-                WindowStartName::Recovery => WindowStart::Recovery,
-                WindowStartName::IdealRecovery => WindowStart::IdealRecovery,
-            };
+    /// Defaults, then each declaration in order (later ones win: the file, then the flags).
+    pub fn resolve<'a>(layers: impl IntoIterator<Item = &'a Declaration>) -> Resolved {
+        let mut r = Resolved {
+            conditions: TestConditions::new(),
+            ..Resolved::default()
+        };
+        for d in layers {
+            d.apply(&mut r);
         }
-        if let Some(r) = b.ref_origin {
-            s.ref_origin = match r {
-                RefOriginName::Tlim => RefOrigin::Tlim,
-                RefOriginName::Jump => RefOrigin::Jump,
-            };
-        }
-        set(&mut s.window_tail_s, b.window_tail_s);
-        set(&mut s.step_s, b.step_s);
-        set(&mut s.grading_s, b.grading_s);
-        s.horizon_s = b.horizon_s.or(s.horizon_s);
-        set(&mut s.v_max_pu, b.v_max_pu);
-        set(&mut s.w_t, b.w_t);
-        set(&mut s.w_r, b.w_r);
-        set(&mut s.tau_sync_s, b.tau_sync_s);
-        set(&mut s.q_radial, b.q_radial);
-        set(&mut s.q_tangential, b.q_tangential);
-        set(&mut s.dip_tol_pu, b.dip_tol_pu);
-    }
-
-    /// Applies the file onto the reader options.
-    pub fn apply_read(&self, o: &mut ReadOptions) {
-        let t = &self.trace;
-        if let Some(f) = t.input_format {
-            o.format = Some(match f {
-                FormatName::Csv => Format::Csv,
-                FormatName::Pscad => Format::Pscad,
-                FormatName::Comtrade => Format::Comtrade,
-                FormatName::Mcap => Format::Mcap,
-            });
-        }
-        o.mcap_time_field = t.mcap_time_field.clone().or(o.mcap_time_field.take());
-        set(&mut o.dedupe_time, t.dedupe_time);
-    }
-
-    /// Applies the file onto the channel mapping.
-    pub fn apply_mapping(&self, m: &mut MappingSpec) {
-        let t = &self.trace;
-        for (k, v) in &t.map {
-            m.map.push((k.clone(), v.clone()));
-        }
-        m.p_unit = t.p_unit.clone().or(m.p_unit.take());
-        m.i_unit = t.i_unit.clone().or(m.i_unit.take());
-        m.p_base_mw = t.p_base_mw.or(m.p_base_mw);
-        m.i_base_ka = t.i_base_ka.or(m.i_base_ka);
-        set(&mut m.peak_base, t.peak_base);
-        set(&mut m.i_values_peak, t.i_values_peak);
-        if let Some(s) = t.sign {
-            m.sign = match s {
-                SignName::Generator => SignConvention::Generator,
-                SignName::Load => SignConvention::Load,
-            };
-        }
-        m.filter_ms = t.filter_ms.or(m.filter_ms);
-        set(&mut m.vendor_filtered, t.vendor_filtered);
-        m.jump_time_s = self.test.jump_time_s.or(m.jump_time_s);
+        r
     }
 }

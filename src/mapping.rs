@@ -187,7 +187,7 @@ impl MappingSpec {
                         "mapping {key} needs {n} comma-separated channels, got {}",
                         parts.len()
                     ),
-                    format!("write --map {key}=A,B,…"),
+                    format!("write `map` {key}=A,B,…"),
                 ));
             }
             parts.into_iter().map(col).collect()
@@ -378,7 +378,7 @@ fn single(file: &str, trace: &Trace, key: &str, prov: &mut Vec<String>) -> Input
             file,
             format!("no channel looks like {key}"),
             format!(
-                "pass --map {key}=COLUMN; channels found: {}",
+                "pass `map` {key}=COLUMN; channels found: {}",
                 trace.channel_list()
             ),
         )),
@@ -391,7 +391,7 @@ fn single(file: &str, trace: &Trace, key: &str, prov: &mut Vec<String>) -> Input
                     .collect::<Vec<_>>()
                     .join(", ")
             ),
-            format!("pass --map {key}=COLUMN"),
+            format!("pass `map` {key}=COLUMN"),
         )),
     }
 }
@@ -407,14 +407,14 @@ struct Units {
 
 const POWER_UNITS: Units = Units {
     what: "power",
-    flag: "--p-unit MW|kW|W|pu",
-    base_hint: "declare the plant rating with --p-base-mw",
+    flag: "`p_unit` MW|kW|W|pu",
+    base_hint: "declare the plant rating with `p_base_mw`",
     table: &[("mw", 1.0), ("kw", 1e-3), ("w", 1e-6)],
 };
 const CURRENT_UNITS: Units = Units {
     what: "current",
-    flag: "--i-unit kA|A|pu",
-    base_hint: "declare the rated current with --i-base-ka (RMS)",
+    flag: "`i_unit` kA|A|pu",
+    base_hint: "declare the rated current with `i_base_ka` (RMS)",
     table: &[("ka", 1.0), ("a", 1e-3)],
 };
 
@@ -439,8 +439,8 @@ fn physical_factor(file: &str, unit: &str, u: &Units) -> InputResult<Option<f64>
                     format!(
                         "use {}",
                         u.flag
-                            .trim_start_matches("--p-unit ")
-                            .trim_start_matches("--i-unit ")
+                            .trim_start_matches("`p_unit` ")
+                            .trim_start_matches("`i_unit` ")
                     ),
                 )
             }),

@@ -113,7 +113,7 @@ struct Eval {
 fn eval(plant: &Plant, s: &BoundSettings, i_max: f64, log: &mut Vec<(f64, f64)>) -> Result<Eval> {
     match bound::compute(plant, s, Some(i_max))? {
         BoundOutcome::NoLimitingPhase { i_max_ideal_pu } => Err(Error::Settings {
-            field: "i-th",
+            field: "i_th_pu",
             value: s.i_th_pu,
             reason: format!("never reached (frozen-voltage peak {i_max_ideal_pu} pu)"),
         }),
@@ -135,7 +135,7 @@ fn eval(plant: &Plant, s: &BoundSettings, i_max: f64, log: &mut Vec<(f64, f64)>)
 pub fn search(plant: &Plant, settings: &BoundSettings, ms: &MonoSettings) -> Result<Mono> {
     if !(ms.grid_step_pu > 0.0 && ms.tol_pu > 0.0 && ms.i_max_hi_pu.is_finite()) {
         return Err(Error::Settings {
-            field: "mono-grid",
+            field: "grid_step_pu",
             value: ms.grid_step_pu,
             reason: "grid step and tolerance must be > 0 and the ceiling finite".into(),
         });

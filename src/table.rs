@@ -1,4 +1,4 @@
-//! Renders command results for a person (`text`) or a script (`json`, `csv`).
+//! (Binary module.) Renders command results for a person (`text`) or a script (`json`, `csv`).
 //!
 //! Results arrive as serde values: one record (a JSON object) or many rows (objects with the
 //! same keys). JSON is the serde rendering itself; CSV flattens nested objects with dotted
@@ -6,7 +6,8 @@
 //! numbers rounded for reading (JSON and CSV keep full precision). This module makes no
 //! decisions about content.
 
-use crate::error::{Error, Result};
+use gfmcheck::report::flatten_value;
+use gfmcheck::{Error, Result};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -19,29 +20,6 @@ pub enum Format {
     Json,
     /// CSV with a header row.
     Csv,
-}
-
-/// The leaves of a JSON value as `(dotted.key, value)` pairs, in key order.
-pub fn flatten_value(v: &Value) -> Vec<(String, Value)> {
-    let mut out = Vec::new();
-    flatten("", v, &mut out);
-    out
-}
-
-fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
-    match v {
-        Value::Object(m) => {
-            for (k, x) in m {
-                let key = if prefix.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{prefix}.{k}")
-                };
-                flatten(&key, x, out);
-            }
-        }
-        other => out.push((prefix.to_string(), other.clone())),
-    }
 }
 
 fn cell(v: &Value, rounded: bool) -> String {
@@ -81,9 +59,7 @@ fn format_sig(x: f64) -> String {
 fn rows_of<T: Serialize>(rows: &[T]) -> Result<Vec<Vec<(String, Value)>>> {
     rows.iter()
         .map(|r| {
-            let mut out = Vec::new();
-            flatten("", &serde_json::to_value(r).map_err(render)?, &mut out);
-            Ok(out)
+            Ok(flatten_value(&serde_json::to_value(r).map_err(render)?))
         })
         .collect()
 }

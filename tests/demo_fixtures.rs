@@ -8,7 +8,6 @@ use gfmcheck::bound::BoundSettings;
 use gfmcheck::check::{run, CheckInput};
 use gfmcheck::conditions::TestConditions;
 use gfmcheck::declaration::Declaration;
-use gfmcheck::mapping::MappingSpec;
 use gfmcheck::mono::MonoSettings;
 use gfmcheck::plant::Plant;
 use gfmcheck::rules::RulePack;
@@ -147,12 +146,8 @@ fn each_demo_case_gets_its_class() {
     for c in CASES {
         let cond_path = demo_dir().join(format!("{}.toml", c.name));
         let decl = Declaration::parse("demo", &conditions_toml(c)).unwrap();
-        let mut conditions = TestConditions::new();
-        decl.apply_conditions(&mut conditions);
-        let mut bound = BoundSettings::default();
-        decl.apply_bound(&mut bound);
-        let mut mapping = MappingSpec::default();
-        decl.apply_mapping(&mut mapping);
+        let r = Declaration::resolve([&decl]);
+        let (conditions, bound, mapping) = (r.conditions, r.bound, r.mapping);
         let pack_arg = if c.pack.ends_with(".toml") {
             demo_dir().join(c.pack).display().to_string()
         } else {

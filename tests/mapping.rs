@@ -1,7 +1,8 @@
 //! Channel mapping: aliases, derived power and current from phase and dq quantities (checked
 //! against closed forms), unit and base conversions, the filter, and jump detection.
 
-use gfmcheck::mapping::{low_pass, space_vector, MappingSpec, SignConvention};
+use gfmcheck::mapping::{space_vector, MappingSpec, SignConvention};
+use gfmcheck::series::low_pass;
 use gfmcheck::trace::Trace;
 use proptest::prelude::*;
 use std::f64::consts::{PI, SQRT_2};
@@ -141,7 +142,7 @@ fn mapping_errors_list_candidates_and_fixes() {
         "{e}"
     );
     let e = spec(&[("p_poi", "nope")]).apply("f.csv", &t).unwrap_err();
-    assert!(e.hint.contains("Ppoi"), "{e}");
+    assert!(e.fix.contains("Ppoi"), "{e}");
     let e = spec(&[("bogus", "P")]).apply("f.csv", &t).unwrap_err();
     assert!(e.message.contains("unknown mapping key"), "{e}");
     let t = trace(
@@ -152,7 +153,7 @@ fn mapping_errors_list_candidates_and_fixes() {
         ],
     );
     let e = spec(&[("p_poi", "P")]).apply("f.csv", &t).unwrap_err();
-    assert!(e.hint.contains("--p-base-mw"), "{e}");
+    assert!(e.fix.contains("p_base_mw"), "{e}");
     let mut s = spec(&[("p_poi", "P")]);
     s.p_base_mw = Some(1.0);
     let e = s.apply("f.csv", &t).unwrap_err();

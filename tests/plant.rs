@@ -72,7 +72,7 @@ fn impossible_operating_points_are_errors() {
     assert!(matches!(
         Plant::new(&c),
         Err(gfmcheck::Error::Conditions {
-            field: "dtheta",
+            field: "dtheta_deg",
             ..
         })
     ));
@@ -82,7 +82,7 @@ fn impossible_operating_points_are_errors() {
             (|c: &mut TestConditions| c.scr = 0.0) as fn(&mut TestConditions),
         ),
         ("xr", |c| c.xr = -1.0),
-        ("l2", |c| c.l2_pu = f64::NAN),
+        ("l2_pu", |c| c.l2_pu = f64::NAN),
     ] {
         let mut c = TestConditions::new();
         mutate(&mut c);

@@ -25,7 +25,7 @@ fn criterion(
 ) -> CriterionResult {
     CriterionResult {
         id: id.into(),
-        metric: metric.into(),
+        metric: serde_json::from_value(serde_json::json!(metric)).unwrap(),
         result,
         value,
         value_unit: "pu".into(),
@@ -115,7 +115,7 @@ fn report() -> CheckReport {
         ],
         i_max_declared_pu: 1.2,
         i_mono_pu: Some(1.45),
-        i_mono_status: "found".into(),
+        i_mono_status: Some(gfmcheck::mono::MonoStatus::Found),
         dip_measured_pu: Some(0.12),
         dip_bound_pu: Some(0.11),
         geometric_dip_predicted_pu: 0.028,
@@ -170,13 +170,13 @@ fn report() -> CheckReport {
             pack_id: "ercot-ags-esr".into(),
             pack_version: "0.1.0".into(),
             pack_source: "builtin:ercot-ags-esr".into(),
-            solver_status: Some("Solved".into()),
+            solver_status: Some(gfmcheck::bound::solve::SolveStatus::Solved),
             solver_iterations: Some(23),
         },
         measurements: Some(measurements()),
         bound: Some(BoundSummary {
-            status: "solved".into(),
-            solver_status: Some("Solved".into()),
+            status: gfmcheck::check::BoundStatus::Solved,
+            solver_status: Some(gfmcheck::bound::solve::SolveStatus::Solved),
             iterations: Some(23),
             t_lim_s: Some(0.004),
             p_pre_pu: 1.0,
@@ -314,7 +314,7 @@ fn markdown_has_the_criteria_table_and_every_id() {
     );
     for c in &r.criteria {
         assert!(
-            md.contains(&format!("| {} | {} |", c.id, c.metric)),
+            md.contains(&format!("| {} | {} |", c.id, c.metric.as_str())),
             "{}",
             c.id
         );
@@ -383,7 +383,7 @@ fn edge_cases_render_without_panicking() {
     empty.bound = None;
     empty.dip_bound_pu = None;
     empty.i_mono_pu = None;
-    empty.i_mono_status = "unsolved".into();
+    empty.i_mono_status = None;
     let mut bare = report();
     bare.class = Class::Inconclusive;
     bare.series = None;

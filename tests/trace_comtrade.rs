@@ -3,7 +3,8 @@
 //! format, and panic-freedom on random and mutated input.
 
 use gfmcheck::trace::comtrade::{self, DatFormat};
-use gfmcheck::trace::{Channel, Location, ReadOptions, Trace, TraceError};
+use gfmcheck::trace::{Channel, ReadOptions, Trace};
+use gfmcheck::{InputError, Location};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -17,7 +18,7 @@ fn bytes(rel: &str) -> Vec<u8> {
     std::fs::read(fixture(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
 }
 
-fn read_with(rel: &str, opts: &ReadOptions) -> Result<Trace, TraceError> {
+fn read_with(rel: &str, opts: &ReadOptions) -> Result<Trace, InputError> {
     let path = fixture(rel);
     comtrade::read(&path, &bytes(rel), opts)
 }
@@ -307,7 +308,7 @@ fn keep_decodes_only_the_named_channels() {
     };
     let e = read_with("dparrini-python-comtrade/sample_ascii.cfg", &opts).unwrap_err();
     assert_eq!(e.location, Some(Location::Channel("IZ".into())));
-    assert!(e.hint.contains("IA, IB, IC, 3I0"), "{e}");
+    assert!(e.fix.contains("IA, IB, IC, 3I0"), "{e}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -317,7 +318,7 @@ fn ascii_cfg() -> String {
     String::from_utf8(bytes("dparrini-python-comtrade/sample_ascii.cfg")).unwrap()
 }
 
-fn parse_ascii(cfg: &str, dat: &[u8]) -> Result<Trace, TraceError> {
+fn parse_ascii(cfg: &str, dat: &[u8]) -> Result<Trace, InputError> {
     comtrade::parse("rec.cfg", cfg.as_bytes(), dat, &ReadOptions::default())
 }
 

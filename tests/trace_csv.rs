@@ -3,7 +3,8 @@
 
 mod common;
 
-use gfmcheck::trace::{delimited, Location, ReadOptions, Trace};
+use gfmcheck::trace::{delimited, ReadOptions, Trace};
+use gfmcheck::Location;
 use proptest::prelude::*;
 
 fn fixture(rel: &str) -> std::path::PathBuf {
@@ -12,7 +13,7 @@ fn fixture(rel: &str) -> std::path::PathBuf {
         .join(rel)
 }
 
-fn parse(text: &str) -> Result<Trace, gfmcheck::trace::TraceError> {
+fn parse(text: &str) -> Result<Trace, gfmcheck::InputError> {
     delimited::parse_bytes("t.csv", text.as_bytes(), &ReadOptions::default())
 }
 
@@ -91,7 +92,7 @@ fn bad_inputs_name_the_line_and_the_fix() {
         if at.is_some() {
             assert_eq!(e.location, at, "{text:?}: {e}");
         }
-        assert!(!e.hint.is_empty(), "{text:?} has a fix");
+        assert!(!e.fix.is_empty(), "{text:?} has a fix");
     }
 }
 
@@ -120,7 +121,7 @@ fn keep_selects_channels_and_rejects_unknown_names() {
         ..ReadOptions::default()
     };
     let e = delimited::parse_bytes("t.csv", b"t,a,b\n0,1,2\n1,3,4\n", &opts).unwrap_err();
-    assert!(e.hint.contains("a, b"), "{e}");
+    assert!(e.fix.contains("a, b"), "{e}");
 }
 
 fn synthetic() -> impl Strategy<Value = Trace> {

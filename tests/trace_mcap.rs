@@ -4,7 +4,8 @@
 //! damaged files, and property tests (round trip through `write_json`, no panic on any bytes).
 
 use gfmcheck::trace::mcap::{parse, write_json};
-use gfmcheck::trace::{Channel, Location, ReadOptions, Trace, TraceError, TraceMeta};
+use gfmcheck::trace::{Channel, ReadOptions, Trace, TraceMeta};
+use gfmcheck::{InputError, Location};
 use mcap::records::MessageHeader;
 use proptest::prelude::*;
 use prost_reflect::prost::Message as _;
@@ -29,7 +30,7 @@ fn fixture(rel: &str) -> Vec<u8> {
     std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
-fn read_fixture(rel: &str, opts: &ReadOptions) -> Result<Trace, TraceError> {
+fn read_fixture(rel: &str, opts: &ReadOptions) -> Result<Trace, InputError> {
     parse(rel, &fixture(rel), opts)
 }
 
@@ -115,7 +116,7 @@ fn parse_ok(bytes: &[u8], opts: &ReadOptions) -> Trace {
     parse("test.mcap", bytes, opts).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn parse_err(bytes: &[u8], opts: &ReadOptions) -> TraceError {
+fn parse_err(bytes: &[u8], opts: &ReadOptions) -> InputError {
     match parse("test.mcap", bytes, opts) {
         Ok(t) => panic!(
             "expected an error, got {} samples of {:?}",
@@ -230,9 +231,9 @@ fn conformance_ten_messages_report_their_unknown_encoding() {
         assert_eq!(e.message, expected, "{variant}");
         assert_eq!(e.location, None, "{variant}");
         assert!(
-            e.hint.contains("json or protobuf") && e.hint.contains("export CSV"),
+            e.fix.contains("json or protobuf") && e.fix.contains("export CSV"),
             "{}",
-            e.hint
+            e.fix
         );
     }
 }
@@ -288,7 +289,7 @@ fn ros2_cdr_bags_are_rejected_naming_topics_and_encodings() {
             format!("no topic gives numeric channels: {reasons}"),
             "{rel}"
         );
-        assert!(e.hint.contains("re-record"), "{rel}: {}", e.hint);
+        assert!(e.fix.contains("re-record"), "{rel}: {}", e.fix);
         assert!(e.to_string().starts_with(rel), "{e}");
     }
     let e = read_fixture(
@@ -320,7 +321,7 @@ fn protobuf_example_has_no_numeric_field() {
          topic '/complex_message' (10 messages, protobuf ComplexMessage): no numeric field; \
          fields: fieldA (string \"Field A 1\"), fieldB (string \"Field B {i}\")"
     );
-    assert!(e.hint.contains("numeric protobuf fields"), "{}", e.hint);
+    assert!(e.fix.contains("numeric protobuf fields"), "{}", e.fix);
 }
 
 /// `{"sample": "3.14"}`: numbers carried as strings (as its schema says) are refused, not
@@ -334,7 +335,7 @@ fn json_fixture_with_numbers_as_strings_is_refused() {
         "no topic gives numeric channels: topic 'sample_topic' (3 messages, json): no numeric \
          field; fields: sample (string \"3.14\")"
     );
-    assert!(e.hint.contains("not strings"), "{}", e.hint);
+    assert!(e.fix.contains("not strings"), "{}", e.fix);
     let e = read_fixture(
         "pktrigg-ggoutlier-json/pkpk.mcap",
         &keep(&["sample_topic.sample"], None),
@@ -508,7 +509,7 @@ fn json_batched_without_time_field_is_an_error() {
     )]);
     let e = parse_err(&bytes, &ReadOptions::default());
     assert!(e.message.contains("batches of samples"), "{}", e.message);
-    assert!(e.hint.contains("--mcap-time-field"), "{}", e.hint);
+    assert!(e.fix.contains("`mcap_time_field`"), "{}", e.fix);
 }
 
 #[test]
@@ -521,7 +522,7 @@ fn missing_time_field_is_an_error_listing_numeric_fields() {
         "no topic gives numeric channels: topic '/plant' (3 messages, json): no numeric field \
          'time' for time (numeric fields: t, p, meas.v, meas.i.d)"
     );
-    assert!(e.hint.contains("--mcap-time-field"), "{}", e.hint);
+    assert!(e.fix.contains("`mcap_time_field`"), "{}", e.fix);
     // named with its topic, the field must be there
     let e = parse_err(&bytes, &time_field("/plant.time"));
     assert_eq!(e.location, topic_loc("/plant"));
@@ -562,7 +563,7 @@ fn topics_on_different_time_axes_need_keep() {
         "2 topics hold numeric fields on different time axes: '/a' (3 samples, 0 … 2 s), '/b' \
          (2 samples, 0 … 1 s)"
     );
-    assert!(e.hint.contains("--keep '/a.x'"), "{}", e.hint);
+    assert!(e.fix.contains("`keep` '/a.x'"), "{}", e.fix);
     let t = parse_ok(&bytes, &keep(&["/b.y"], Some("t")));
     assert_eq!(
         (t.time_s.as_slice(), names(&t)),
@@ -574,7 +575,7 @@ fn topics_on_different_time_axes_need_keep() {
     // an unknown channel of a known topic is reported by finish()
     let e = parse_err(&bytes, &keep(&["/a.nope"], Some("t")));
     assert_eq!(e.location, topic_loc("/a.nope"));
-    assert!(e.hint.contains("/a.x"), "{}", e.hint);
+    assert!(e.fix.contains("/a.x"), "{}", e.fix);
 }
 
 #[test]
@@ -697,9 +698,9 @@ fn invalid_json_messages_are_errors() {
         e.message
     );
     assert!(
-        e.hint.contains("NaN and Infinity are not JSON"),
+        e.fix.contains("NaN and Infinity are not JSON"),
         "{}",
-        e.hint
+        e.fix
     );
     let t = json_samples("/m", vec![json!([1, 2])]);
     let e = parse_err(&write_mcap(&[t]), &time_field("t"));

@@ -3,7 +3,8 @@
 
 mod common;
 
-use gfmcheck::trace::{pscad, read, Location, ReadOptions, Trace};
+use gfmcheck::trace::{pscad, read, ReadOptions, Trace};
+use gfmcheck::Location;
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -55,7 +56,7 @@ fn partial_set_names_the_missing_file_and_reads_what_is_asked() {
     let inf = fixture("wangziwei-pnnl39-3ibr-partial/3IBR.inf");
     let e = read(&inf, &ReadOptions::default()).unwrap_err();
     assert!(e.file.ends_with("3IBR_01.out"), "{e}");
-    assert!(e.hint.contains("--keep") || e.hint.contains("--map"), "{e}");
+    assert!(e.fix.contains("`keep`") || e.fix.contains("`map`"), "{e}");
     // PGB 341/342 live in 3IBR_35.out, which is present.
     let keep = vec![
         "ConvBridge_Avg:Erc_1".to_string(),
@@ -143,7 +144,7 @@ fn out_rows_with_wrong_counts_and_fortran_exponents() {
 #[test]
 fn psout_is_refused_with_the_conversion_recipe() {
     let e = gfmcheck::trace::detect(Path::new("run.psout"), b"\x00\x01").unwrap_err();
-    assert!(e.hint.contains("PSOUT Reader"), "{e}");
+    assert!(e.fix.contains("PSOUT Reader"), "{e}");
 }
 
 fn synthetic() -> impl Strategy<Value = Trace> {

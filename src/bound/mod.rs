@@ -142,7 +142,7 @@ pub fn problem(plant: &Plant, settings: &BoundSettings, i_max_pu: Option<f64>) -
     if let Some(i_max) = i_max_pu {
         if !(i_max.is_finite() && i_max >= s.i_th_pu) {
             return Err(Error::Settings {
-                field: "i-max",
+                field: "i_max_pu",
                 value: i_max,
                 reason: format!(
                     "must be ≥ I_th = {} pu (Phase 2 starts at |i2| = I_th)",
@@ -154,10 +154,10 @@ pub fn problem(plant: &Plant, settings: &BoundSettings, i_max_pu: Option<f64>) -
     let vc_ss = plant.steady.vc_pu;
     if vc_ss.norm() > s.v_max_pu {
         return Err(Error::Settings {
-            field: "v-max",
+            field: "v_max_pu",
             value: s.v_max_pu,
             reason: format!(
-                "below the pre-disturbance |vc| = {:.4} pu; raise --v-max",
+                "below the pre-disturbance |vc| = {:.4} pu; raise `v_max_pu`",
                 vc_ss.norm()
             ),
         });
@@ -256,9 +256,9 @@ pub fn compute(
     let (p_min, t_p_min) =
         trajectory::window_min(ph2.iter().chain(&edges), window_start_s, window_end_s).ok_or(
             Error::Settings {
-                field: "window-tail",
+                field: "window_tail_s",
                 value: settings.window_tail_s,
-                reason: "leaves an empty P_min window; shorten it or lengthen --horizon".into(),
+                reason: "leaves an empty P_min window; shorten it or lengthen `horizon_s`".into(),
             },
         )?;
     let residuals = residuals(&prob, &out.x);

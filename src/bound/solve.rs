@@ -108,10 +108,10 @@ fn hint(status: SolverStatus) -> &'static str {
     use SolverStatus::*;
     match status {
         PrimalInfeasible | AlmostPrimalInfeasible => {
-            "no voltage trajectory keeps |i2| ≤ I_max and |vc| ≤ V_max: raise --i-max or --v-max"
+            "no voltage trajectory keeps |i2| ≤ I_max and |vc| ≤ V_max: raise `i_max_pu` or `v_max_pu`"
         }
         DualInfeasible | AlmostDualInfeasible => "the objective is unbounded: check the weights",
-        MaxIterations | MaxTime => "the solver ran out of iterations: try a coarser --step",
-        _ => "numerical trouble: try another --step or report the case",
+        MaxIterations | MaxTime => "the solver ran out of iterations: try a coarser `step_s`",
+        _ => "numerical trouble: try another `step_s` or report the case",
     }
 }

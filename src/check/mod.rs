@@ -15,7 +15,8 @@ pub use outcome::*;
 use crate::bound::{self, solve::SolveStatus, BoundOutcome, BoundSettings, RefOrigin, WindowStart};
 use crate::conditions::{PqReference, TestConditions};
 use crate::dip::{proposition1, Dip};
-use crate::error::{Error, Result};
+use crate::declaration::Declaration;
+use crate::error::{Error, InputError, Location, Result};
 use crate::ideal::IdealResponse;
 use crate::mapping::{MappingSpec, Measured};
 use crate::series::{excursion, low_pass};
@@ -57,6 +58,73 @@ pub struct CheckInput {
     pub conditions_path: Option<PathBuf>,
 }
 
+/// What the user asked for: the trace, the conditions file, the flags (the same
+/// [`Declaration`] type as the file), the pack and the search settings.
+#[derive(Debug, Clone, Default)]
+pub struct CheckRequest {
+    /// The trace file.
+    pub trace_path: PathBuf,
+    /// The conditions file, if any.
+    pub conditions_path: Option<PathBuf>,
+    /// Settings given as flags: they override the file.
+    pub flags: Declaration,
+    /// Rule pack: a path, else a built-in id; `None` is [`crate::rules::DEFAULT_PACK`].
+    pub rules: Option<String>,
+    /// I_mono search settings.
+    pub mono: MonoSettings,
+}
+
+impl CheckInput {
+    /// Resolves a request: defaults, then the conditions file, then the flags; loads the pack.
+    /// Errors: an unreadable or invalid conditions file or pack, or no declared I_max.
+    pub fn resolve(req: CheckRequest) -> Result<CheckInput> {
+        let file = match &req.conditions_path {
+            Some(p) => {
+                let name = p.display().to_string();
+                let bytes = trace::read_file(p)?;
+                let text = String::from_utf8(bytes).map_err(|e| {
+                    InputError::new(
+                        &name,
+                        Some(Location::Byte(e.utf8_error().valid_up_to() as u64)),
+                        "not UTF-8 text",
+                        "a conditions file is TOML text in UTF-8",
+                    )
+                })?;
+                Declaration::parse(&name, &text)?
+            }
+            None => Declaration::default(),
+        };
+        let r = Declaration::resolve([&file, &req.flags]);
+        let i_max_pu = req.flags.test.i_max_pu.or(file.test.i_max_pu).ok_or_else(|| {
+            InputError::new(
+                req.conditions_path.as_ref().map_or("(no conditions file)".into(), |p| p.display().to_string()).as_str(),
+                None,
+                "no declared I_max",
+                "declare it: `i_max_pu` (in the conditions file: [test] i_max_pu)",
+            )
+            .at_key("test.i_max_pu")
+        })?;
+        let arg = req.rules.unwrap_or_else(|| crate::rules::DEFAULT_PACK.to_string());
+        let pack = RulePack::resolve(&arg)?;
+        let pack_source = if Path::new(&arg).is_file() {
+            arg
+        } else {
+            format!("builtin:{}", pack.id())
+        };
+        Ok(CheckInput {
+            trace_path: req.trace_path,
+            read: r.read,
+            mapping: r.mapping,
+            conditions: r.conditions,
+            bound: r.bound,
+            mono: req.mono,
+            i_max_pu,
+            pack,
+            pack_source,
+            conditions_path: req.conditions_path,
+        })
+    }
+}
 
 /// SHA-256 of a file, hex.
 pub fn sha256_file(path: &Path) -> Result<String> {
@@ -77,11 +145,11 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
     }
     let measured = mapping.apply(&file, &tr)?;
     let t0 = measured.jump_time_s.ok_or_else(|| {
-        trace::TraceError::new(
+        InputError::new(
             &file,
             None,
             "no jump instant",
-            "declare [test] jump_time_s or --jump-time, or map an angle channel (--map angle=COL)",
+            "declare `jump_time_s` ([test] jump_time_s), or map an angle channel (`map` angle=COL)",
         )
     })?;
     let plant = Plant::new(&input.conditions)?;

@@ -10,12 +10,12 @@
 //! ` in unit` suffix. It does not guess what a channel means (see [`crate::mapping`]).
 
 use super::{
-    finish, sanitize, Channel, Location, ReadOptions, Trace, TraceError, TraceMeta, TraceResult,
+    finish, sanitize, Channel, Location, ReadOptions, Trace, InputError, TraceMeta, InputResult,
 };
 use std::io::{BufRead, Read};
 
 /// Reads delimited text `bytes` from `file` (in-memory convenience over [`parse`]).
-pub fn parse_bytes(file: &str, bytes: &[u8], opts: &ReadOptions) -> TraceResult<Trace> {
+pub fn parse_bytes(file: &str, bytes: &[u8], opts: &ReadOptions) -> InputResult<Trace> {
     parse(file, bytes, bytes.len() as u64, opts)
 }
 
@@ -26,7 +26,7 @@ pub fn parse(
     mut input: impl BufRead,
     len_hint: u64,
     opts: &ReadOptions,
-) -> TraceResult<Trace> {
+) -> InputResult<Trace> {
     let head = head_lines(file, &mut input)?;
     let Some(n_header) = head.n_header else {
         let msg = if head.lines.is_empty() {
@@ -35,7 +35,7 @@ pub fn parse(
             "no numeric data row found"
         };
         let at = head.lines.last().map(|(n, _)| Location::Line(*n));
-        return Err(TraceError::new(
+        return Err(InputError::new(
             file,
             at,
             msg,
@@ -50,7 +50,7 @@ pub fn parse(
     let (first_data_line, first_data) = &head.lines[n_header];
     let width = dialect.split(first_data).len();
     if width < 2 {
-        return Err(TraceError::new(
+        return Err(InputError::new(
             file,
             Some(Location::Line(*first_data_line)),
             format!(
@@ -151,7 +151,7 @@ struct Head {
 
 /// Reads header lines, the first data row and up to 20 raw lines beyond it (for the
 /// dialect) from `input`; the raw text from the first data row on is kept for the body.
-fn head_lines(file: &str, input: &mut impl BufRead) -> TraceResult<Head> {
+fn head_lines(file: &str, input: &mut impl BufRead) -> InputResult<Head> {
     let mut lines: Vec<(usize, String)> = Vec::new();
     let mut rest = String::new();
     let mut extra = 0usize;
@@ -161,7 +161,7 @@ fn head_lines(file: &str, input: &mut impl BufRead) -> TraceResult<Head> {
     loop {
         buf.clear();
         let got = input.read_until(b'\n', &mut buf).map_err(|e| {
-            TraceError::new(
+            InputError::new(
                 file,
                 Some(Location::Line(n + 1)),
                 format!("read error: {e}"),
@@ -239,7 +239,7 @@ struct Body<'a> {
 
 impl Body<'_> {
     /// Parses the data rows with one streaming CSV reader, keeping only the `kept` columns.
-    fn read(&self, input: impl Read, rows_hint: usize) -> TraceResult<(Vec<Vec<f64>>, Lines)> {
+    fn read(&self, input: impl Read, rows_hint: usize) -> InputResult<(Vec<Vec<f64>>, Lines)> {
         let (file, d, width) = (self.file, self.d, self.width);
         let mut rdr = ::csv::ReaderBuilder::new()
             .delimiter(d.sep)
@@ -257,7 +257,7 @@ impl Body<'_> {
                 Ok(true) => {}
                 Err(e) => {
                     let line = lines.line_of(k);
-                    return Err(TraceError::new(
+                    return Err(InputError::new(
                         file,
                         Some(Location::Line(line)),
                         format!("unreadable row: {e}"),
@@ -275,7 +275,7 @@ impl Body<'_> {
                 lines.0.push((k, line));
             }
             if rec.len() != width {
-                return Err(TraceError::new(file, Some(Location::Line(line)), format!("{} fields where the first data row has {width}", rec.len()), "every row needs the same number of fields; the file may be truncated or mix separators"));
+                return Err(InputError::new(file, Some(Location::Line(line)), format!("{} fields where the first data row has {width}", rec.len()), "every row needs the same number of fields; the file may be truncated or mix separators"));
             }
             for (slot, &c) in cols.iter_mut().zip(self.kept) {
                 let v = d.number_bytes(&rec[c]).ok_or_else(|| {
@@ -285,7 +285,7 @@ impl Body<'_> {
                     } else {
                         format!("'{}' is not a number", sanitize(&cell))
                     };
-                    TraceError::new(
+                    InputError::new(
                         file,
                         Some(Location::Line(line)),
                         format!("column '{}': {what}", sanitize(&self.header.names[c])),
@@ -412,7 +412,7 @@ struct Header {
 }
 
 impl Header {
-    fn build(rows: &[(usize, Vec<String>)], width: usize, file: &str) -> TraceResult<Self> {
+    fn build(rows: &[(usize, Vec<String>)], width: usize, file: &str) -> InputResult<Self> {
         if rows.is_empty() {
             return Ok(Self {
                 names: (1..=width).map(|k| format!("column_{k}")).collect(),
@@ -422,7 +422,7 @@ impl Header {
         }
         for (line, r) in rows {
             if r.len() < width {
-                return Err(TraceError::new(
+                return Err(InputError::new(
                     file,
                     Some(Location::Line(*line)),
                     format!("header row has {} fields, data rows have {width}", r.len()),

@@ -9,7 +9,7 @@
 //!
 //! This module does not interpret channels (which one is P_poi, in which unit): that is
 //! [`crate::mapping`]. Inputs are opened read-only and never modified; a reader returns a
-//! [`TraceError`] naming the file, the place (line, record, byte or channel) and the fix, and
+//! [`InputError`] naming the file, the place (line, record, byte or channel) and the fix, and
 //! never a shortened or silently repaired trace.
 
 pub mod comtrade;
@@ -17,7 +17,7 @@ pub mod delimited;
 pub mod mcap;
 pub mod pscad;
 
-pub use crate::error::{sanitize, InputError as TraceError, InputResult as TraceResult, Location};
+use crate::error::{sanitize, InputError, InputResult, Location};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -87,7 +87,7 @@ pub struct ReadOptions {
 }
 
 /// Detects the format of `path` from its extension, then its first bytes.
-pub fn detect(path: &Path, head: &[u8]) -> TraceResult<Format> {
+pub fn detect(path: &Path, head: &[u8]) -> InputResult<Format> {
     let file = path.display().to_string();
     if head.starts_with(b"\x89MCAP") {
         return Ok(Format::Mcap);
@@ -98,13 +98,13 @@ pub fn detect(path: &Path, head: &[u8]) -> TraceResult<Format> {
         .unwrap_or("")
         .to_ascii_lowercase();
     match ext.as_str() {
-        "mcap" => Err(TraceError::new(&file, Some(Location::Byte(0)), "extension .mcap but no MCAP magic (\\x89MCAP0)", "the file is not MCAP or is damaged; re-export it")),
+        "mcap" => Err(InputError::new(&file, Some(Location::Byte(0)), "extension .mcap but no MCAP magic (\\x89MCAP0)", "the file is not MCAP or is damaged; re-export it")),
         "cfg" | "cff" | "dat" => Ok(Format::Comtrade),
         "inf" | "out" => Ok(Format::Pscad),
         "csv" | "txt" | "tsv" => Ok(Format::Csv),
-        "psout" => Err(TraceError::new(&file, None, "PSCAD .psout is a closed binary format", "convert it with PSCAD's PSOUT Reader to .inf/.out, or export CSV (e.g. with mhi-psout on Windows)")),
+        "psout" => Err(InputError::new(&file, None, "PSCAD .psout is a closed binary format", "convert it with PSCAD's PSOUT Reader to .inf/.out, or export CSV (e.g. with mhi-psout on Windows)")),
         _ if looks_textual(head) => Ok(Format::Csv),
-        _ => Err(TraceError::new(&file, Some(Location::Byte(0)), "unknown format: no known extension and binary content", "name the file .csv/.inf/.cfg/.cff/.mcap or pass --format")),
+        _ => Err(InputError::new(&file, Some(Location::Byte(0)), "unknown format: no known extension and binary content", "name the file .csv/.inf/.cfg/.cff/.mcap or pass `input_format`")),
     }
 }
 
@@ -118,7 +118,7 @@ fn looks_textual(head: &[u8]) -> bool {
 
 /// Reads a trace from `path` (for PSCAD the `.inf` or any of its `.out`; for COMTRADE the
 /// `.cfg` or `.cff`). Text formats are streamed, so only the kept channels stay in memory.
-pub fn read(path: &Path, opts: &ReadOptions) -> TraceResult<Trace> {
+pub fn read(path: &Path, opts: &ReadOptions) -> InputResult<Trace> {
     let file = path.display().to_string();
     let format = match opts.format {
         Some(f) => f,
@@ -141,9 +141,9 @@ pub fn read(path: &Path, opts: &ReadOptions) -> TraceResult<Trace> {
 }
 
 /// Opens `path` read-only, with its length.
-pub fn open(path: &Path) -> TraceResult<(std::fs::File, u64)> {
+pub fn open(path: &Path) -> InputResult<(std::fs::File, u64)> {
     let err = |e: std::io::Error| {
-        TraceError::new(
+        InputError::new(
             &path.display().to_string(),
             None,
             format!("cannot read: {e}"),
@@ -156,12 +156,12 @@ pub fn open(path: &Path) -> TraceResult<(std::fs::File, u64)> {
 }
 
 /// The first 4 KiB of `path` (for format detection).
-fn read_head(path: &Path) -> TraceResult<Vec<u8>> {
+fn read_head(path: &Path) -> InputResult<Vec<u8>> {
     use std::io::Read;
     let (f, _) = open(path)?;
     let mut head = Vec::with_capacity(4096);
     f.take(4096).read_to_end(&mut head).map_err(|e| {
-        TraceError::new(
+        InputError::new(
             &path.display().to_string(),
             None,
             format!("cannot read: {e}"),
@@ -172,9 +172,9 @@ fn read_head(path: &Path) -> TraceResult<Vec<u8>> {
 }
 
 /// Reads a whole file, read-only, with an error naming it.
-pub fn read_file(path: &Path) -> TraceResult<Vec<u8>> {
+pub fn read_file(path: &Path) -> InputResult<Vec<u8>> {
     std::fs::read(path).map_err(|e| {
-        TraceError::new(
+        InputError::new(
             &path.display().to_string(),
             None,
             format!("cannot read: {e}"),
@@ -232,9 +232,9 @@ pub fn finish(
     mut meta: TraceMeta,
     opts: &ReadOptions,
     place: impl Fn(usize) -> Location,
-) -> TraceResult<Trace> {
+) -> InputResult<Trace> {
     if time_s.len() < 2 {
-        return Err(TraceError::new(
+        return Err(InputError::new(
             file,
             None,
             format!("{} sample(s): a trace needs at least two", time_s.len()),
@@ -243,7 +243,7 @@ pub fn finish(
     }
     for c in &channels {
         if c.values.len() != time_s.len() {
-            return Err(TraceError::new(
+            return Err(InputError::new(
                 file,
                 Some(Location::Channel(c.name.clone())),
                 format!(
@@ -255,7 +255,7 @@ pub fn finish(
             ));
         }
         if let Some(k) = c.values.iter().position(|v| !v.is_finite()) {
-            return Err(TraceError::new(
+            return Err(InputError::new(
                 file,
                 Some(place(k)),
                 format!(
@@ -269,7 +269,7 @@ pub fn finish(
         }
     }
     if let Some(k) = time_s.iter().position(|v| !v.is_finite()) {
-        return Err(TraceError::new(
+        return Err(InputError::new(
             file,
             Some(place(k)),
             format!("time is {}", time_s[k]),
@@ -287,12 +287,12 @@ pub fn finish(
             continue;
         }
         let what = if b == a { "repeats" } else { "goes backwards" };
-        return Err(TraceError::new(
+        return Err(InputError::new(
             file,
             Some(place(k)),
             format!("time {what}: {b} s after {a} s"),
             if b == a {
-                "pass --dedupe-time to keep the last of repeated samples, or fix the export"
+                "pass `dedupe_time` to keep the last of repeated samples, or fix the export"
             } else {
                 "time must be strictly increasing; split the file or fix the export"
             },
@@ -332,11 +332,11 @@ pub fn check_keep<'a>(
     file: &str,
     opts: &ReadOptions,
     available: impl Iterator<Item = &'a str> + Clone,
-) -> TraceResult<()> {
+) -> InputResult<()> {
     for name in opts.keep.iter().flatten() {
         if !available.clone().any(|c| c == name) {
             let found: Vec<String> = available.clone().take(30).map(sanitize).collect();
-            return Err(TraceError::new(
+            return Err(InputError::new(
                 file,
                 Some(Location::Channel(name.clone())),
                 "channel not found",

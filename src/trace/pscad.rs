@@ -13,8 +13,8 @@
 //! files are errors naming the file and line. `.psout` is closed binary: convert it first.
 
 use super::{
-    finish, read_file, sanitize, Channel, Location, ReadOptions, Trace, TraceError, TraceMeta,
-    TraceResult,
+    finish, read_file, sanitize, Channel, Location, ReadOptions, Trace, InputError, TraceMeta,
+    InputResult,
 };
 use std::io::BufRead;
 use std::path::Path;
@@ -32,7 +32,7 @@ pub struct InfChannel {
 
 /// Reads the set whose `.inf` is `path` (an `.out` path is mapped to its `.inf`); the `.out`
 /// files are streamed and only requested channels are kept.
-pub fn read(path: &Path, opts: &ReadOptions) -> TraceResult<Trace> {
+pub fn read(path: &Path, opts: &ReadOptions) -> InputResult<Trace> {
     let inf_path = if path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("out"))
@@ -46,7 +46,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> TraceResult<Trace> {
         if inf_path == path {
             e
         } else {
-            TraceError::new(
+            InputError::new(
                 &path.display().to_string(),
                 None,
                 format!(
@@ -74,7 +74,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> TraceResult<Trace> {
         };
         let (f, len) = super::open(&p).map_err(|e| {
             let names: Vec<String> = chans.iter().filter(|c| file_of(c.pgb) == k).take(10).map(|c| sanitize(&c.name)).collect();
-            TraceError::new(&e.file, None, format!("declared by {} but {}; it holds {}", sanitize(&inf_file), e.message, names.join(", ")), "copy the whole output set, or pass --map/--keep with channels from the files that are present")
+            InputError::new(&e.file, None, format!("declared by {} but {}; it holds {}", sanitize(&inf_file), e.message, names.join(", ")), "copy the whole output set, or pass `map`/`keep` with channels from the files that are present")
         })?;
         let name = p.display().to_string();
         let (t, mut chs) = read_out(
@@ -112,7 +112,7 @@ fn read_out(
     k: usize,
     chans: &[InfChannel],
     opts: &ReadOptions,
-) -> TraceResult<(Vec<f64>, Vec<Channel>)> {
+) -> InputResult<(Vec<f64>, Vec<Channel>)> {
     let in_file: Vec<&InfChannel> = chans.iter().filter(|c| file_of(c.pgb) == k).collect();
     let cols = 1 + in_file.iter().map(|c| column_of(c.pgb)).max().unwrap_or(0);
     let wanted: Vec<&InfChannel> = in_file
@@ -139,12 +139,12 @@ fn column_of(pgb: usize) -> usize {
 }
 
 /// Keeps the first file's time column and checks every later one against it.
-fn merge_time(time: &mut Option<(String, Vec<f64>)>, name: &str, t: Vec<f64>) -> TraceResult<()> {
+fn merge_time(time: &mut Option<(String, Vec<f64>)>, name: &str, t: Vec<f64>) -> InputResult<()> {
     match time {
         None => *time = Some((name.to_string(), t)),
         Some((first, t0)) => {
             if let Some(i) = (0..t0.len().max(t.len())).find(|&i| t0.get(i) != t.get(i)) {
-                return Err(TraceError::new(
+                return Err(InputError::new(
                     name,
                     Some(Location::Line(i + 2)),
                     format!(
@@ -197,7 +197,7 @@ fn needed_files(chans: &[InfChannel], opts: &ReadOptions) -> Vec<usize> {
 }
 
 /// Parses the `.inf` channel list.
-pub fn parse_inf(file: &str, bytes: &[u8]) -> TraceResult<Vec<InfChannel>> {
+pub fn parse_inf(file: &str, bytes: &[u8]) -> InputResult<Vec<InfChannel>> {
     let text = String::from_utf8_lossy(bytes);
     let mut chans: Vec<InfChannel> = Vec::new();
     for (i, raw) in text.lines().enumerate() {
@@ -207,7 +207,7 @@ pub fn parse_inf(file: &str, bytes: &[u8]) -> TraceResult<Vec<InfChannel>> {
         }
         let at = Some(Location::Line(i + 1));
         let rest = line.strip_prefix("PGB(").ok_or_else(|| {
-            TraceError::new(
+            InputError::new(
                 file,
                 at.clone(),
                 format!(
@@ -218,10 +218,10 @@ pub fn parse_inf(file: &str, bytes: &[u8]) -> TraceResult<Vec<InfChannel>> {
             )
         })?;
         let (num, rest) = rest.split_once(')').ok_or_else(|| {
-            TraceError::new(file, at.clone(), "unclosed `PGB(`", "repair the .inf line")
+            InputError::new(file, at.clone(), "unclosed `PGB(`", "repair the .inf line")
         })?;
         let pgb: usize = num.trim().parse().ok().filter(|&n| n > 0).ok_or_else(|| {
-            TraceError::new(
+            InputError::new(
                 file,
                 at.clone(),
                 format!("PGB index '{}' is not a positive integer", sanitize(num)),
@@ -229,7 +229,7 @@ pub fn parse_inf(file: &str, bytes: &[u8]) -> TraceResult<Vec<InfChannel>> {
             )
         })?;
         if chans.iter().any(|c| c.pgb == pgb) {
-            return Err(TraceError::new(
+            return Err(InputError::new(
                 file,
                 at,
                 format!("PGB({pgb}) declared twice"),
@@ -256,7 +256,7 @@ pub fn parse_inf(file: &str, bytes: &[u8]) -> TraceResult<Vec<InfChannel>> {
         });
     }
     if chans.is_empty() {
-        return Err(TraceError::new(
+        return Err(InputError::new(
             file,
             None,
             "no PGB(N) lines",
@@ -313,7 +313,7 @@ pub fn parse(
     chans: &[InfChannel],
     outs: &[(&str, usize, &[u8])],
     opts: &ReadOptions,
-) -> TraceResult<Trace> {
+) -> InputResult<Trace> {
     let mut time = None;
     let mut channels = Vec::new();
     for &(name, k, bytes) in outs {
@@ -343,12 +343,12 @@ pub fn parse_out(
     len: u64,
     cols: usize,
     wanted: &[usize],
-) -> TraceResult<(Vec<f64>, Vec<Vec<f64>>)> {
+) -> InputResult<(Vec<f64>, Vec<Vec<f64>>)> {
     let mut line = Vec::new();
     let read = |input: &mut dyn BufRead, line: &mut Vec<u8>, n: usize| {
         line.clear();
         input.read_until(b'\n', line).map_err(|e| {
-            TraceError::new(
+            InputError::new(
                 file,
                 Some(Location::Line(n)),
                 format!("read error: {e}"),
@@ -365,7 +365,7 @@ pub fn parse_out(
     while read(&mut input, &mut line, n_line + 1)? > 0 {
         n_line += 1;
         let text = std::str::from_utf8(&line).map_err(|e| {
-            TraceError::new(
+            InputError::new(
                 file,
                 Some(Location::Line(n_line)),
                 format!(
@@ -379,7 +379,7 @@ pub fn parse_out(
         for tok in text.split_ascii_whitespace() {
             let v = fortran_f64(tok).ok_or_else(|| {
                 let report = time.is_empty();
-                TraceError::new(file, Some(Location::Line(n_line)), format!("'{}' is not a number{}", sanitize(&tok.chars().take(30).collect::<String>()), if report { " (this looks like a text report, not PSCAD channel data)" } else { "" }), if report { "point to the run's data files (name_01.out …); other .out files in the folder may be reports" } else { "the file is damaged; re-export it" })
+                InputError::new(file, Some(Location::Line(n_line)), format!("'{}' is not a number{}", sanitize(&tok.chars().take(30).collect::<String>()), if report { " (this looks like a text report, not PSCAD channel data)" } else { "" }), if report { "point to the run's data files (name_01.out …); other .out files in the folder may be reports" } else { "the file is damaged; re-export it" })
             })?;
             if n < cols {
                 row[n] = v;
@@ -390,7 +390,7 @@ pub fn parse_out(
             continue;
         }
         if n != cols {
-            return Err(TraceError::new(
+            return Err(InputError::new(
                 file,
                 Some(Location::Line(n_line)),
                 format!("{n} numbers where the .inf implies {cols} (time + channels)"),

@@ -9,7 +9,7 @@
 
 use super::cfg::{clean, line_error};
 use super::DatFormat;
-use crate::trace::{sanitize, Location, TraceError, TraceResult};
+use crate::trace::{sanitize, Location, InputError, InputResult};
 
 /// Where the parts of a `.cff` are.
 pub(super) struct CffParts<'a> {
@@ -52,7 +52,7 @@ fn header(line: &[u8]) -> Option<Header> {
     })
 }
 
-pub(super) fn split_cff<'a>(file: &str, bytes: &'a [u8]) -> TraceResult<CffParts<'a>> {
+pub(super) fn split_cff<'a>(file: &str, bytes: &'a [u8]) -> InputResult<CffParts<'a>> {
     let mut cfg: Option<(usize, usize)> = None;
     let mut dat: Option<(&'a [u8], DatFormat, usize)> = None;
     let mut open: Option<Open> = None;
@@ -116,7 +116,7 @@ fn close_section<'a>(
     }
 }
 
-fn dat_section(file: &str, line: usize, h: &Header) -> TraceResult<DatFormat> {
+fn dat_section(file: &str, line: usize, h: &Header) -> InputResult<DatFormat> {
     h.kind
         .as_deref()
         .and_then(DatFormat::from_name)
@@ -139,7 +139,7 @@ fn binary_section<'a>(
     h: &Header,
     bytes: &'a [u8],
     start: usize,
-) -> TraceResult<&'a [u8]> {
+) -> InputResult<&'a [u8]> {
     let Some(n) = h.bytes.as_deref().and_then(|n| n.parse::<usize>().ok()) else {
         return Err(line_error(
             file,
@@ -152,7 +152,7 @@ fn binary_section<'a>(
         .checked_add(n)
         .and_then(|end| bytes.get(start..end))
         .ok_or_else(|| {
-            TraceError::new(
+            InputError::new(
                 file,
                 Some(Location::Byte(bytes.len() as u64)),
                 format!(
@@ -165,8 +165,8 @@ fn binary_section<'a>(
         })
 }
 
-fn missing_section(file: &str, what: &str) -> TraceError {
-    TraceError::new(
+fn missing_section(file: &str, what: &str) -> InputError {
+    InputError::new(
         file,
         None,
         format!("no '{what}' section"),

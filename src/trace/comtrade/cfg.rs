@@ -10,7 +10,7 @@
 //! fewer lines than it declares, or a field that is not a number, is an error naming the line.
 
 use super::{Analog, Cfg, DatFormat, Rate, Side};
-use crate::trace::{sanitize, Location, ReadOptions, TraceError, TraceResult};
+use crate::trace::{sanitize, Location, ReadOptions, InputError, InputResult};
 use std::collections::HashSet;
 
 /// Numbered lines of a cfg, with errors naming where it ended.
@@ -36,7 +36,7 @@ impl<'a> Lines<'a> {
         Some((self.no, line))
     }
 
-    fn next(&mut self, what: impl FnOnce() -> String) -> TraceResult<(usize, &'a str)> {
+    fn next(&mut self, what: impl FnOnce() -> String) -> InputResult<(usize, &'a str)> {
         let at = self.no + 1;
         self.optional().ok_or_else(|| {
             line_error(
@@ -50,7 +50,7 @@ impl<'a> Lines<'a> {
     }
 }
 
-pub(super) fn parse_cfg(file: &str, text: &str, first_line: usize) -> TraceResult<Cfg> {
+pub(super) fn parse_cfg(file: &str, text: &str, first_line: usize) -> InputResult<Cfg> {
     let mut lines = Lines::new(file, text, first_line);
     let mut warnings = Vec::new();
     let (_, line) = lines.next(|| "the station line".into())?;
@@ -95,8 +95,8 @@ fn fields(line: &str) -> Vec<&str> {
     line.split(',').map(clean).collect()
 }
 
-pub(super) fn line_error(file: &str, line: usize, message: String, hint: &str) -> TraceError {
-    TraceError::new(file, Some(Location::Line(line)), message, hint)
+pub(super) fn line_error(file: &str, line: usize, message: String, hint: &str) -> InputError {
+    InputError::new(file, Some(Location::Line(line)), message, hint)
 }
 
 pub(super) fn finite(s: &str) -> Option<f64> {
@@ -123,7 +123,7 @@ fn counts(
     no: usize,
     line: &str,
     warnings: &mut Vec<String>,
-) -> TraceResult<(usize, usize)> {
+) -> InputResult<(usize, usize)> {
     let f = fields(line);
     let count = |s: &str, suffix: char| {
         s.strip_suffix([suffix, suffix.to_ascii_lowercase()])
@@ -149,7 +149,7 @@ fn counts(
     Ok((na, nd))
 }
 
-fn analog(file: &str, no: usize, line: &str, k: usize, na: usize) -> TraceResult<Analog> {
+fn analog(file: &str, no: usize, line: &str, k: usize, na: usize) -> InputResult<Analog> {
     let f = fields(line);
     if f.len() < 10 {
         return Err(line_error(
@@ -205,7 +205,7 @@ fn side(f: &[&str]) -> Side {
 }
 
 /// `nrates`, then its `samp,endsamp` lines (one `0,endsamp` line when `nrates = 0`).
-fn rates(lines: &mut Lines<'_>) -> TraceResult<(Vec<Rate>, u64)> {
+fn rates(lines: &mut Lines<'_>) -> InputResult<(Vec<Rate>, u64)> {
     let file = lines.file;
     let (no, line) = lines.next(|| "the number of sample rates (nrates)".into())?;
     let nrates = clean(line).parse::<u64>().map_err(|_| {
@@ -239,7 +239,7 @@ fn rates(lines: &mut Lines<'_>) -> TraceResult<(Vec<Rate>, u64)> {
     Ok((rates, samples))
 }
 
-fn rate_line(file: &str, no: usize, line: &str) -> TraceResult<Rate> {
+fn rate_line(file: &str, no: usize, line: &str) -> InputResult<Rate> {
     let f = fields(line);
     let samp = f.first().and_then(|s| finite(s)).filter(|&s| s >= 0.0);
     let end = f.get(1).and_then(|s| {
@@ -260,7 +260,7 @@ fn rate_line(file: &str, no: usize, line: &str) -> TraceResult<Rate> {
     }
 }
 
-fn file_type(file: &str, no: usize, line: &str) -> TraceResult<DatFormat> {
+fn file_type(file: &str, no: usize, line: &str) -> InputResult<DatFormat> {
     DatFormat::from_name(clean(line)).ok_or_else(|| {
         line_error(
             file,
@@ -273,7 +273,7 @@ fn file_type(file: &str, no: usize, line: &str) -> TraceResult<DatFormat> {
 }
 
 /// The optional `timemult` line (absent in 1991 files): 1 when absent or blank.
-fn timemult(lines: &mut Lines<'_>) -> TraceResult<f64> {
+fn timemult(lines: &mut Lines<'_>) -> InputResult<f64> {
     let file = lines.file;
     match lines.optional() {
         Some((no, line)) if !clean(line).is_empty() => {
@@ -332,13 +332,13 @@ pub(super) fn kept_channels(
     file: &str,
     names: &[String],
     opts: &ReadOptions,
-) -> TraceResult<Vec<usize>> {
+) -> InputResult<Vec<usize>> {
     let Some(keep) = &opts.keep else {
         return Ok((0..names.len()).collect());
     };
     if let Some(missing) = keep.iter().find(|k| !names.contains(k)) {
         let found: Vec<String> = names.iter().take(20).map(|n| sanitize(n)).collect();
-        return Err(TraceError::new(
+        return Err(InputError::new(
             file,
             Some(Location::Channel(missing.clone())),
             "channel not found",

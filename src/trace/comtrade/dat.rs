@@ -12,7 +12,7 @@
 
 use super::cfg::{clean, finite};
 use super::{Cfg, DatFormat, Decoded, Src};
-use crate::trace::{sanitize, Location, TraceError, TraceResult};
+use crate::trace::{sanitize, Location, InputError, InputResult};
 
 pub(super) fn decode_ascii(
     src: &Src,
@@ -20,7 +20,7 @@ pub(super) fn decode_ascii(
     names: &[String],
     dat: &[u8],
     kept: &[usize],
-) -> TraceResult<Decoded> {
+) -> InputResult<Decoded> {
     let text = String::from_utf8_lossy(dat);
     let need = usize::try_from(cfg.samples).unwrap_or(usize::MAX);
     let width = 2 + cfg.analogs.len() + cfg.digitals;
@@ -89,8 +89,8 @@ struct AsciiAt<'a> {
 }
 
 impl AsciiAt<'_> {
-    fn error(&self, what: String, hint: &str) -> TraceError {
-        TraceError::new(
+    fn error(&self, what: String, hint: &str) -> InputError {
+        InputError::new(
             &self.src.dat,
             Some(Location::Record(self.k + 1)),
             format!("(line {}) {what}", self.line),
@@ -98,7 +98,7 @@ impl AsciiAt<'_> {
         )
     }
 
-    fn stamp(&self, field: &str) -> TraceResult<f64> {
+    fn stamp(&self, field: &str) -> InputResult<f64> {
         finite(field).ok_or_else(|| {
             self.error(
                 format!("timestamp '{}' is blank or not a number", sanitize(field)),
@@ -108,7 +108,7 @@ impl AsciiAt<'_> {
         })
     }
 
-    fn value(&self, cfg: &Cfg, c: usize, name: &str, field: &str) -> TraceResult<f64> {
+    fn value(&self, cfg: &Cfg, c: usize, name: &str, field: &str) -> InputResult<f64> {
         let analog = &cfg.analogs[c];
         let missing = |what: &str| {
             self.error(
@@ -117,7 +117,7 @@ impl AsciiAt<'_> {
                     sanitize(name)
                 ),
                 "the recorder lost this sample; cut the trace before it or leave the channel \
-                 out with --keep",
+                 out with `keep`",
             )
         };
         if field.is_empty() {
@@ -140,8 +140,8 @@ impl AsciiAt<'_> {
     }
 }
 
-fn ascii_truncated(src: &Src, cfg: &Cfg, k: usize, len: usize) -> TraceError {
-    TraceError::new(
+fn ascii_truncated(src: &Src, cfg: &Cfg, k: usize, len: usize) -> InputError {
+    InputError::new(
         &src.dat,
         Some(Location::Record(k + 1)),
         format!(
@@ -166,7 +166,7 @@ pub(super) fn decode_binary(
     names: &[String],
     dat: &[u8],
     kept: &[usize],
-) -> TraceResult<Decoded> {
+) -> InputResult<Decoded> {
     let w = cfg.format.width();
     let rec = 8 + cfg.analogs.len() * w + 2 * cfg.digitals.div_ceil(16);
     let need = usize::try_from(cfg.samples).unwrap_or(usize::MAX);
@@ -268,7 +268,7 @@ fn columns<const W: usize>(
 }
 
 /// The u32 timestamps of the records; the missing-value code 0xFFFFFFFF is an error.
-fn binary_stamps(src: &Src, body: &[u8], rec: usize) -> TraceResult<Vec<f64>> {
+fn binary_stamps(src: &Src, body: &[u8], rec: usize) -> InputResult<Vec<f64>> {
     body.chunks_exact(rec)
         .enumerate()
         .map(|(k, r)| {
@@ -278,7 +278,7 @@ fn binary_stamps(src: &Src, body: &[u8], rec: usize) -> TraceResult<Vec<f64>> {
                 .filter(|&t| t != u32::MAX)
                 .map(f64::from)
                 .ok_or_else(|| {
-                    TraceError::new(
+                    InputError::new(
                         &src.dat,
                         Some(Location::Record(k + 1)),
                         format!(
@@ -293,9 +293,9 @@ fn binary_stamps(src: &Src, body: &[u8], rec: usize) -> TraceResult<Vec<f64>> {
         .collect()
 }
 
-fn binary_truncated(src: &Src, cfg: &Cfg, rec: usize, len: usize) -> TraceError {
+fn binary_truncated(src: &Src, cfg: &Cfg, rec: usize, len: usize) -> InputError {
     let whole = len / rec;
-    TraceError::new(
+    InputError::new(
         &src.dat,
         Some(Location::Record(whole + 1)),
         format!(
@@ -316,13 +316,13 @@ fn binary_truncated(src: &Src, cfg: &Cfg, rec: usize, len: usize) -> TraceError 
     )
 }
 
-fn binary_missing(src: &Src, cfg: &Cfg, name: &str, k: usize, byte: usize) -> TraceError {
+fn binary_missing(src: &Src, cfg: &Cfg, name: &str, k: usize, byte: usize) -> InputError {
     let what = match cfg.format {
         DatFormat::Binary => "the missing-value code 0x8000",
         DatFormat::Binary32 => "the missing-value code 0x80000000",
         _ => "a NaN (not-a-number) sample",
     };
-    TraceError::new(
+    InputError::new(
         &src.dat,
         Some(Location::Record(k + 1)),
         format!(
@@ -330,6 +330,6 @@ fn binary_missing(src: &Src, cfg: &Cfg, name: &str, k: usize, byte: usize) -> Tr
             sanitize(name)
         ),
         "the recorder lost this sample; cut the trace before it or leave the channel out with \
-         --keep",
+         `keep`",
     )
 }

@@ -49,7 +49,7 @@ mod meta;
 mod time;
 mod write;
 
-use super::{finish, Channel, Location, ReadOptions, Trace, TraceError, TraceResult};
+use super::{finish, Channel, Location, ReadOptions, Trace, InputError, InputResult};
 use cff::split_cff;
 use cfg::{kept_channels, line_error, parse_cfg, unique_names};
 use dat::{decode_ascii, decode_binary};
@@ -114,7 +114,7 @@ impl DatFormat {
 /// Reads a COMTRADE record from a file: `path` is a `.cfg` (the `.dat` beside it, same stem,
 /// `.dat` or `.DAT`, is read too), a `.cff`, or a `.dat` (then the `.cfg` beside it is read).
 /// `bytes` are the bytes of `path`.
-pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> TraceResult<Trace> {
+pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> InputResult<Trace> {
     if is_cff(path, bytes) {
         let mut trace = parse_cff(&path.display().to_string(), bytes, opts)?;
         trace.meta.files = vec![path.to_path_buf()];
@@ -139,7 +139,7 @@ pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> TraceResult<Trace>
 
 /// Reads a COMTRADE record from the bytes of its `.cfg` and `.dat`. `file` names the `.cfg`
 /// in messages; the `.dat` is named as `file` with the extension `.dat`.
-pub fn parse(file: &str, cfg: &[u8], dat: &[u8], opts: &ReadOptions) -> TraceResult<Trace> {
+pub fn parse(file: &str, cfg: &[u8], dat: &[u8], opts: &ReadOptions) -> InputResult<Trace> {
     let dat_name = Path::new(file).with_extension("dat").display().to_string();
     let src = Src {
         cfg: file.to_string(),
@@ -153,7 +153,7 @@ pub fn parse(file: &str, cfg: &[u8], dat: &[u8], opts: &ReadOptions) -> TraceRes
 /// Reads a 2013 single-file record (`.cff`): sections `--- file type: CFG ---`, `INF`, `HDR`
 /// (ignored) and `DAT ASCII` or `DAT BINARY|BINARY32|FLOAT32: <bytes>`, whose binary content
 /// is exactly `<bytes>` bytes after its header line.
-pub fn parse_cff(file: &str, bytes: &[u8], opts: &ReadOptions) -> TraceResult<Trace> {
+pub fn parse_cff(file: &str, bytes: &[u8], opts: &ReadOptions) -> InputResult<Trace> {
     let parts = split_cff(file, bytes)?;
     let src = Src {
         cfg: file.to_string(),
@@ -292,7 +292,7 @@ fn decode(
     dat: &[u8],
     dat_kind: Option<(DatFormat, usize)>,
     opts: &ReadOptions,
-) -> TraceResult<Trace> {
+) -> InputResult<Trace> {
     let text = String::from_utf8_lossy(cfg_bytes);
     let mut cfg = parse_cfg(&src.cfg, text.trim_start_matches('\u{feff}'), first_line)?;
     if let Some((kind, line)) = dat_kind.filter(|(kind, _)| *kind != cfg.format) {
@@ -352,14 +352,14 @@ fn is_cff(path: &Path, bytes: &[u8]) -> bool {
 }
 
 /// The file beside `path` with extension `ext` or its upper case.
-fn companion(path: &Path, ext: &str) -> TraceResult<PathBuf> {
+fn companion(path: &Path, ext: &str) -> InputResult<PathBuf> {
     let lower = path.with_extension(ext);
     let upper = path.with_extension(ext.to_ascii_uppercase());
     [lower.clone(), upper.clone()]
         .into_iter()
         .find(|p| p.is_file())
         .ok_or_else(|| {
-            TraceError::new(
+            InputError::new(
                 &path.display().to_string(),
                 None,
                 format!(

@@ -6,7 +6,7 @@
 //! It does not decode message payloads (that is `json` and `proto`) and ignores attachments and
 //! metadata records.
 
-use crate::trace::{sanitize, Location, TraceError, TraceResult};
+use crate::trace::{sanitize, Location, InputError, InputResult};
 use mcap::sans_io::{LinearReaderOptions, MessageReadEvent, MessageReader};
 use mcap::{McapError, Message, MAGIC};
 use std::collections::HashMap;
@@ -18,13 +18,13 @@ const RECORD_LIMIT: usize = 256 << 20;
 const HINT_DAMAGED: &str = "the file is damaged: copy or export it again";
 
 /// Rejects a file that does not start with the MCAP magic (byte 0), or is cut inside it.
-pub(super) fn check_magic(file: &str, bytes: &[u8]) -> TraceResult<()> {
+pub(super) fn check_magic(file: &str, bytes: &[u8]) -> InputResult<()> {
     if bytes.starts_with(MAGIC) {
         Ok(())
     } else if MAGIC.starts_with(bytes) {
         Err(truncated(file, bytes.len()))
     } else {
-        Err(TraceError::new(
+        Err(InputError::new(
             file,
             Some(Location::Byte(0)),
             "no MCAP magic (\\x89MCAP0\\r\\n) at the start of the file",
@@ -33,8 +33,8 @@ pub(super) fn check_magic(file: &str, bytes: &[u8]) -> TraceResult<()> {
     }
 }
 
-fn truncated(file: &str, len: usize) -> TraceError {
-    TraceError::new(
+fn truncated(file: &str, len: usize) -> InputError {
+    InputError::new(
         file,
         Some(Location::Byte(len as u64)),
         "the file ends before the MCAP end magic: it is truncated (cut inside a record or \
@@ -50,7 +50,7 @@ pub(super) struct Topic {
 }
 
 /// Reads every message, grouped by channel in order of first appearance.
-pub(super) fn read_topics(file: &str, bytes: &[u8]) -> TraceResult<Vec<Topic>> {
+pub(super) fn read_topics(file: &str, bytes: &[u8]) -> InputResult<Vec<Topic>> {
     let options = LinearReaderOptions::default()
         .with_validate_chunk_crcs(true)
         .with_validate_data_section_crc(true)
@@ -86,11 +86,11 @@ pub(super) fn read_topics(file: &str, bytes: &[u8]) -> TraceResult<Vec<Topic>> {
 }
 
 /// An error of the container, with the byte offset the reader had reached (`read`).
-fn container_error(file: &str, len: usize, read: usize, e: &McapError) -> TraceError {
+fn container_error(file: &str, len: usize, read: usize, e: &McapError) -> InputError {
     let at = |offset: usize| Some(Location::Byte(offset as u64));
     match e {
         McapError::UnexpectedEof => truncated(file, len),
-        McapError::BadMagic => TraceError::new(
+        McapError::BadMagic => InputError::new(
             file,
             at(read.saturating_sub(MAGIC.len())),
             "no MCAP end magic after the footer",
@@ -98,14 +98,14 @@ fn container_error(file: &str, len: usize, read: usize, e: &McapError) -> TraceE
         ),
         McapError::BytesAfterEndMagic => {
             let end = read.saturating_sub(1);
-            TraceError::new(
+            InputError::new(
                 file,
                 at(end),
                 format!("{} byte(s) after the MCAP end magic", len - end),
                 "the file has data appended after its end; copy or export it again",
             )
         }
-        e => TraceError::new(
+        e => InputError::new(
             file,
             at(read),
             format!(

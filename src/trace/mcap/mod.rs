@@ -63,7 +63,7 @@ mod table;
 mod time;
 mod write;
 
-use super::{finish, sanitize, Location, ReadOptions, Trace, TraceError, TraceResult};
+use super::{finish, sanitize, Location, ReadOptions, Trace, InputError, InputResult};
 use container::{check_magic, read_topics, Topic};
 use json::json_leaves;
 use prost_reflect::MessageDescriptor;
@@ -77,18 +77,18 @@ const HINT_ENCODING: &str = "gfmcheck decodes MCAP messages encoded as json or p
 const HINT_NUMBERS: &str = "channels come from numeric fields: write numbers as JSON numbers \
      (not strings) or as numeric protobuf fields";
 const HINT_TIME: &str = "name the message field that holds time in seconds with \
-     --mcap-time-field (e.g. t or /topic.t)";
+     `mcap_time_field` (e.g. t or /topic.t)";
 const HINT_LAYOUT: &str = "every message on a topic must hold the same numeric fields as its \
      first message: one number each, or arrays of one common length";
 
 /// Reads the MCAP file `bytes` (named `file` in messages) into a [`Trace`] by the rules in
 /// the module documentation. This is the byte-level entry used by [`super::read`] and the
-/// fuzz target. It never panics: damaged or unsupported input gives a [`TraceError`].
-pub fn parse(file: &str, bytes: &[u8], opts: &ReadOptions) -> TraceResult<Trace> {
+/// fuzz target. It never panics: damaged or unsupported input gives a [`InputError`].
+pub fn parse(file: &str, bytes: &[u8], opts: &ReadOptions) -> InputResult<Trace> {
     check_magic(file, bytes)?;
     let topics = read_topics(file, bytes)?;
     if topics.is_empty() {
-        return Err(TraceError::new(
+        return Err(InputError::new(
             file,
             None,
             "the file holds no messages",
@@ -102,7 +102,7 @@ pub fn parse(file: &str, bytes: &[u8], opts: &ReadOptions) -> TraceResult<Trace>
         match decode(file, topic)? {
             Some(table) => tables.push(table),
             None if named => {
-                return Err(TraceError::new(
+                return Err(InputError::new(
                     file,
                     Some(Location::Channel(topic.channel.topic.clone())),
                     unsupported(topic),
@@ -194,7 +194,7 @@ enum Decoder {
 
 impl Decoder {
     /// The decoder for `ch`, or `None` for an unsupported encoding.
-    fn for_channel(file: &str, ch: &mcap::Channel) -> TraceResult<Option<Self>> {
+    fn for_channel(file: &str, ch: &mcap::Channel) -> InputResult<Option<Self>> {
         let schema = ch.schema.as_deref();
         let schema_encoding = schema.map_or("", |s| s.encoding.as_str());
         match (ch.message_encoding.as_str(), schema) {
@@ -238,8 +238,8 @@ impl Fault {
     }
 
     /// The error for message `k` (0-based) on `topic`.
-    fn at(self, file: &str, topic: &str, k: usize, log_time: u64) -> TraceError {
-        TraceError::new(
+    fn at(self, file: &str, topic: &str, k: usize, log_time: u64) -> InputError {
+        InputError::new(
             file,
             Some(Location::Channel(topic.to_string())),
             format!("message {} (log_time {log_time} ns): {}", k + 1, self.what),

@@ -10,7 +10,7 @@
 //! bytes and map fields are never numbers.
 
 use super::{join, preview, Fault, Leaf, LeafValue, Num};
-use crate::trace::{sanitize, Location, TraceError, TraceResult};
+use crate::trace::{sanitize, Location, InputError, InputResult};
 use mcap::Schema;
 use prost_reflect::prost::Message as _;
 use prost_reflect::prost_types::FileDescriptorSet;
@@ -32,10 +32,10 @@ pub(super) fn descriptor(
     file: &str,
     topic: &str,
     schema: &Schema,
-) -> TraceResult<MessageDescriptor> {
+) -> InputResult<MessageDescriptor> {
     let name = sanitize(&schema.name);
     let broken = |why: String| {
-        TraceError::new(
+        InputError::new(
             file,
             Some(Location::Channel(topic.to_string())),
             format!("protobuf schema '{name}' is not a valid FileDescriptorSet: {why}"),
@@ -57,7 +57,7 @@ pub(super) fn descriptor(
     pool.add_file_descriptor_set(set)
         .map_err(|e| broken(sanitize(&e.to_string())))?;
     pool.get_message_by_name(&schema.name).ok_or_else(|| {
-        TraceError::new(
+        InputError::new(
             file,
             Some(Location::Channel(topic.to_string())),
             format!("protobuf schema '{name}' does not define a message of that name"),

@@ -10,7 +10,7 @@ use super::container::Topic;
 use super::proto::TIMESTAMP;
 use super::time::{seconds_of, Axis};
 use super::{field_of, messages, Decoder, Fault, Leaf, LeafValue, Num, Skip, Why};
-use crate::trace::{sanitize, Channel, TraceResult};
+use crate::trace::{sanitize, Channel, InputResult};
 use std::collections::HashMap;
 
 const LOG_TIME_NOTE: &str = "no time field given (--mcap-time-field): time is the messages' \
@@ -37,7 +37,7 @@ pub(super) struct Table {
 }
 
 /// Decodes every message of `topic`; `None` when its encoding is not supported.
-pub(super) fn decode(file: &str, topic: &Topic) -> TraceResult<Option<Table>> {
+pub(super) fn decode(file: &str, topic: &Topic) -> InputResult<Option<Table>> {
     let Some(decoder) = Decoder::for_channel(file, &topic.channel)? else {
         return Ok(None);
     };

@@ -8,7 +8,7 @@
 
 use super::table::Table;
 use super::{Num, Skip, Why, HINT_TIME};
-use crate::trace::{sanitize, Channel, Location, ReadOptions, TraceError, TraceMeta, TraceResult};
+use crate::trace::{sanitize, Channel, Location, ReadOptions, InputError, TraceMeta, InputResult};
 use std::collections::HashSet;
 
 /// Seconds of a time column, and whether it held `Timestamp`s (then relative to the first).
@@ -45,7 +45,7 @@ pub(super) fn time_axes(
     opts: &ReadOptions,
     named: bool,
     skipped: &mut Vec<Skip>,
-) -> TraceResult<Vec<Axis>> {
+) -> InputResult<Vec<Axis>> {
     let t0 = tables
         .iter()
         .filter_map(|t| t.log_time_ns.iter().min())
@@ -58,7 +58,7 @@ pub(super) fn time_axes(
         match table.into_axis(opts.mcap_time_field.as_deref(), t0) {
             Ok(axis) => axes.push(axis),
             Err(skip) if named && skip.why == Why::Time => {
-                return Err(TraceError::new(
+                return Err(InputError::new(
                     file,
                     Some(Location::Channel(topic)),
                     skip.reason,
@@ -76,7 +76,7 @@ pub(super) fn merge(
     file: &str,
     axes: Vec<Axis>,
     skipped: &[Skip],
-) -> TraceResult<(Vec<f64>, Vec<Channel>, TraceMeta)> {
+) -> InputResult<(Vec<f64>, Vec<Channel>, TraceMeta)> {
     let Some(first) = axes.first() else {
         return Err(nothing_read(file, skipped));
     };
@@ -104,11 +104,11 @@ pub(super) fn merge(
     Ok((time_s.unwrap_or_default(), channels, meta))
 }
 
-fn check_unique(file: &str, channels: &[Channel]) -> TraceResult<()> {
+fn check_unique(file: &str, channels: &[Channel]) -> InputResult<()> {
     let mut seen = HashSet::new();
     match channels.iter().find(|c| !seen.insert(c.name.as_str())) {
         None => Ok(()),
-        Some(c) => Err(TraceError::new(
+        Some(c) => Err(InputError::new(
             file,
             Some(Location::Channel(c.name.clone())),
             "two fields are both read as this channel (a key with dots collides with a nested \
@@ -119,7 +119,7 @@ fn check_unique(file: &str, channels: &[Channel]) -> TraceResult<()> {
 }
 
 /// No topic gave channels: every reason, with the hints that fit.
-fn nothing_read(file: &str, skipped: &[Skip]) -> TraceError {
+fn nothing_read(file: &str, skipped: &[Skip]) -> InputError {
     let reasons: Vec<&str> = skipped.iter().map(|s| s.reason.as_str()).collect();
     let mut hints: Vec<&str> = Vec::new();
     for hint in skipped.iter().map(Skip::hint) {
@@ -127,7 +127,7 @@ fn nothing_read(file: &str, skipped: &[Skip]) -> TraceError {
             hints.push(hint);
         }
     }
-    TraceError::new(
+    InputError::new(
         file,
         None,
         format!("no topic gives numeric channels: {}", reasons.join("; ")),
@@ -135,7 +135,7 @@ fn nothing_read(file: &str, skipped: &[Skip]) -> TraceError {
     )
 }
 
-fn axes_differ(file: &str, axes: &[Axis]) -> TraceError {
+fn axes_differ(file: &str, axes: &[Axis]) -> InputError {
     let list: Vec<String> = axes
         .iter()
         .map(|a| {
@@ -155,9 +155,9 @@ fn axes_differ(file: &str, axes: &[Axis]) -> TraceError {
         .flat_map(|a| &a.channels)
         .next()
         .map_or_else(String::new, |c| {
-            format!(" (e.g. --keep '{}')", sanitize(&c.name))
+            format!(" (e.g. `keep` '{}')", sanitize(&c.name))
         });
-    TraceError::new(
+    InputError::new(
         file,
         None,
         format!(
@@ -166,7 +166,7 @@ fn axes_differ(file: &str, axes: &[Axis]) -> TraceError {
             list.join(", ")
         ),
         format!(
-            "a trace has one time axis: pass --keep with channels of one topic{example}, or \
+            "a trace has one time axis: pass `keep` with channels of one topic{example}, or \
              record all signals on one topic"
         ),
     )
