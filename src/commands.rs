@@ -1,12 +1,12 @@
 //! Runs one subcommand: resolve flags, call the library, render. No physics here.
 
 use crate::cli::{Command, Common};
+use crate::table::{self, object, Format};
 use anyhow::{bail, Context, Result};
 use gfmcheck::bound::{self, trajectory::Sample, BoundOutcome};
 use gfmcheck::ideal::IdealResponse;
 use gfmcheck::plant::Plant;
 use gfmcheck::sweep::{self, SweepGrid};
-use crate::table::{self, object, Format};
 use gfmcheck::{dip, mono};
 use serde_json::{json, Value};
 use std::path::Path;
@@ -310,7 +310,10 @@ pub fn check(a: &crate::cli::CheckArgs) -> Result<(String, u8)> {
         let (k, v) = m
             .split_once('=')
             .with_context(|| format!("--map {m}: expected KEY=EXPR, e.g. --map p_poi=P_POI"))?;
-        flags.trace.map.insert(k.trim().to_string(), v.trim().to_string());
+        flags
+            .trace
+            .map
+            .insert(k.trim().to_string(), v.trim().to_string());
     }
     let input = gfmcheck::check::CheckInput::resolve(gfmcheck::check::CheckRequest {
         trace_path: a.trace.clone(),

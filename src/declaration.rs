@@ -88,7 +88,10 @@ pub struct Declaration {
 #[serde(deny_unknown_fields)]
 pub struct TestSection {
     /// Phase jump of the infinite bus (degrees; negative = grid angle steps back) [default: -25]
-    #[cfg_attr(feature = "cli", arg(long = "dtheta", value_name = "DEG", allow_hyphen_values = true))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(long = "dtheta", value_name = "DEG", allow_hyphen_values = true)
+    )]
     pub dtheta_deg: Option<f64>,
     /// Jump instant in trace time (s) (`check --jump-time`).
     #[cfg_attr(feature = "cli", arg(skip))]
@@ -135,18 +138,30 @@ pub struct NetworkSection {
 #[serde(deny_unknown_fields)]
 pub struct FilterSection {
     /// LC filter: inverter-side choke reactance L1 (pu); needs --cf
-    #[cfg_attr(feature = "cli", arg(long = "l1", value_name = "PU", requires = "cf_pu"))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(long = "l1", value_name = "PU", requires = "cf_pu")
+    )]
     #[serde(deserialize_with = "present")]
     pub l1_pu: Option<f64>,
     /// LC filter: choke resistance R1 (pu) [default: 0]
-    #[cfg_attr(feature = "cli", arg(long = "r1", value_name = "PU", requires = "l1_pu"))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(long = "r1", value_name = "PU", requires = "l1_pu")
+    )]
     pub r1_pu: Option<f64>,
     /// LC filter: capacitor susceptance Cf (pu); needs --l1
-    #[cfg_attr(feature = "cli", arg(long = "cf", value_name = "PU", requires = "l1_pu"))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(long = "cf", value_name = "PU", requires = "l1_pu")
+    )]
     #[serde(deserialize_with = "present")]
     pub cf_pu: Option<f64>,
     /// LC filter: capacitor ESR Rf (pu) [default: 0]
-    #[cfg_attr(feature = "cli", arg(long = "rf", value_name = "PU", requires = "l1_pu"))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(long = "rf", value_name = "PU", requires = "l1_pu")
+    )]
     pub rf_pu: Option<f64>,
 }
 
@@ -156,10 +171,16 @@ pub struct FilterSection {
 #[serde(deny_unknown_fields)]
 pub struct OperatingPointSection {
     /// Pre-disturbance active power (pu, generator convention) [default: 1]
-    #[cfg_attr(feature = "cli", arg(long = "p-pre", value_name = "PU", allow_hyphen_values = true))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(long = "p-pre", value_name = "PU", allow_hyphen_values = true)
+    )]
     pub p_pre_pu: Option<f64>,
     /// Pre-disturbance reactive power (pu, generator convention) [default: 0]
-    #[cfg_attr(feature = "cli", arg(long = "q-pre", value_name = "PU", allow_hyphen_values = true))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(long = "q-pre", value_name = "PU", allow_hyphen_values = true)
+    )]
     pub q_pre_pu: Option<f64>,
     /// Where P_pre and Q_pre are referenced [default: poi]
     #[cfg_attr(feature = "cli", arg(long, value_enum))]
@@ -308,10 +329,7 @@ impl NetworkSection {
         set(&mut c.zg, self.zg);
         set(&mut c.f_nom_hz, self.f_nom_hz);
         // Both are present: clap `requires` them of each other, serde requires them in a file.
-        if let Some((f, l1_pu, cf_pu)) = self
-            .filter
-            .and_then(|f| Some((f, f.l1_pu?, f.cf_pu?)))
-        {
+        if let Some((f, l1_pu, cf_pu)) = self.filter.and_then(|f| Some((f, f.l1_pu?, f.cf_pu?))) {
             c.filter = Some(LcFilter {
                 l1_pu,
                 r1_pu: f.r1_pu.unwrap_or(0.0),

@@ -52,9 +52,9 @@ pub mod report;
 pub mod rules;
 pub mod series;
 pub mod sweep;
-pub(crate) mod toml_spans;
 #[cfg(feature = "demo")]
 pub mod synth;
+pub(crate) mod toml_spans;
 pub mod trace;
 pub mod verdict;
 

@@ -22,10 +22,12 @@ fn main() -> ExitCode {
 
 fn fail(e: &anyhow::Error) -> ExitCode {
     // An input file's message quotes the file's own keys; only its fix is shown with flags.
-    let input = e.downcast_ref::<gfmcheck::InputError>().or(match e.downcast_ref() {
-        Some(gfmcheck::Error::Input(i)) => Some(i),
-        _ => None,
-    });
+    let input = e
+        .downcast_ref::<gfmcheck::InputError>()
+        .or(match e.downcast_ref() {
+            Some(gfmcheck::Error::Input(i)) => Some(i),
+            _ => None,
+        });
     let text = match input {
         Some(i) => gfmcheck::InputError {
             fix: with_flags(&i.fix),

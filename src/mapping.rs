@@ -504,4 +504,3 @@ pub fn space_vector(ia: f64, ib: f64, ic: f64) -> f64 {
     let im = (3f64.sqrt() / 2.0) * (ib - ic);
     (2.0 / 3.0) * re.hypot(im)
 }
-

@@ -125,7 +125,6 @@ impl MeasureSpec {
     }
 }
 
-
 /// Measures the response in `(time_s, p_pu, i2_pu)` to a jump at `t0_s`.
 pub fn measure(
     time_s: &[f64],

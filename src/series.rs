@@ -9,7 +9,13 @@ pub fn idx_at(time: &[f64], t: f64) -> usize {
 }
 
 /// |i2| ≥ `level` on consecutive samples spanning at least `min_duration_s`, after `t0_s`.
-pub fn held_above(time_s: &[f64], i2_pu: &[f64], t0_s: f64, level: f64, min_duration_s: f64) -> bool {
+pub fn held_above(
+    time_s: &[f64],
+    i2_pu: &[f64],
+    t0_s: f64,
+    level: f64,
+    min_duration_s: f64,
+) -> bool {
     let n = time_s.len().min(i2_pu.len());
     let mut run_start: Option<usize> = None;
     for k in idx_at(&time_s[..n], t0_s)..n {

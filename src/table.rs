@@ -58,9 +58,7 @@ fn format_sig(x: f64) -> String {
 
 fn rows_of<T: Serialize>(rows: &[T]) -> Result<Vec<Vec<(String, Value)>>> {
     rows.iter()
-        .map(|r| {
-            Ok(flatten_value(&serde_json::to_value(r).map_err(render)?))
-        })
+        .map(|r| Ok(flatten_value(&serde_json::to_value(r).map_err(render)?)))
         .collect()
 }
 

@@ -96,10 +96,12 @@ impl<'a> Spans<'a> {
                 matches!(e.value.get_ref(), DeValue::Table(_) | DeValue::Array(_))
                     && e.start() <= at.start
             };
-            let hit = entries
-                .iter()
-                .find(inside)
-                .or_else(|| entries.iter().filter(opened_before).max_by_key(|e| e.start()));
+            let hit = entries.iter().find(inside).or_else(|| {
+                entries
+                    .iter()
+                    .filter(opened_before)
+                    .max_by_key(|e| e.start())
+            });
             let Some(e) = hit else { break };
             if !path.is_empty() && !e.step.starts_with('[') {
                 path.push('.');

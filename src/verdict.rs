@@ -140,9 +140,10 @@ pub fn classify(e: &Evidence, criteria: &[CriterionResult], bound_error: Option<
         _ => false,
     };
     let i_mono_text = || {
-        e.i_mono_pu.map_or(status_or_unsolved(e.i_mono_status).to_string(), |m| {
-            format!("{m:.3} pu")
-        })
+        e.i_mono_pu
+            .map_or(status_or_unsolved(e.i_mono_status).to_string(), |m| {
+                format!("{m:.3} pu")
+            })
     };
     if dip && e.dip_measured_pu > (1.0 + e.tol_rel) * db + e.noise_pu {
         reasons.push(format!(

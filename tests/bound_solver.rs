@@ -174,7 +174,13 @@ fn i_max_below_i_th_and_v_max_below_steady_state_are_errors() {
     let p = base(-25.0, PqReference::Poi);
     let e = bound::compute(&p, &BoundSettings::default(), Some(1.1)).unwrap_err();
     assert!(
-        matches!(e, gfmcheck::Error::Settings { field: "i_max_pu", .. }),
+        matches!(
+            e,
+            gfmcheck::Error::Settings {
+                field: "i_max_pu",
+                ..
+            }
+        ),
         "{e}"
     );
     let s = BoundSettings {
@@ -183,7 +189,13 @@ fn i_max_below_i_th_and_v_max_below_steady_state_are_errors() {
     };
     let e = bound::compute(&p, &s, Some(1.3)).unwrap_err();
     assert!(
-        matches!(e, gfmcheck::Error::Settings { field: "v_max_pu", .. }),
+        matches!(
+            e,
+            gfmcheck::Error::Settings {
+                field: "v_max_pu",
+                ..
+            }
+        ),
         "{e}"
     );
 }

@@ -180,3 +180,113 @@ fn bad_input_exits_2_naming_the_flag() {
         );
     }
 }
+
+/// Every robustness variation label is a flag with a value the command line accepts (the
+/// labels once printed `idealrecovery` for `ideal-recovery`).
+#[test]
+fn robustness_labels_are_real_flag_values() {
+    use gfmcheck::bound::{BoundSettings, RefOrigin, WindowStart};
+    use gfmcheck::check::VariationKind;
+    use gfmcheck::conditions::{PqReference, TestConditions};
+    let mut labels = Vec::new();
+    for (pq, w, r) in [
+        (
+            PqReference::Poi,
+            WindowStart::IdealRecovery,
+            RefOrigin::Tlim,
+        ),
+        (PqReference::Grid, WindowStart::Tlim, RefOrigin::Jump),
+    ] {
+        let mut c = TestConditions::new();
+        c.pq_ref = pq;
+        let s = BoundSettings {
+            window_start: w,
+            ref_origin: r,
+            ..BoundSettings::default()
+        };
+        labels.extend(VariationKind::all(&c, &s).iter().map(|k| k.to_string()));
+    }
+    for value in [
+        "ideal-recovery",
+        "recovery",
+        "tlim",
+        "jump",
+        "grid",
+        "terminal",
+        "poi",
+    ] {
+        assert!(
+            labels.iter().any(|l| l.ends_with(&format!(" {value}"))),
+            "{value} in {labels:?}"
+        );
+    }
+    for label in &labels {
+        if label.starts_with("SCR × ") {
+            continue;
+        }
+        let (flag, value) = label.split_once(' ').expect("flag value");
+        let out = run(&["dip", &format!("--{flag}"), value, "--format", "json"]);
+        assert!(
+            out.status.success(),
+            "label `{label}`: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+/// A reader that closes the pipe early ends the program quietly with exit 0, and `-` as an
+/// output file is standard output.
+#[test]
+fn closed_pipe_is_quiet_and_dash_is_stdout() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gfmcheck"))
+        .args(["ideal", "--trajectory", "-", "--t-end", "0.05"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("binary runs");
+    let mut first = [0u8; 16];
+    child
+        .stdout
+        .take()
+        .expect("stdout")
+        .read_exact(&mut first)
+        .expect("some output");
+    // stdout is now closed: the rest of the write hits a broken pipe.
+    let out = child.wait_with_output().expect("exits");
+    assert!(
+        first.starts_with(b"t_s,"),
+        "{:?}",
+        String::from_utf8_lossy(&first)
+    );
+    assert!(out.status.success(), "exit {:?}", out.status.code());
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = run(&[
+        "bound",
+        "--i-max",
+        "1.3",
+        "--step",
+        "2e-4",
+        "--trajectory",
+        "-",
+    ]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("t_s,p_poi_pu"));
+}
+
+/// Library errors name library fields; the binary shows the flag that sets them.
+#[test]
+fn setting_errors_name_the_flag() {
+    let out = run(&["bound", "--i-max", "1.3", "--v-max", "0.5"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("`--v-max`") && !err.contains("v_max_pu"),
+        "{err}"
+    );
+}

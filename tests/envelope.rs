@@ -651,7 +651,11 @@ fn invalid_params_name_the_field() {
         let names: Vec<&'static str> = [Compat::Physical, Compat::Dycov0d1f7f26]
             .into_iter()
             .map(|compat| match envelope::compute(&p, t_end, dt, compat) {
-                Err(Error::Envelope { param: field, reason, .. }) => {
+                Err(Error::Envelope {
+                    param: field,
+                    reason,
+                    ..
+                }) => {
                     assert!(!reason.is_empty());
                     field
                 }
@@ -661,8 +665,14 @@ fn invalid_params_name_the_field() {
         assert_eq!(names[0], names[1]);
         names[0]
     };
-    assert_eq!(field(EnvelopeParams { h_s: 0.0, ..base }, 1.0, 0.005), "h_s");
-    assert_eq!(field(EnvelopeParams { h_s: -1.0, ..base }, 1.0, 0.005), "h_s");
+    assert_eq!(
+        field(EnvelopeParams { h_s: 0.0, ..base }, 1.0, 0.005),
+        "h_s"
+    );
+    assert_eq!(
+        field(EnvelopeParams { h_s: -1.0, ..base }, 1.0, 0.005),
+        "h_s"
+    );
     assert_eq!(
         field(EnvelopeParams { scr: 0.0, ..base }, 1.0, 0.005),
         "scr"

@@ -813,3 +813,24 @@ fn condition_issues_compare_the_declared_test_with_the_pack() {
         "{issues:?}"
     );
 }
+
+/// A table header followed by a comment still places the error on its line (the old text
+/// scanner missed it).
+#[test]
+fn header_with_a_comment_keeps_its_line() {
+    let (file, text) = rules::builtin("two-tier").unwrap();
+    let _ = file;
+    let bad = text.replacen(
+        "[classification]",
+        "[classification] # the verdict lists",
+        1,
+    ) + "";
+    let bad = bad.replacen("tolerance_rel = 0.15", "tolerance_rel = 7.0", 1);
+    let e = load_err(&bad);
+    let line = bad
+        .lines()
+        .position(|l| l.contains("tolerance_rel = 7.0"))
+        .map(|i| i + 1);
+    assert_eq!(e.key, "classification.tolerance_rel", "{e}");
+    assert_eq!(e.line(), line, "{e}");
+}

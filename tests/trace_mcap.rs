@@ -697,11 +697,7 @@ fn invalid_json_messages_are_errors() {
         "{}",
         e.message
     );
-    assert!(
-        e.fix.contains("NaN and Infinity are not JSON"),
-        "{}",
-        e.fix
-    );
+    assert!(e.fix.contains("NaN and Infinity are not JSON"), "{}", e.fix);
     let t = json_samples("/m", vec![json!([1, 2])]);
     let e = parse_err(&write_mcap(&[t]), &time_field("t"));
     assert_eq!(

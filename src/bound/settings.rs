@@ -139,7 +139,12 @@ impl BoundSettings {
     pub fn validate(self) -> Result<Self> {
         let t = self.horizon();
         let checks: [(&'static str, f64, bool, &str); 12] = [
-            ("i_th_pu", self.i_th_pu, self.i_th_pu > 0.0, "must be > 0 pu"),
+            (
+                "i_th_pu",
+                self.i_th_pu,
+                self.i_th_pu > 0.0,
+                "must be > 0 pu",
+            ),
             (
                 "tau_sync_s",
                 self.tau_sync_s,

@@ -4,7 +4,6 @@
 
 use super::*;
 
-
 /// Predicted non-opposing initial excursion on the trace's own samples, after the declared
 /// filter: the frozen-voltage P_poi (eq. vmeas on the closed form) sampled where the trace is.
 pub(super) fn predicted_geometric(

@@ -3,7 +3,6 @@
 //! conditions → plant → bound and I_mono; measurements + bound + rules → verdict) and
 //! computes the robustness of the class; it renders nothing (see [`crate::report`]).
 
-
 mod geometric;
 mod optimum;
 mod outcome;
@@ -11,27 +10,26 @@ mod robustness;
 
 pub use outcome::*;
 
-
 use crate::bound::{self, solve::SolveStatus, BoundOutcome, BoundSettings, RefOrigin, WindowStart};
 use crate::conditions::{PqReference, TestConditions};
-use crate::dip::{proposition1, Dip};
 use crate::declaration::Declaration;
+use crate::dip::{proposition1, Dip};
 use crate::error::{Error, InputError, Location, Result};
 use crate::ideal::IdealResponse;
 use crate::mapping::{MappingSpec, Measured};
-use crate::series::{excursion, low_pass};
 use crate::measure::{measure, MeasureSpec, Measurements};
 use crate::mono::{self, MonoSettings, MonoStatus};
 use crate::plant::Plant;
 use crate::rules::{Context, CriterionResult, RulePack};
+use crate::series::{excursion, low_pass};
 use crate::trace::{self, ReadOptions};
 use crate::verdict::{classify, Class, Evidence, Verdict};
-use serde::Serialize;
-use std::path::{Path, PathBuf};
 use geometric::*;
 use optimum::*;
-use robustness::*;
 pub use robustness::VariationKind;
+use robustness::*;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
 
 /// Everything a check needs, resolved (file + flags + defaults).
 #[derive(Debug, Clone)]
@@ -95,16 +93,26 @@ impl CheckInput {
             None => Declaration::default(),
         };
         let r = Declaration::resolve([&file, &req.flags]);
-        let i_max_pu = req.flags.test.i_max_pu.or(file.test.i_max_pu).ok_or_else(|| {
-            InputError::new(
-                req.conditions_path.as_ref().map_or("(no conditions file)".into(), |p| p.display().to_string()).as_str(),
-                None,
-                "no declared I_max",
-                "declare it: `i_max_pu` (in the conditions file: [test] i_max_pu)",
-            )
-            .at_key("test.i_max_pu")
-        })?;
-        let arg = req.rules.unwrap_or_else(|| crate::rules::DEFAULT_PACK.to_string());
+        let i_max_pu = req
+            .flags
+            .test
+            .i_max_pu
+            .or(file.test.i_max_pu)
+            .ok_or_else(|| {
+                InputError::new(
+                    req.conditions_path
+                        .as_ref()
+                        .map_or("(no conditions file)".into(), |p| p.display().to_string())
+                        .as_str(),
+                    None,
+                    "no declared I_max",
+                    "declare it: `i_max_pu` (in the conditions file: [test] i_max_pu)",
+                )
+                .at_key("test.i_max_pu")
+            })?;
+        let arg = req
+            .rules
+            .unwrap_or_else(|| crate::rules::DEFAULT_PACK.to_string());
         let pack = RulePack::resolve(&arg)?;
         let pack_source = if Path::new(&arg).is_file() {
             arg
@@ -132,7 +140,6 @@ pub fn sha256_file(path: &Path) -> Result<String> {
     let bytes = trace::read_file(path)?;
     Ok(format!("{:x}", sha2::Sha256::digest(&bytes)))
 }
-
 
 /// Runs one check.
 pub fn run(input: &CheckInput) -> Result<CheckReport> {
@@ -440,4 +447,3 @@ fn series(
         bound_t_s: bt,
     }
 }
-

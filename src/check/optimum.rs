@@ -64,7 +64,11 @@ pub(super) fn bound_part(
 /// The bound's P_poi as the measurement sees it (s after the jump, pu): the trajectory (with
 /// the pre-jump value before t = 0) resampled every 20 µs up to `t_end_s` and passed through
 /// the trace's first-order filter; without a filter, the exact trajectory samples.
-pub(super) fn bound_p_seen(b: &BoundPart, filter_ms: Option<f64>, t_end_s: f64) -> (Vec<f64>, Vec<f64>) {
+pub(super) fn bound_p_seen(
+    b: &BoundPart,
+    filter_ms: Option<f64>,
+    t_end_s: f64,
+) -> (Vec<f64>, Vec<f64>) {
     let traj: Vec<(f64, f64)> = b
         .trajectory
         .iter()
@@ -115,4 +119,3 @@ pub(super) fn filtered_bound_dip(b: &BoundPart, filter_ms: Option<f64>) -> f64 {
         .fold(f64::INFINITY, f64::min);
     (b.summary.p_pre_pu - p_min).max(0.0)
 }
-

@@ -23,7 +23,6 @@ pub const FIXED_KEYS: &[&str] = &[
     "schema_version",
 ];
 
-
 /// The bound at the declared I_max, as the report needs it.
 #[derive(Debug, Clone, Serialize)]
 pub struct BoundSummary {
@@ -64,7 +63,10 @@ impl std::fmt::Display for BoundStatus {
     }
 }
 
-fn unsolved_when_none<S: serde::Serializer>(s: &Option<MonoStatus>, out: S) -> std::result::Result<S::Ok, S::Error> {
+fn unsolved_when_none<S: serde::Serializer>(
+    s: &Option<MonoStatus>,
+    out: S,
+) -> std::result::Result<S::Ok, S::Error> {
     out.serialize_str(crate::mono::status_or_unsolved(*s))
 }
 
@@ -192,4 +194,3 @@ impl CheckReport {
         }
     }
 }
-

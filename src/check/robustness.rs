@@ -133,4 +133,3 @@ pub(super) fn robustness(
         variations,
     }
 }
-

@@ -44,7 +44,6 @@ pub(super) fn ms(t_s: f64) -> String {
 // ---------------------------------------------------------------------------------------------
 // The view: everything the templates print, as strings
 
-
 /// The leaves of a JSON value as `(dotted.key, value)` pairs, in key order.
 pub fn flatten_value(v: &Json) -> Vec<(String, Json)> {
     let mut out = Vec::new();

@@ -26,19 +26,18 @@ mod view;
 
 pub use fmt::flatten_value;
 
-
 use crate::check::{BoundSummary, CheckReport, Series};
 use crate::error::{Error, Result};
 use crate::rules::{CriterionResult, OnFail};
 use crate::verdict::Class;
+use fmt::*;
 use minijinja::syntax::SyntaxConfig;
 use minijinja::value::{Serde, Value};
 use minijinja::{context, escape_formatter, AutoEscape, Environment, UndefinedBehavior};
+use plot::*;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::Serialize;
-use fmt::*;
-use plot::*;
 use view::*;
 
 /// Output format of `gfmcheck check` (`--format md|html|json`).
@@ -132,4 +131,3 @@ fn render_template(
     };
     template.render(ctx).map_err(render_err)
 }
-

@@ -326,7 +326,8 @@ pub(super) fn bound_rows(b: &BoundSummary) -> Vec<Row> {
         Row::new("status", b.status.to_string(), ""),
         Row::new(
             "solver status",
-            b.solver_status.map_or_else(|| "—".into(), |s| s.to_string()),
+            b.solver_status
+                .map_or_else(|| "—".into(), |s| s.to_string()),
             "Clarabel",
         ),
         Row::new(
@@ -373,7 +374,9 @@ pub(super) fn trace_view(r: &CheckReport) -> TraceView {
         pack_id: t.pack_id.clone(),
         pack_version: t.pack_version.clone(),
         pack_source: t.pack_source.clone(),
-        solver_status: t.solver_status.map_or_else(|| "—".into(), |s| s.to_string()),
+        solver_status: t
+            .solver_status
+            .map_or_else(|| "—".into(), |s| s.to_string()),
         solver_iterations: t
             .solver_iterations
             .map_or_else(|| "—".into(), |i| i.to_string()),
@@ -421,4 +424,3 @@ pub(super) fn p_pre(r: &CheckReport) -> Option<f64> {
 
 // ---------------------------------------------------------------------------------------------
 // Plots
-

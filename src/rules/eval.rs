@@ -328,7 +328,13 @@ pub(super) fn eval_rise(p: &RiseParams, b: Option<&Bounds>, ctx: &Context) -> Ev
 }
 
 /// First `t ≥ t0 + exempt` with `d(t) ≥ level` (src/measure.rs `rise_time_s` with another level).
-pub(super) fn rise_on_series(t: &[f64], p: &[f64], ctx: &Context, exempt: f64, level: f64) -> Option<f64> {
+pub(super) fn rise_on_series(
+    t: &[f64],
+    p: &[f64],
+    ctx: &Context,
+    exempt: f64,
+    level: f64,
+) -> Option<f64> {
     let m = ctx.m;
     let dir = if ctx.dtheta_deg < 0.0 { 1.0 } else { -1.0 };
     let k_ex = idx_at(t, m.t0_s + exempt).min(t.len() - 1);
@@ -611,7 +617,11 @@ pub(super) fn eval_envelope(cfg: &EnvelopeCfg, ctx: &Context) -> Eval {
     }
 }
 
-pub(super) fn envelope_params(cfg: &EnvelopeCfg, ctx: &Context, emt_delay_s: f64) -> EnvelopeParams {
+pub(super) fn envelope_params(
+    cfg: &EnvelopeCfg,
+    ctx: &Context,
+    emt_delay_s: f64,
+) -> EnvelopeParams {
     let r = &cfg.raw;
     EnvelopeParams {
         d: r.d,

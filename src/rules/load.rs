@@ -46,4 +46,3 @@ pub(super) fn de_error(file: &str, spans: &Spans, e: &toml::de::Error) -> InputE
     };
     spans.error(file, e, fix)
 }
-

@@ -43,7 +43,6 @@ pub const SCHEMA: &str = "gfmcheck.rulepack/1";
 /// Id of the default pack (the paper's two-tier test).
 pub const DEFAULT_PACK: &str = "two-tier";
 
-
 mod builtin;
 mod eval;
 mod load;
@@ -71,7 +70,6 @@ use validate::*;
 
 /// Relative guard on threshold and range comparisons (so `0.02 pu/deg × 10°` meets `0.2 pu`).
 const GUARD: f64 = 1e-9;
-
 
 // ---------------------------------------------------------------------------------------------
 // The pack
@@ -365,7 +363,6 @@ impl RulePack {
     }
 }
 
-
 /// `got` is within `rel` (relative; default 1e-9) of none of `wants`: the sentence saying so.
 fn mismatch(what: &str, got: Option<f64>, wants: &[f64], rel: Option<f64>) -> Option<String> {
     let g = got?;
@@ -385,4 +382,3 @@ fn mismatch(what: &str, got: Option<f64>, wants: &[f64], rel: Option<f64>) -> Op
         num(rel * 100.0)
     ))
 }
-

@@ -50,10 +50,12 @@ impl MeasureOverrides {
     }
 }
 
-
 /// The pack's measurement settings at `f_nom_hz`, first value wins; the second element is the
 /// first conflict found: (criterion index, message).
-pub(super) fn collect_overrides(doc: &PackFile, f_nom_hz: f64) -> (MeasureOverrides, Option<(usize, String)>) {
+pub(super) fn collect_overrides(
+    doc: &PackFile,
+    f_nom_hz: f64,
+) -> (MeasureOverrides, Option<(usize, String)>) {
     let meas = &doc.measurement;
     let mut o = MeasureOverrides {
         pre_window_s: meas.pre_window_s.map(|[a, b]| b - a),

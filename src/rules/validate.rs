@@ -91,7 +91,12 @@ impl Validator<'_> {
         Ok(())
     }
 
-    pub(super) fn positive(&self, key: &str, line: Option<usize>, v: Option<f64>) -> Result<(), InputError> {
+    pub(super) fn positive(
+        &self,
+        key: &str,
+        line: Option<usize>,
+        v: Option<f64>,
+    ) -> Result<(), InputError> {
         match v {
             Some(x) if !(x.is_finite() && x > 0.0) => {
                 Err(self.err(key, line, format!("{x} must be a finite number > 0"), ""))
@@ -114,7 +119,12 @@ impl Validator<'_> {
         }
     }
 
-    pub(super) fn range(&self, key: &str, line: Option<usize>, r: Option<Range>) -> Result<(), InputError> {
+    pub(super) fn range(
+        &self,
+        key: &str,
+        line: Option<usize>,
+        r: Option<Range>,
+    ) -> Result<(), InputError> {
         let Some(r) = r else { return Ok(()) };
         if r.min.iter().chain(r.max.iter()).any(|x| !x.is_finite()) {
             return Err(self.err(
@@ -249,7 +259,12 @@ impl Validator<'_> {
         self.non_negative("current_limit.min_duration_s", line, Some(c.min_duration_s))
     }
 
-    pub(super) fn criterion(&self, doc: &PackFile, i: usize, c: &Criterion) -> Result<Compiled, InputError> {
+    pub(super) fn criterion(
+        &self,
+        doc: &PackFile,
+        i: usize,
+        c: &Criterion,
+    ) -> Result<Compiled, InputError> {
         let key = format!("criteria[{i}]");
         let line = self.spans.line(&format!("criteria[{i}]"));
         if c.id.trim().is_empty() {
@@ -285,7 +300,12 @@ impl Validator<'_> {
         self.params(doc, &key, line, c)
     }
 
-    pub(super) fn threshold(&self, key: &str, line: Option<usize>, c: &Criterion) -> Result<(), InputError> {
+    pub(super) fn threshold(
+        &self,
+        key: &str,
+        line: Option<usize>,
+        c: &Criterion,
+    ) -> Result<(), InputError> {
         let metric = c.metric.as_str();
         let (dim, t) = match (c.metric.threshold_dim(), c.threshold) {
             (None, None) => return Ok(()),
@@ -629,7 +649,6 @@ impl Validator<'_> {
         }
     }
 }
-
 
 /// Measurements used only to validate envelope parameters at load.
 pub(super) fn sample_measurements() -> Measurements {

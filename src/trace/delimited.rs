@@ -10,7 +10,7 @@
 //! ` in unit` suffix. It does not guess what a channel means (see [`crate::mapping`]).
 
 use super::{
-    finish, sanitize, Channel, Location, ReadOptions, Trace, InputError, TraceMeta, InputResult,
+    finish, sanitize, Channel, InputError, InputResult, Location, ReadOptions, Trace, TraceMeta,
 };
 use std::io::{BufRead, Read};
 

@@ -13,8 +13,8 @@
 //! files are errors naming the file and line. `.psout` is closed binary: convert it first.
 
 use super::{
-    finish, read_file, sanitize, Channel, Location, ReadOptions, Trace, InputError, TraceMeta,
-    InputResult,
+    finish, read_file, sanitize, Channel, InputError, InputResult, Location, ReadOptions, Trace,
+    TraceMeta,
 };
 use std::io::BufRead;
 use std::path::Path;

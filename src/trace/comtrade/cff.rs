@@ -9,7 +9,7 @@
 
 use super::cfg::{clean, line_error};
 use super::DatFormat;
-use crate::trace::{sanitize, Location, InputError, InputResult};
+use crate::trace::{sanitize, InputError, InputResult, Location};
 
 /// Where the parts of a `.cff` are.
 pub(super) struct CffParts<'a> {

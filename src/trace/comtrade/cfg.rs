@@ -10,7 +10,7 @@
 //! fewer lines than it declares, or a field that is not a number, is an error naming the line.
 
 use super::{Analog, Cfg, DatFormat, Rate, Side};
-use crate::trace::{sanitize, Location, ReadOptions, InputError, InputResult};
+use crate::trace::{sanitize, InputError, InputResult, Location, ReadOptions};
 use std::collections::HashSet;
 
 /// Numbered lines of a cfg, with errors naming where it ended.

@@ -12,7 +12,7 @@
 
 use super::cfg::{clean, finite};
 use super::{Cfg, DatFormat, Decoded, Src};
-use crate::trace::{sanitize, Location, InputError, InputResult};
+use crate::trace::{sanitize, InputError, InputResult, Location};
 
 pub(super) fn decode_ascii(
     src: &Src,

@@ -49,7 +49,7 @@ mod meta;
 mod time;
 mod write;
 
-use super::{finish, Channel, Location, ReadOptions, Trace, InputError, InputResult};
+use super::{finish, Channel, InputError, InputResult, Location, ReadOptions, Trace};
 use cff::split_cff;
 use cfg::{kept_channels, line_error, parse_cfg, unique_names};
 use dat::{decode_ascii, decode_binary};

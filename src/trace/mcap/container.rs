@@ -6,7 +6,7 @@
 //! It does not decode message payloads (that is `json` and `proto`) and ignores attachments and
 //! metadata records.
 
-use crate::trace::{sanitize, Location, InputError, InputResult};
+use crate::trace::{sanitize, InputError, InputResult, Location};
 use mcap::sans_io::{LinearReaderOptions, MessageReadEvent, MessageReader};
 use mcap::{McapError, Message, MAGIC};
 use std::collections::HashMap;

@@ -63,7 +63,7 @@ mod table;
 mod time;
 mod write;
 
-use super::{finish, sanitize, Location, ReadOptions, Trace, InputError, InputResult};
+use super::{finish, sanitize, InputError, InputResult, Location, ReadOptions, Trace};
 use container::{check_magic, read_topics, Topic};
 use json::json_leaves;
 use prost_reflect::MessageDescriptor;

@@ -10,7 +10,7 @@
 //! bytes and map fields are never numbers.
 
 use super::{join, preview, Fault, Leaf, LeafValue, Num};
-use crate::trace::{sanitize, Location, InputError, InputResult};
+use crate::trace::{sanitize, InputError, InputResult, Location};
 use mcap::Schema;
 use prost_reflect::prost::Message as _;
 use prost_reflect::prost_types::FileDescriptorSet;

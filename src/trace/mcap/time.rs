@@ -8,7 +8,7 @@
 
 use super::table::Table;
 use super::{Num, Skip, Why, HINT_TIME};
-use crate::trace::{sanitize, Channel, Location, ReadOptions, InputError, TraceMeta, InputResult};
+use crate::trace::{sanitize, Channel, InputError, InputResult, Location, ReadOptions, TraceMeta};
 use std::collections::HashSet;
 
 /// Seconds of a time column, and whether it held `Timestamp`s (then relative to the first).
