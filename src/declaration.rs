@@ -304,8 +304,8 @@ fn present<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Err
     f64::deserialize(d).map(Some)
 }
 
-/// Writes `v` into `slot` when given.
-fn set<T>(slot: &mut T, v: Option<T>) {
+/// Writes `v` into `slot` when given: how every override is applied.
+pub(crate) fn set<T>(slot: &mut T, v: Option<T>) {
     if let Some(v) = v {
         *slot = v;
     }

@@ -35,11 +35,7 @@ pub struct MeasureOverrides {
 impl MeasureOverrides {
     /// Writes the `MeasureSpec` fields this pack fixes.
     pub fn apply(&self, spec: &mut MeasureSpec) {
-        let set = |slot: &mut f64, v: Option<f64>| {
-            if let Some(v) = v {
-                *slot = v;
-            }
-        };
+        use crate::declaration::set;
         set(&mut spec.pre_window_s, self.pre_window_s);
         set(&mut spec.initial_window_s, self.initial_window_s);
         set(&mut spec.exempt_s, self.exempt_s);
