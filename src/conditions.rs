@@ -83,8 +83,11 @@ pub struct TestConditions {
     pub p_pre_pu: f64,
     /// Pre-disturbance reactive power (pu, generator convention: positive = export).
     pub q_pre_pu: f64,
-    /// Where `p_pre_pu`/`q_pre_pu` are referenced.
-    pub pq_ref: PqReference,
+    /// Where `p_pre_pu` is referenced.
+    pub p_ref: PqReference,
+    /// Where `q_pre_pu` is referenced (the paper's base case: P at the POI, Q = 0 at the
+    /// infinite bus, the only operating point where the printed Proposition 1 is exact).
+    pub q_ref: PqReference,
     /// SCR-to-impedance convention.
     pub zg: GridImpedance,
     /// Nominal frequency (Hz); the dq frame rotates at `2π f_nom`.
@@ -110,10 +113,18 @@ impl TestConditions {
             filter: None,
             p_pre_pu: 1.0,
             q_pre_pu: 0.0,
-            pq_ref: PqReference::Poi,
+            p_ref: PqReference::Poi,
+            q_ref: PqReference::Poi,
             zg: GridImpedance::Reactance,
             f_nom_hz: 60.0,
         }
+    }
+
+    /// Both references at `r` (the `pq_ref` shorthand).
+    pub fn with_pq_ref(mut self, r: PqReference) -> Self {
+        self.p_ref = r;
+        self.q_ref = r;
+        self
     }
 
     /// Sets the jump from degrees (the only place degrees enter the library).

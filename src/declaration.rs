@@ -25,7 +25,9 @@
 //! [operating_point]
 //! p_pre_pu = 1.0
 //! q_pre_pu = 0.0
-//! pq_ref = "poi"          # "grid", "terminal"
+//! pq_ref = "poi"          # "grid", "terminal"; or separately:
+//! p_ref = "poi"           # where P_pre is referenced
+//! q_ref = "grid"          # where Q_pre is referenced
 //! [trace]
 //! map = { p_poi = "P_POI_MW", i2 = "I_POI_kA" }
 //! p_unit = "MW"           # when the file states none
@@ -182,9 +184,15 @@ pub struct OperatingPointSection {
         arg(long = "q-pre", value_name = "PU", allow_hyphen_values = true)
     )]
     pub q_pre_pu: Option<f64>,
-    /// Where P_pre and Q_pre are referenced [default: poi]
+    /// Where P_pre and Q_pre are referenced: shorthand for --p-ref and --q-ref [default: poi]
     #[cfg_attr(feature = "cli", arg(long, value_enum))]
     pub pq_ref: Option<PqReference>,
+    /// Where P_pre is referenced (overrides --pq-ref) [default: poi]
+    #[cfg_attr(feature = "cli", arg(long, value_enum))]
+    pub p_ref: Option<PqReference>,
+    /// Where Q_pre is referenced (overrides --pq-ref) [default: poi]
+    #[cfg_attr(feature = "cli", arg(long, value_enum))]
+    pub q_ref: Option<PqReference>,
 }
 
 /// `[trace]`: how to read and map the trace.
@@ -345,7 +353,8 @@ impl OperatingPointSection {
     pub fn apply(&self, c: &mut TestConditions) {
         set(&mut c.p_pre_pu, self.p_pre_pu);
         set(&mut c.q_pre_pu, self.q_pre_pu);
-        set(&mut c.pq_ref, self.pq_ref);
+        set(&mut c.p_ref, self.p_ref.or(self.pq_ref));
+        set(&mut c.q_ref, self.q_ref.or(self.pq_ref));
     }
 }
 

@@ -41,6 +41,7 @@ pub mod declaration;
 pub mod dip;
 pub mod dq;
 pub mod envelope;
+pub mod equivalent;
 pub mod error;
 pub mod ideal;
 pub mod mapping;

@@ -69,8 +69,8 @@ pub struct Measurements {
     pub p_min_window_pu: f64,
     /// Phase-2 dip depth below P_pre (pu, ≥ 0).
     pub dip_window_pu: f64,
-    /// Largest |i2| after the jump (pu).
-    pub i2_max_pu: f64,
+    /// Largest |i2| after the jump (pu); `None` for a power-only trace.
+    pub i2_max_pu: Option<f64>,
     /// Peak opposing change (pu).
     pub peak_opposing_change_pu: f64,
     /// Time of the peak (s after t0).
@@ -85,10 +85,10 @@ pub struct Measurements {
     pub settling_time_s: Option<f64>,
     /// Damping ratio of the recovery oscillation.
     pub damping_ratio: Option<f64>,
-    /// Smallest |i2| after the jump (pu).
-    pub min_i2_pu: f64,
-    /// |i2| fell below the cessation threshold.
-    pub momentary_cessation: bool,
+    /// Smallest |i2| after the jump (pu); `None` for a power-only trace.
+    pub min_i2_pu: Option<f64>,
+    /// |i2| fell below the cessation threshold; `None` for a power-only trace.
+    pub momentary_cessation: Option<bool>,
     /// P is back near P_pre at the end of the trace.
     pub returns: bool,
 }
@@ -125,17 +125,18 @@ impl MeasureSpec {
     }
 }
 
-/// Measures the response in `(time_s, p_pu, i2_pu)` to a jump at `t0_s`.
+/// Measures the response in `(time_s, p_pu, i2_pu)` to a jump at `t0_s`; without `i2_pu`
+/// (a power-only trace) the current measurements are `None`.
 pub fn measure(
     time_s: &[f64],
     p_pu: &[f64],
-    i2_pu: &[f64],
+    i2_pu: Option<&[f64]>,
     t0_s: f64,
     s: &MeasureSpec,
 ) -> Result<Measurements, MeasureError> {
     let n = time_s.len();
     let too_short = |what: &str| MeasureError(format!("the trace is too short: {what}"));
-    if n < 2 || p_pu.len() != n || i2_pu.len() != n {
+    if n < 2 || p_pu.len() != n || i2_pu.is_some_and(|i| i.len() != n) {
         return Err(too_short("fewer than two samples"));
     }
     let (i0, i_pre) = (idx_at(time_s, t0_s), idx_at(time_s, t0_s - s.pre_window_s));
@@ -168,12 +169,14 @@ pub fn measure(
         .fold(f64::INFINITY, f64::min)
         .min(0.0)
         .abs();
-    let t_lim = (i0..n)
-        .find(|&k| i2_pu[k] >= s.i_th_pu)
-        .map(|k| time_s[k] - t0_s);
+    let t_lim = i2_pu.and_then(|i| {
+        (i0..n)
+            .find(|&k| i[k] >= s.i_th_pu)
+            .map(|k| time_s[k] - t0_s)
+    });
     let window = range(s.window_start_s, s.window_end_s);
     let p_min_window = window.map(|k| p_pu[k]).fold(f64::INFINITY, f64::min);
-    let i2_max = i2_pu[i0..].iter().copied().fold(0.0, f64::max);
+    let i2_max = i2_pu.map(|i| i[i0..].iter().copied().fold(0.0, f64::max));
     let peak_range = range(0.0, s.peak_window_s);
     let (k_peak, peak) =
         peak_range.map(|k| (k, d(k))).fold(
@@ -202,7 +205,7 @@ pub fn measure(
                 .map_or(0.0, |k| time_s[k] - t0_s),
         )
     };
-    let min_i2 = i2_pu[i0..].iter().copied().fold(f64::INFINITY, f64::min);
+    let min_i2 = i2_pu.map(|i| i[i0..].iter().copied().fold(f64::INFINITY, f64::min));
     Ok(Measurements {
         t0_s,
         p_pre_pu: p_pre,
@@ -219,7 +222,7 @@ pub fn measure(
         settling_time_s: settling,
         damping_ratio: damping_ratio(&p_pu[k_peak..], p_pre, s.settle_band_pu * 0.05),
         min_i2_pu: min_i2,
-        momentary_cessation: min_i2 < s.cessation_pu,
+        momentary_cessation: min_i2.map(|m| m < s.cessation_pu),
         returns: (p_pu[n - 1] - p_pre).abs() <= 5.0 * s.settle_band_pu,
     })
 }

@@ -19,6 +19,7 @@ use crate::error::{Error, Result};
 use crate::ideal::IdealResponse;
 use crate::plant::Plant;
 use serde::Serialize;
+use std::sync::Arc;
 
 /// Search settings for I_mono.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -105,38 +106,70 @@ pub struct Mono {
 struct Eval {
     i_max: f64,
     margin: f64,
-    bound: Box<Bound>,
+    bound: Arc<Bound>,
 }
 
-/// Solves the bound at `i_max`; only called once a limiting phase is known to exist
-/// (t_lim depends on I_th, not on I_max).
-fn eval(plant: &Plant, s: &BoundSettings, i_max: f64, log: &mut Vec<(f64, f64)>) -> Result<Eval> {
+/// Solves the Phase-2 bound at one current limit. A caller that runs several searches on the
+/// same conditions passes a caching solver ([`crate::equivalent::DipCurve`]) so that they
+/// share solves.
+pub type Solve<'a> = dyn FnMut(f64) -> Result<Arc<Bound>> + 'a;
+
+/// The bound at `i_max`, solved directly; a missing limiting phase is an error here because
+/// the searches only solve once one is known to exist (t_lim depends on I_th, not on I_max).
+pub fn solve_direct(plant: &Plant, s: &BoundSettings, i_max: f64) -> Result<Arc<Bound>> {
     match bound::compute(plant, s, Some(i_max))? {
         BoundOutcome::NoLimitingPhase { i_max_ideal_pu } => Err(Error::Settings {
             field: "i_th_pu",
             value: s.i_th_pu,
             reason: format!("never reached (frozen-voltage peak {i_max_ideal_pu} pu)"),
         }),
-        BoundOutcome::Limited(b) => {
-            log.push((i_max, b.p_min_ph2_pu));
-            let margin = b.p_min_ph2_pu - (b.p_pre_pu - s.dip_tol_pu);
-            Ok(Eval {
-                i_max,
-                margin,
-                bound: b,
-            })
-        }
+        BoundOutcome::Limited(b) => Ok(Arc::from(b)),
     }
 }
 
-/// Searches I_max^mono for `plant` under `settings`.
+/// What a search reads off a solved bound as its P_min: the raw `P_min^ph2` of eq. (Pmin)
+/// for the paper's I_mono, or the optimum as a filtered, sampled trace would show it.
+pub type PMin<'a> = dyn Fn(&Bound) -> f64 + 'a;
+
+fn eval(
+    solve: &mut Solve,
+    p_min: &PMin,
+    dip_tol_pu: f64,
+    i_max: f64,
+    log: &mut Vec<(f64, f64)>,
+) -> Result<Eval> {
+    let bound = solve(i_max)?;
+    let p = p_min(&bound);
+    log.push((i_max, p));
+    Ok(Eval {
+        i_max,
+        margin: p - (bound.p_pre_pu - dip_tol_pu),
+        bound,
+    })
+}
+
+/// Searches I_max^mono for `plant` under `settings`: the paper's definition, on the raw
+/// `P_min^ph2` of each optimum.
 ///
 /// Errors: invalid settings, or any OCP along the search that Clarabel did not solve.
 pub fn search(plant: &Plant, settings: &BoundSettings, ms: &MonoSettings) -> Result<Mono> {
+    let mut solve = |i| solve_direct(plant, settings, i);
+    search_by(plant, settings, ms, &mut solve, &|b: &Bound| b.p_min_ph2_pu)
+}
+
+/// The same search with any solver and any reading of P_min (the smallest limit whose
+/// optimum, read by `p_min`, has no dip).
+pub fn search_by(
+    plant: &Plant,
+    settings: &BoundSettings,
+    ms: &MonoSettings,
+    solve: &mut Solve,
+    p_min: &PMin,
+) -> Result<Mono> {
     if !(ms.grid_step_pu > 0.0 && ms.tol_pu > 0.0 && ms.i_max_hi_pu.is_finite()) {
         return Err(Error::Settings {
-            field: "grid_step_pu",
-            value: ms.grid_step_pu,
+            field: if ms.grid_step_pu > 0.0 { "tol_pu" } else { "grid_step_pu" },
+            value: if ms.grid_step_pu > 0.0 { ms.tol_pu } else { ms.grid_step_pu },
             reason: "grid step and tolerance must be > 0 and the ceiling finite".into(),
         });
     }
@@ -158,7 +191,8 @@ pub fn search(plant: &Plant, settings: &BoundSettings, ms: &MonoSettings) -> Res
         m.i_max_ideal_pu = Some(ideal.peak().0);
         return Ok(m);
     }
-    let lo = eval(plant, settings, settings.i_th_pu, &mut log)?;
+    let tol = settings.dip_tol_pu;
+    let lo = eval(solve, p_min, tol, settings.i_th_pu, &mut log)?;
     if lo.margin >= 0.0 {
         return Ok(mono(
             MonoStatus::NotNeeded,
@@ -172,7 +206,7 @@ pub fn search(plant: &Plant, settings: &BoundSettings, ms: &MonoSettings) -> Res
     let mut k = 1;
     let above = loop {
         let i = (settings.i_th_pu + k as f64 * ms.grid_step_pu).min(ms.i_max_hi_pu);
-        let e = eval(plant, settings, i, &mut log)?;
+        let e = eval(solve, p_min, tol, i, &mut log)?;
         if e.margin >= 0.0 {
             break e;
         }
@@ -189,7 +223,7 @@ pub fn search(plant: &Plant, settings: &BoundSettings, ms: &MonoSettings) -> Res
         below = e;
         k += 1;
     };
-    let (found, i_dip) = refine(plant, settings, ms.tol_pu, below, above, &mut log)?;
+    let (found, i_dip) = refine(solve, p_min, tol, ms.tol_pu, (below, above), &mut log)?;
     Ok(mono(
         MonoStatus::Found,
         Some(found.i_max),
@@ -201,11 +235,11 @@ pub fn search(plant: &Plant, settings: &BoundSettings, ms: &MonoSettings) -> Res
 
 /// Illinois false position on `margin(I)` between `a` (dip) and `b` (no dip).
 fn refine(
-    plant: &Plant,
-    s: &BoundSettings,
+    solve: &mut Solve,
+    p_min: &PMin,
+    dip_tol_pu: f64,
     tol: f64,
-    mut a: Eval,
-    mut b: Eval,
+    (mut a, mut b): (Eval, Eval),
     log: &mut Vec<(f64, f64)>,
 ) -> Result<(Eval, f64)> {
     let (mut fa, mut fb) = (a.margin, b.margin);
@@ -215,7 +249,7 @@ fn refine(
         // keep the trial strictly inside, so the bracket always shrinks
         let guard = 0.1 * tol;
         c = c.clamp(a.i_max + guard, b.i_max - guard);
-        let e = eval(plant, s, c, log)?;
+        let e = eval(solve, p_min, dip_tol_pu, c, log)?;
         if e.margin >= 0.0 {
             fb = e.margin;
             b = e;

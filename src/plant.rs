@@ -219,18 +219,22 @@ impl Plant {
         }
     }
 
-    /// i2 that realises the declared (P, Q) at the declared reference point, with |vg| = 1.
+    /// i2 that realises the declared P at its reference point and Q at its own, |vg| = 1.
     ///
-    /// At a point behind impedance `Z` from the infinite bus, `S = (vg + Z i) i*`. Writing
-    /// `c = i*` and `m = |i|²`: `c = S − Z m` and `|S − Z m|² = m`, a quadratic in `m` whose
-    /// smaller root is the normal (high-voltage) operating point.
+    /// At a point behind impedance `Z = zr + j zx` from the infinite bus, `S = (vg + Z i) i*`,
+    /// so with `m = |i|²`: `P = Re(i*) + zr m` and `Q = Im(i*) + zx m`. P referenced behind
+    /// `Zp` and Q behind `Zq` give `i* = (P − zr_p m) + j(Q − zx_q m)` and, from `|i*|² = m`,
+    /// `(zr_p² + zx_q²) m² − (1 + 2(P zr_p + Q zx_q)) m + P² + Q² = 0`, whose smaller root is
+    /// the normal (high-voltage) operating point. With one reference point this is the usual
+    /// `|S − Z m|² = m`.
     fn i2_from_operating_point(&self) -> Result<Dq> {
         let c = &self.conditions;
-        let (zr, zx) = match c.pq_ref {
+        let z = |r: PqReference| match r {
             PqReference::Grid => (0.0, 0.0),
             PqReference::Poi => (self.rg_pu, self.lg_pu),
             PqReference::Terminal => (self.rt_pu(), self.lt_pu()),
         };
+        let (zr, zx) = (z(c.p_ref).0, z(c.q_ref).1);
         let (p, q) = (c.p_pre_pu, c.q_pre_pu);
         let s2 = p * p + q * q;
         let a = zr * zr + zx * zx;
@@ -238,9 +242,9 @@ impl Plant {
         let disc = b * b - 4.0 * a * s2;
         if b <= 0.0 || disc < 0.0 {
             return Err(Error::NoSteadyState(format!(
-                "P = {p} pu, Q = {q} pu at the {:?} exceeds what SCR {} and X/R {} can carry \
-                 with |vg| = 1; lower P_pre or Q_pre, or raise the SCR",
-                c.pq_ref, c.scr, c.xr
+                "P = {p} pu at the {} and Q = {q} pu at the {} exceed what SCR {} and X/R {} \
+                 can carry with |vg| = 1; lower P_pre or Q_pre, or raise the SCR",
+                c.p_ref, c.q_ref, c.scr, c.xr
             )));
         }
         let m = 2.0 * s2 / (b + disc.sqrt());

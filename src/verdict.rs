@@ -1,34 +1,47 @@
 //! Classification of one test: why the power went (or did not go) against the required
-//! direction, decided from the measurements, the bound at the declared I_max, I_mono and the
-//! Proposition-1 prediction. Pure: no I/O, no rendering (see [`crate::report`]).
+//! direction, decided from the declaration cross-checks, the measurements, the GFM-optimal
+//! bound read like the trace, the equivalent current and the Proposition-1 prediction. Pure:
+//! no I/O, no rendering (see [`crate::report`]). Formulas and examples: `docs/verdicts.md`.
 //!
 //! Classes in order of precedence (the first that holds wins):
 //!
-//! 1. `data_inconsistent` — the measured Phase-2 dip is shallower than the bound's dip at the
-//!    declared I_max by more than the tolerance (`dip < (1 − tol)·dip_bound − noise`), or
-//!    `max |i2|` exceeds the declared I_max by more than `i_tol_rel`.
-//! 2. `inconclusive` — the bound was not solved, or the measurements could not be made.
-//! 3. `control_deficiency` — the dip is deeper than the bound's by more than the tolerance
-//!    (`dip > (1 + tol)·dip_bound + noise`), or a dip exists although `I_max ≥ I_mono`, or
-//!    the response does not return to P_pre (no settling, loss of synchronism), or it enters
-//!    momentary cessation.
-//! 4. `insufficient_margin` — a Phase-2 dip exists (`dip > noise`, the criterion of I_mono),
-//!    `I_max < I_mono` (or no I_mono exists), and the dip is within the tolerance of the bound's.
-//! 5. `physical_limitation` — no Phase-2 dip, the initial excursion matches the
-//!    Proposition-1 prediction within the tolerance (after the declared filter), some criterion
-//!    failed, every failed criterion is one the geometric dip alone can fail
+//! 1. `data_inconsistent` — a declaration cross-check failed (P_pre, Q_pre, |v_poi|, jump
+//!    instant, initial excursion against Proposition 1, |i2| above the declared I_max, a
+//!    current plateau below it while P dips). The reasons name the check.
+//! 2. `inconclusive` — the bound was not solved, the measurements could not be made, or the
+//!    trace is too short for the pack's criteria.
+//! 3. `control_deficiency` — P does not return and settle, or |i2| collapses (momentary
+//!    cessation).
+//! 4. With a Phase-2 dip (`dip > noise`), in current: the equivalent current `I_eq` is the
+//!    I_max at which the GFM-optimal inverter, read like the trace, dips as deep
+//!    ([`crate::equivalent`]), with tolerance `tol`.
+//!    - `I_eq < I_max − tol` (or below I_th, or the optimum has no dip at all) →
+//!      `control_deficiency`: part of the declared current is not put to use.
+//!    - `|I_eq − I_max| ≤ tol` and `I_max < I_mono` → `insufficient_margin`: the dip is the
+//!      one a voltage-source inverter limited at I_max must show.
+//!    - `I_eq > I_max + tol` → the finding `beats_gfm_optimum` (the trace dips less than the
+//!      tracking optimum allows); the class is what the criteria give (5–7).
+//!    I_mono is the measured one (`i_mono_measured_pu`, the optimum read through the declared
+//!    filter at the trace's samples) when the trace is filtered, the paper's otherwise.
+//! 5. `physical_limitation` — no Phase-2 dip, the trace resolves the geometric window, the
+//!    initial excursion matches the Proposition-1 prediction within the tolerance, some
+//!    criterion failed, every failed criterion is one the geometric dip alone can fail
 //!    (`opposing_direction`, `rise_time`), and `d(t) ≥ −noise` after the initial window.
+//!    When the sampling cannot resolve that window the same case is `inconclusive`.
 //! 6. `control_deficiency` (late) — a pack criterion failed that neither a current limit
 //!    below I_mono nor the geometric dip explains.
-//! 7. `compliant` — no Phase-2 dip and every applicable criterion passes (an initial geometric
-//!    dip that the pack exempts is reported and explained, not held against the test).
+//! 7. `compliant` — every applicable criterion passes.
 //!
 //! `noise` is the bound's `dip_tol_pu` widened by the trace's own pre-jump ripple.
 //!
-//! Caveat stated in every report: the OCP minimises voltage-tracking error; its P_min is the
-//! best dip among controllers with that GFM objective, not among all controllers. A shallower
-//! measured dip is therefore flagged as inconsistent with the declaration, not proven impossible.
+//! Caveat stated in every report: the OCP minimises voltage-tracking error; its optimum is the
+//! best dip among controllers that stay as close to an ideal voltage source as the limit
+//! allows, not among all controllers. I_mono is the overload a voltage-source inverter needs
+//! to recover monotonically; a controller that gives up voltage stiffness can dip less, so a
+//! shallower dip is a finding to explain, not wrong data.
 
+use crate::check::{Consistency, CrossOutcome};
+use crate::equivalent::{Equivalent, EquivalentStatus};
 use crate::mono::{status_or_unsolved, MonoStatus};
 use crate::rules::{CriterionResult, Metric, Outcome};
 use serde::Serialize;
@@ -37,13 +50,13 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Class {
-    /// The data beat the physical bound or exceed the declared current.
+    /// The data contradict the declaration.
     DataInconsistent,
     /// The verdict could not be formed.
     Inconclusive,
-    /// The response is worse than the bound allows, or does not recover.
+    /// The response does not use the declared current, or does not recover.
     ControlDeficiency,
-    /// The dip is the physical one of a current limit below I_mono.
+    /// The dip is the one a voltage-source inverter limited below I_mono must show.
     InsufficientMargin,
     /// Only the Proposition-1 geometric dip fails a criterion.
     PhysicalLimitation,
@@ -65,132 +78,212 @@ impl Class {
     }
 }
 
+impl std::fmt::Display for Class {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A named finding beside the class.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FindingKind {
+    /// The trace dips less than the voltage-tracking optimum at the declared I_max allows.
+    BeatsGfmOptimum,
+}
+
+/// A finding with its sentence.
+#[derive(Debug, Clone, Serialize)]
+pub struct Finding {
+    /// Which finding.
+    pub finding: FindingKind,
+    /// What it means here, with the numbers and the caveat.
+    pub text: String,
+}
+
 /// Everything the classification looks at (pu unless named).
 #[derive(Debug, Clone, Serialize)]
 pub struct Evidence {
     /// Declared I_max.
     pub i_max_declared_pu: f64,
-    /// I_mono for these conditions; `None` when none exists or none is needed.
+    /// The paper's I_mono for these conditions.
     pub i_mono_pu: Option<f64>,
-    /// Status of the I_mono search; `None` when an OCP of the search was not solved.
+    /// Status of that search; `None` when an OCP of the search was not solved.
     pub i_mono_status: Option<MonoStatus>,
+    /// I_mono as the test measures it (filter and sampling of the trace).
+    pub i_mono_measured_pu: Option<f64>,
+    /// Whether the trace is filtered: then the class uses `i_mono_measured_pu`.
+    pub filtered: bool,
     /// Measured Phase-2 dip depth (≥ 0).
     pub dip_measured_pu: f64,
-    /// The bound's Phase-2 dip depth at the declared I_max (≥ 0); `None` when unsolved.
-    pub dip_bound_pu: Option<f64>,
     /// Whether the bound has a limiting phase at all.
     pub limiting_phase: bool,
+    /// The equivalent current; `None` without a limiting phase or when not solved.
+    pub equivalent: Option<Equivalent>,
     /// Predicted non-opposing initial excursion after the declared filter (≥ 0).
     pub geometric_dip_predicted_pu: f64,
     /// Measured non-opposing initial excursion (≥ 0).
     pub geometric_dip_measured_pu: f64,
+    /// Whether the sampling resolves the geometric-dip window.
+    pub geometric_resolved: bool,
     /// Largest opposing-direction violation after the initial window (≥ 0).
     pub late_non_opposing_pu: f64,
-    /// Largest |i2| after the jump.
-    pub i2_max_pu: f64,
     /// P returns to P_pre and settles.
     pub settles: bool,
-    /// Momentary cessation observed.
-    pub momentary_cessation: bool,
+    /// Momentary cessation observed; `None` for a power-only trace.
+    pub momentary_cessation: Option<bool>,
     /// Noise level: a dip deeper than this counts.
     pub noise_pu: f64,
-    /// Relative tolerance on the dip vs the bound (pack; default 0.15).
+    /// Relative tolerance on the geometric dip vs its prediction (pack; default 0.15).
     pub tol_rel: f64,
-    /// Relative tolerance on |i2| vs the declared I_max. Default 0.02.
-    pub i_tol_rel: f64,
 }
 
-/// A class with the sentences that decided it.
+impl Evidence {
+    /// The I_mono the class uses: measured when the trace is filtered, the paper's otherwise.
+    pub fn i_mono_used(&self) -> Option<f64> {
+        if self.filtered {
+            self.i_mono_measured_pu
+        } else {
+            self.i_mono_pu
+        }
+    }
+
+    fn i_mono_text(&self) -> String {
+        self.i_mono_used().map_or_else(
+            || status_or_unsolved(self.i_mono_status).to_string(),
+            |m| format!("{m:.3} pu"),
+        )
+    }
+}
+
+/// A class with the sentences that decided it and the findings beside it.
 #[derive(Debug, Clone, Serialize)]
 pub struct Verdict {
     /// The class.
     pub class: Class,
     /// Why, in order, with the numbers.
     pub reasons: Vec<String>,
+    /// Named findings that do not decide the class.
+    pub findings: Vec<Finding>,
 }
 
-/// Classifies. `bound_error` / `measure_error` carry why a part could not be computed.
-pub fn classify(e: &Evidence, criteria: &[CriterionResult], bound_error: Option<&str>) -> Verdict {
-    let mut reasons = Vec::new();
-    let v = |class, reasons| Verdict { class, reasons };
-    if let Some(db) = e.dip_bound_pu.filter(|&d| d > e.noise_pu) {
-        if e.dip_measured_pu < (1.0 - e.tol_rel) * db - e.noise_pu {
-            reasons.push(format!("the measured Phase-2 dip {:.4} pu is shallower than the bound's {:.4} pu at I_max = {:.3} pu by more than {:.0} %: the declaration or the data is wrong", e.dip_measured_pu, db, e.i_max_declared_pu, 100.0 * e.tol_rel));
-            return v(Class::DataInconsistent, reasons);
-        }
-    }
-    if e.i2_max_pu > e.i_max_declared_pu * (1.0 + e.i_tol_rel) {
-        reasons.push(format!(
-            "max |i2| = {:.4} pu exceeds the declared I_max = {:.3} pu by more than {:.0} %",
-            e.i2_max_pu,
-            e.i_max_declared_pu,
-            100.0 * e.i_tol_rel
-        ));
-        return v(Class::DataInconsistent, reasons);
+/// Classifies. `bound_error` carries why the bound could not be computed.
+pub fn classify(
+    e: &Evidence,
+    consistency: &[Consistency],
+    criteria: &[CriterionResult],
+    bound_error: Option<&str>,
+) -> Verdict {
+    let mut findings = Vec::new();
+    let v = |class, reasons, findings| Verdict {
+        class,
+        reasons,
+        findings,
+    };
+    let failed = |class: Class| -> Vec<String> {
+        consistency
+            .iter()
+            .filter(|c| c.outcome == CrossOutcome::Fail && c.check.consequence() == class)
+            .map(|c| format!("cross-check `{}` failed: {}", c.check, c.note))
+            .collect()
+    };
+    let data = failed(Class::DataInconsistent);
+    if !data.is_empty() {
+        return v(Class::DataInconsistent, data, findings);
     }
     if let Some(err) = bound_error {
-        reasons.push(format!("the bound could not be computed: {err}"));
-        return v(Class::Inconclusive, reasons);
+        let r = vec![format!("the bound could not be computed: {err}")];
+        return v(Class::Inconclusive, r, findings);
     }
-    let dip = e.dip_measured_pu > e.noise_pu;
-    let db = e.dip_bound_pu.unwrap_or(0.0);
-    let above_mono = match (e.i_mono_status, e.i_mono_pu) {
-        (Some(MonoStatus::Found), Some(m)) => e.i_max_declared_pu >= m,
-        (Some(MonoStatus::NotNeeded | MonoStatus::NoLimitingPhase), _) => true,
-        _ => false,
-    };
-    let i_mono_text = || {
-        e.i_mono_pu
-            .map_or(status_or_unsolved(e.i_mono_status).to_string(), |m| {
-                format!("{m:.3} pu")
-            })
-    };
-    if dip && e.dip_measured_pu > (1.0 + e.tol_rel) * db + e.noise_pu {
-        reasons.push(format!(
-            "the Phase-2 dip {:.4} pu is deeper than the bound's {:.4} pu by more than {:.0} %",
-            e.dip_measured_pu,
-            db,
-            100.0 * e.tol_rel
-        ));
-        return v(Class::ControlDeficiency, reasons);
-    }
-    if dip && above_mono {
-        reasons.push(format!("a Phase-2 dip of {:.4} pu exists although I_max = {:.3} pu ≥ I_mono ({}): the optimum has none", e.dip_measured_pu, e.i_max_declared_pu, i_mono_text()));
-        return v(Class::ControlDeficiency, reasons);
+    let short = failed(Class::Inconclusive)
+        .into_iter()
+        .filter(|r| r.contains("`duration`"))
+        .collect::<Vec<_>>();
+    if !short.is_empty() {
+        return v(Class::Inconclusive, short, findings);
     }
     if !e.settles {
-        reasons.push("P_poi does not return to and settle at P_pre within the trace (no return / loss of synchronism)".into());
-        return v(Class::ControlDeficiency, reasons);
+        let r = vec!["P_poi does not return to and settle at P_pre within the trace (no return / loss of synchronism)".into()];
+        return v(Class::ControlDeficiency, r, findings);
     }
-    if e.momentary_cessation {
-        reasons.push("|i2| collapses after the jump: momentary cessation".into());
-        return v(Class::ControlDeficiency, reasons);
+    if e.momentary_cessation == Some(true) {
+        let r = vec!["|i2| collapses after the jump: momentary cessation".into()];
+        return v(Class::ControlDeficiency, r, findings);
     }
-    if dip {
-        reasons.push(format!("a Phase-2 dip of {:.4} pu is within {:.0} % of the bound's {:.4} pu, and I_max = {:.3} pu is below I_mono ({}): the inverter is near the physical limit; the remedy is current capability ≥ I_mono", e.dip_measured_pu, 100.0 * e.tol_rel, db, e.i_max_declared_pu, i_mono_text()));
-        return v(Class::InsufficientMargin, reasons);
+    let dip = e.dip_measured_pu > e.noise_pu;
+    if let Some(verdict) = in_current(e, dip, &mut findings) {
+        return v(verdict.0, vec![verdict.1], findings);
     }
-    let failed: Vec<&CriterionResult> = criteria
+    // The dip-vs-bound criteria are reported, but the class is made in current (item 4), not
+    // on their relative dip comparison, which moves with discretisation near I_mono.
+    let failed_criteria: Vec<&CriterionResult> = criteria
         .iter()
         .filter(|c| c.result == Outcome::Fail)
+        .filter(|c| !matches!(c.metric, Metric::OcpBoundConsistency | Metric::DipVsOcpBound))
         .collect();
+    let ids = || {
+        failed_criteria
+            .iter()
+            .map(|c| c.id.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let geometric = e.geometric_dip_measured_pu > e.noise_pu
         && (e.geometric_dip_measured_pu - e.geometric_dip_predicted_pu).abs()
             <= e.tol_rel * e.geometric_dip_predicted_pu + e.noise_pu;
-    let only_geometric = failed
+    let only_geometric = failed_criteria
         .iter()
         .all(|c| matches!(c.metric, Metric::OpposingDirection | Metric::RiseTime));
-    if !failed.is_empty() && geometric && only_geometric && e.late_non_opposing_pu <= e.noise_pu {
-        reasons.push(format!("only the Proposition-1 geometric dip fails ({}): measured {:.4} pu vs predicted {:.4} pu; physics, not control — the criterion should exempt the initial sub-cycle transient", failed.iter().map(|c| c.id.as_str()).collect::<Vec<_>>().join(", "), e.geometric_dip_measured_pu, e.geometric_dip_predicted_pu));
-        return v(Class::PhysicalLimitation, reasons);
+    if !failed_criteria.is_empty() && only_geometric && e.late_non_opposing_pu <= e.noise_pu {
+        if !e.geometric_resolved {
+            let r = vec![format!("only criteria the geometric dip can fail are missed ({}), but the trace's sampling cannot resolve the geometric-dip window: physics and control cannot be told apart", ids())];
+            return v(Class::Inconclusive, r, findings);
+        }
+        if geometric {
+            let r = vec![format!("only the Proposition-1 geometric dip fails ({}): measured {:.4} pu vs predicted {:.4} pu; physics, not control — the criterion should exempt the initial sub-cycle transient", ids(), e.geometric_dip_measured_pu, e.geometric_dip_predicted_pu)];
+            return v(Class::PhysicalLimitation, r, findings);
+        }
     }
-    if !failed.is_empty() {
-        reasons.push(format!("no Phase-2 dip, yet criteria fail that neither the current limit nor the geometric dip explains: {}", failed.iter().map(|c| c.id.as_str()).collect::<Vec<_>>().join(", ")));
-        return v(Class::ControlDeficiency, reasons);
+    if !failed_criteria.is_empty() {
+        let r = vec![format!("no Phase-2 dip a current limit explains, yet criteria fail that neither the current limit nor the geometric dip explains: {}", ids())];
+        return v(Class::ControlDeficiency, r, findings);
     }
-    reasons.push("no Phase-2 dip and every applicable criterion passes".to_string());
+    let mut reasons = vec!["every applicable criterion passes".to_string()];
+    if !dip {
+        reasons[0] = "no Phase-2 dip and every applicable criterion passes".into();
+    }
     if e.geometric_dip_measured_pu > e.noise_pu {
         reasons.push(format!("the initial excursion of {:.4} pu is the Proposition-1 geometric dip (predicted {:.4} pu): reported, not held against the test", e.geometric_dip_measured_pu, e.geometric_dip_predicted_pu));
     }
-    v(Class::Compliant, reasons)
+    v(Class::Compliant, reasons, findings)
+}
+
+/// The classification in current (item 4): a class with its reason, or `None` to go on to the
+/// criteria (pushing `beats_gfm_optimum` when the trace dips less than the optimum).
+fn in_current(e: &Evidence, dip: bool, findings: &mut Vec<Finding>) -> Option<(Class, String)> {
+    let i_max = e.i_max_declared_pu;
+    if !e.limiting_phase {
+        return dip.then(|| (Class::ControlDeficiency, format!("a Phase-2 dip of {:.4} pu exists although the declared conditions have no current-limiting phase (the frozen-voltage current never reaches I_th): the optimum has none", e.dip_measured_pu)));
+    }
+    let eq = e.equivalent.as_ref()?;
+    let tol = eq.tolerance_pu;
+    let mono_text = e.i_mono_text();
+    let below_mono = e.i_mono_used().is_none_or(|m| i_max < m);
+    match (eq.status, eq.i_max_equivalent_pu) {
+        (EquivalentStatus::NoCurve, _) if dip => {
+            let no_dip_anywhere = e.i_mono_status == Some(MonoStatus::NotNeeded);
+            no_dip_anywhere.then(|| (Class::ControlDeficiency, format!("a Phase-2 dip of {:.4} pu exists although the optimum has none at any I_max ≥ I_th", e.dip_measured_pu)))
+        }
+        (EquivalentStatus::BelowIth, _) if dip => Some((Class::ControlDeficiency, format!("the Phase-2 dip of {:.4} pu is deeper than the optimum's even at I_th: it dips like an inverter with less current than its limiter threshold; {:.3} pu of the declared current is not put to use", e.dip_measured_pu, i_max))),
+        (EquivalentStatus::Found, Some(i_eq)) if dip && i_eq < i_max - tol => Some((Class::ControlDeficiency, format!("dips like an optimal inverter with {i_eq:.3} pu: {:.3} pu of the declared I_max = {i_max:.3} pu is not put to use (tolerance {tol:.3} pu)", i_max - i_eq))),
+        (EquivalentStatus::Found, Some(i_eq)) if dip && i_eq <= i_max + tol && below_mono => Some((Class::InsufficientMargin, format!("behaves like the optimum at {i_eq:.3} pu (declared I_max = {i_max:.3} pu, tolerance {tol:.3} pu); monotone recovery needs {mono_text}: the dip is the one a voltage-source inverter limited at I_max must show, and more current capability is the remedy"))),
+        (EquivalentStatus::Found | EquivalentStatus::AtLeastMono, Some(i_eq)) if i_eq > i_max + tol => {
+            findings.push(Finding {
+                finding: crate::verdict::FindingKind::BeatsGfmOptimum,
+                text: format!("the trace dips {:.4} pu, less than the voltage-tracking optimum at the declared I_max = {i_max:.3} pu allows (it behaves like the optimum at {}{i_eq:.3} pu). A controller that gives up voltage-source stiffness can do this: explain it, it is not by itself wrong data", e.dip_measured_pu, if eq.status == EquivalentStatus::AtLeastMono { "≥ " } else { "" }),
+            });
+            None
+        }
+        _ => None,
+    }
 }

@@ -198,7 +198,7 @@ fn robustness_labels_are_real_flag_values() {
         (PqReference::Grid, WindowStart::Tlim, RefOrigin::Jump),
     ] {
         let mut c = TestConditions::new();
-        c.pq_ref = pq;
+        c = c.with_pq_ref(pq);
         let s = BoundSettings {
             window_start: w,
             ref_origin: r,

@@ -19,7 +19,10 @@ struct Case {
     name: &'static str,
     dtheta_deg: f64,
     p_pre_pu: f64,
+    /// Declared I_max (pu).
     i_max_pu: f64,
+    /// The current limit the trace was generated at (pu).
+    trace_i_max_pu: f64,
     degrade: Degrade,
     t_end_s: f64,
     pack: &'static str,
@@ -32,6 +35,7 @@ const CASES: &[Case] = &[
         dtheta_deg: -10.0,
         p_pre_pu: 0.5,
         i_max_pu: 1.5,
+        trace_i_max_pu: 1.5,
         degrade: Degrade::None,
         t_end_s: 0.5,
         pack: "two-tier",
@@ -42,6 +46,7 @@ const CASES: &[Case] = &[
         dtheta_deg: -10.0,
         p_pre_pu: 0.5,
         i_max_pu: 1.5,
+        trace_i_max_pu: 1.5,
         degrade: Degrade::None,
         t_end_s: 0.5,
         pack: "strict-direction.toml",
@@ -52,6 +57,7 @@ const CASES: &[Case] = &[
         dtheta_deg: -25.0,
         p_pre_pu: 1.0,
         i_max_pu: 1.3,
+        trace_i_max_pu: 1.3,
         degrade: Degrade::None,
         t_end_s: 0.5,
         pack: "two-tier",
@@ -62,6 +68,7 @@ const CASES: &[Case] = &[
         dtheta_deg: -25.0,
         p_pre_pu: 1.0,
         i_max_pu: 1.3,
+        trace_i_max_pu: 1.3,
         degrade: Degrade::ScaleDip(1.6),
         t_end_s: 0.5,
         pack: "two-tier",
@@ -72,7 +79,8 @@ const CASES: &[Case] = &[
         dtheta_deg: -25.0,
         p_pre_pu: 1.0,
         i_max_pu: 1.3,
-        degrade: Degrade::ScaleDip(0.3),
+        trace_i_max_pu: 1.6,
+        degrade: Degrade::None,
         t_end_s: 0.5,
         pack: "two-tier",
         class: "data_inconsistent",
@@ -82,6 +90,7 @@ const CASES: &[Case] = &[
         dtheta_deg: -25.0,
         p_pre_pu: 1.0,
         i_max_pu: 1.3,
+        trace_i_max_pu: 1.3,
         degrade: Degrade::None,
         t_end_s: 0.23,
         pack: "two-tier",
@@ -115,7 +124,7 @@ fn trace_csv(c: &Case) -> String {
         dt_s: 1e-4,
         t_end_s: c.t_end_s,
     };
-    let t = trace(&plant, &BoundSettings::default(), c.i_max_pu, c.degrade, sm).unwrap();
+    let t = trace(&plant, &BoundSettings::default(), c.trace_i_max_pu, c.degrade, sm).unwrap();
     delimited::write(&t, ',', false)
 }
 

@@ -63,7 +63,7 @@ fn three_phase_power_and_current_match_closed_forms() {
     s.i_base_ka = Some(2.0);
     let m = s.apply("syn", &t).unwrap();
     let p_mw = 1.5 * 28.17 * 2.5 * 0.3f64.cos();
-    for (p, i) in m.p_poi_pu.iter().zip(&m.i2_pu) {
+    for (p, i) in m.p_poi_pu.iter().zip(m.i2_pu.as_ref().unwrap()) {
         assert!((p - p_mw / 100.0).abs() < 1e-9, "{p}");
         assert!((i - 2.5 / (SQRT_2 * 2.0)).abs() < 1e-12, "{i}");
     }
@@ -73,7 +73,7 @@ fn three_phase_power_and_current_match_closed_forms() {
         .apply("syn", &t)
         .unwrap();
     assert!((m.p_poi_pu[7] - 1.2 * 0.2f64.cos()).abs() < 1e-12);
-    assert!((m.i2_pu[7] - 1.2).abs() < 1e-12);
+    assert!((m.i2_pu.as_ref().unwrap()[7] - 1.2).abs() < 1e-12);
     assert!(m.provenance.iter().any(|p| p.contains("(2/3)")));
 }
 
@@ -92,7 +92,7 @@ fn dq_power_and_magnitude() {
         .apply("syn", &t)
         .unwrap();
     assert!((m.p_poi_pu[0] - (0.9 - 0.02)).abs() < 1e-15);
-    assert!((m.i2_pu[1] - (1.0f64 + 0.09).sqrt()).abs() < 1e-15);
+    assert!((m.i2_pu.as_ref().unwrap()[1] - (1.0f64 + 0.09).sqrt()).abs() < 1e-15);
 }
 
 #[test]
@@ -112,7 +112,7 @@ fn aliases_sums_signs_and_units() {
     s.sign = SignConvention::Load;
     let m = s.apply("syn", &t).unwrap();
     assert_eq!(m.p_poi_pu, vec![-1.0, -1.1]);
-    assert_eq!(m.i2_pu, vec![1.0, 1.1]);
+    assert_eq!(m.i2_pu, Some(vec![1.0, 1.1]));
     // Alias proposal: one candidate each.
     let t = trace(
         vec![0.0, 1.0],
@@ -216,6 +216,6 @@ proptest! {
         s.i_base_ka = Some(scale);
         let b = s.apply("b", &t(scale)).unwrap();
         for (x, y) in a.p_poi_pu.iter().zip(&b.p_poi_pu) { prop_assert!((x - y).abs() < 1e-12); }
-        for (x, y) in a.i2_pu.iter().zip(&b.i2_pu) { prop_assert!((x - y).abs() < 1e-12); }
+        for (x, y) in a.i2_pu.iter().flatten().zip(b.i2_pu.iter().flatten()) { prop_assert!((x - y).abs() < 1e-12); }
     }
 }

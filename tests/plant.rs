@@ -100,10 +100,10 @@ proptest! {
     ) {
         let mut c = TestConditions::new();
         c.scr = scr; c.xr = xr; c.p_pre_pu = p; c.q_pre_pu = q;
-        c.pq_ref = [PqReference::Poi, PqReference::Grid, PqReference::Terminal][r];
+        c = c.with_pq_ref([PqReference::Poi, PqReference::Grid, PqReference::Terminal][r]);
         let Ok(plant) = Plant::new(&c) else { return Ok(()) };
         let s = &plant.steady;
-        let v = match c.pq_ref {
+        let v = match c.p_ref {
             PqReference::Grid => s.vg_pu,
             PqReference::Poi => s.v2_pu,
             PqReference::Terminal => s.vc_pu,

@@ -57,7 +57,7 @@ proptest! {
     ) {
         let mut c = TestConditions::new().with_dtheta_deg(deg);
         c.scr = scr; c.xr = xr; c.l2_pu = l2; c.p_pre_pu = p; c.q_pre_pu = q;
-        c.pq_ref = [PqReference::Poi, PqReference::Grid, PqReference::Terminal][r];
+        c = c.with_pq_ref([PqReference::Poi, PqReference::Grid, PqReference::Terminal][r]);
         let Ok(plant) = Plant::new(&c) else { return Ok(()) };
         let d = proposition1(&plant);
         // (i) terminal power invariant; POI step is γ times the grid step (|i2| and vc·i2 invariant)

@@ -43,7 +43,7 @@ fn good() -> Measurements {
         t_lim_s: None,
         p_min_window_pu: 1.0,
         dip_window_pu: 0.0,
-        i2_max_pu: 1.15,
+        i2_max_pu: Some(1.15),
         peak_opposing_change_pu: 0.6,
         t_peak_s: 0.02,
         initial_change_pu: 0.6,
@@ -51,8 +51,8 @@ fn good() -> Measurements {
         displaced_s: Some(0.2),
         settling_time_s: Some(1.0),
         damping_ratio: Some(0.5),
-        min_i2_pu: 0.9,
-        momentary_cessation: false,
+        min_i2_pu: Some(0.9),
+        momentary_cessation: Some(false),
         returns: true,
     }
 }
@@ -579,7 +579,7 @@ fn two_tier_picks_tier_b_at_rated_dispatch() {
     let p = pack("two-tier");
     let mut m = good();
     m.t_lim_s = Some(0.003);
-    m.i2_max_pu = 1.2;
+    m.i2_max_pu = Some(1.2);
     m.dip_window_pu = 0.11;
     m.peak_opposing_change_pu = 0.05; // would fail tier A: irrelevant at rated dispatch
     let time: Vec<f64> = (0..3000).map(|k| k as f64 * 1e-3).collect();
@@ -641,7 +641,7 @@ fn data_beating_the_bound_or_the_declared_current_is_inconsistent() {
     // Within the 0.01 pu tolerance of the bound, but 0.05 pu above the declared I_max.
     let over = Measurements {
         dip_window_pu: 0.095,
-        i2_max_pu: 1.25,
+        i2_max_pu: Some(1.25),
         ..m.clone()
     };
     assert_eq!(
@@ -649,7 +649,7 @@ fn data_beating_the_bound_or_the_declared_current_is_inconsistent() {
         Outcome::Fail
     );
     let within = Measurements {
-        i2_max_pu: 1.205,
+        i2_max_pu: Some(1.205),
         ..over.clone()
     };
     assert_eq!(
@@ -681,8 +681,8 @@ fn a_trip_and_a_current_block_are_detected_from_the_series() {
     // The plant disconnects 2.5 s into the trace.
     i2[2500..].iter_mut().for_each(|x| *x = 0.0);
     let mut tripped = m.clone();
-    tripped.min_i2_pu = 0.0;
-    tripped.momentary_cessation = true;
+    tripped.min_i2_pu = Some(0.0);
+    tripped.momentary_cessation = Some(true);
     let mut c = ctx(&tripped, -25.0, 1.0, false);
     (c.time_s, c.p_poi_pu, c.i2_pu) = (&time, &p_poi, &i2);
     let r = p.evaluate(&c);

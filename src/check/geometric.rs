@@ -1,38 +1,32 @@
 //! The Proposition-1 geometric dip on the trace's own samples: the frozen-voltage P_poi (eq.
 //! vmeas on the closed form of [`crate::ideal`]) after the declared filter, and when it ends.
-//! Physics, never a failure: this module predicts; the verdict compares.
+//! Physics, never a failure: this module predicts; the verdict and the cross-checks compare.
 
 use super::*;
 
-/// Predicted non-opposing initial excursion on the trace's own samples, after the declared
-/// filter: the frozen-voltage P_poi (eq. vmeas on the closed form) sampled where the trace is.
-pub(super) fn predicted_geometric(
+/// The predicted deviation `P_pred − P_pre` (signed, pu) after the declared filter at the
+/// trace's samples in `[t0, t0 + window_s]`, as `(t − t0, deviation)`: the frozen-voltage
+/// P_poi (eq. vmeas on the closed form), with the pre-jump value before t0 so that the filter
+/// starts in steady state.
+pub(super) fn predicted_deviation(
     plant: &Plant,
-    measured: &Measured,
+    time_s: &[f64],
     t0: f64,
     window_s: f64,
     filter_ms: Option<f64>,
-) -> f64 {
+) -> Vec<(f64, f64)> {
     let ideal = IdealResponse::new(plant);
     let p_pre = plant.p_poi_pu(plant.steady.vc_pu, plant.steady.i2_pu, plant.steady.vg_pu);
-    let dir = if plant.conditions.dtheta_rad < 0.0 {
-        1.0
-    } else {
-        -1.0
-    };
-    let (t, mut p): (Vec<f64>, Vec<f64>) = measured
-        .time_s
+    let (t, mut p): (Vec<f64>, Vec<f64>) = time_s
         .iter()
         .filter(|&&x| x >= t0 - 0.01 && x <= t0 + window_s)
         .map(|&x| {
-            (
-                x,
-                if x < t0 {
-                    p_pre
-                } else {
-                    ideal.powers_at(x - t0).p_poi_pu
-                },
-            )
+            let v = if x < t0 {
+                p_pre
+            } else {
+                ideal.powers_at(x - t0).p_poi_pu
+            };
+            (x, v)
         })
         .unzip();
     if let Some(ms) = filter_ms.filter(|&m| m > 0.0) {
@@ -41,16 +35,56 @@ pub(super) fn predicted_geometric(
     t.iter()
         .zip(&p)
         .filter(|(&x, _)| x >= t0)
-        .map(|(_, &v)| dir * (v - p_pre))
+        .map(|(&x, &v)| (x - t0, v - p_pre))
+        .collect()
+}
+
+/// The non-opposing part of a predicted deviation (≥ 0): `max(0, −min dir·d)`, `dir =
+/// −sign(Δθ)`.
+pub(super) fn non_opposing(deviation: &[(f64, f64)], dtheta_rad: f64) -> f64 {
+    let dir = direction(dtheta_rad);
+    deviation
+        .iter()
+        .map(|&(_, d)| dir * d)
         .fold(0.0, f64::min)
         .abs()
 }
 
-/// When the frozen-voltage P_poi is back at P_pre (s after the jump): the end of the
-/// Proposition-1 geometric dip; half a cycle when it does not return within a cycle.
+/// The opposing direction `−sign(Δθ)`: a negative jump must raise P.
+pub(super) fn direction(dtheta_rad: f64) -> f64 {
+    if dtheta_rad < 0.0 {
+        1.0
+    } else {
+        -1.0
+    }
+}
+
+/// When the frozen-voltage P_poi is back at P_pre in the opposing direction (s after the
+/// jump): the end of the Proposition-1 geometric dip, `dir·(P(t) − P_pre) ≥ 0` with `dir =
+/// −sign(Δθ)` (a negative jump dips P first, a positive one raises it first); found on the
+/// closed form by a scan of one cycle and bisection to 1e-12 s; half a cycle when it does not
+/// return within a cycle.
 pub(super) fn geometric_end(plant: &Plant) -> f64 {
     let ideal = IdealResponse::new(plant);
     let p_pre = plant.p_poi_pu(plant.steady.vc_pu, plant.steady.i2_pu, plant.steady.vg_pu);
+    let dir = direction(plant.conditions.dtheta_rad);
+    let back = |t: f64| dir * (ideal.powers_at(t).p_poi_pu - p_pre) >= 0.0;
     let cycle = 1.0 / plant.conditions.f_nom_hz;
-    bound::trajectory::recovery_time(&ideal, p_pre, cycle, &[]).unwrap_or(0.5 * cycle)
+    let n = 2000;
+    let hit = (1..=n).map(|k| cycle * k as f64 / n as f64).find(|&t| back(t));
+    match hit {
+        None => 0.5 * cycle,
+        Some(b) => {
+            let (mut lo, mut hi) = (b - cycle / n as f64, b);
+            while hi - lo > 1e-12 {
+                let m = 0.5 * (lo + hi);
+                if back(m) {
+                    hi = m;
+                } else {
+                    lo = m;
+                }
+            }
+            hi
+        }
+    }
 }

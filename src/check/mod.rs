@@ -1,16 +1,19 @@
 //! `gfmcheck check`: one trace, its declared conditions and a rule pack in; a
-//! [`CheckReport`] out. This module wires the stages (trace → mapping → measurements;
-//! conditions → plant → bound and I_mono; measurements + bound + rules → verdict) and
-//! computes the robustness of the class; it renders nothing (see [`crate::report`]).
+//! [`CheckReport`] out. [`run`] is the pipeline as a list of named stages: read and map the
+//! trace; take the operating point; solve the optimum read like the trace; measure; predict
+//! the geometric dip; cross-check the declaration; evaluate the pack; find the equivalent
+//! current; classify; study the robustness. It renders nothing (see [`crate::report`]).
 
+mod consistency;
 mod geometric;
 mod optimum;
 mod outcome;
 mod robustness;
 
+pub use consistency::{Consistency, CrossCheck, CrossOutcome};
 pub use outcome::*;
 
-use crate::bound::{self, solve::SolveStatus, BoundOutcome, BoundSettings, RefOrigin, WindowStart};
+use crate::bound::{self, solve::SolveStatus, BoundSettings, RefOrigin, WindowStart};
 use crate::conditions::{PqReference, TestConditions};
 use crate::declaration::Declaration;
 use crate::dip::{proposition1, Dip};
@@ -21,9 +24,11 @@ use crate::measure::{measure, MeasureSpec, Measurements};
 use crate::mono::{self, MonoSettings, MonoStatus};
 use crate::plant::Plant;
 use crate::rules::{Context, CriterionResult, RulePack};
-use crate::series::{excursion, low_pass};
+use crate::equivalent::{CurvePoint, DipCurve, Equivalent, Reading};
+use crate::numfmt::short;
+use crate::series::{excursion, idx_at, low_pass};
 use crate::trace::{self, ReadOptions};
-use crate::verdict::{classify, Class, Evidence, Verdict};
+use crate::verdict::{classify, Class, Evidence, Finding, Verdict};
 use geometric::*;
 use optimum::*;
 pub use robustness::VariationKind;
@@ -143,6 +148,175 @@ pub fn sha256_file(path: &Path) -> Result<String> {
 
 /// Runs one check.
 pub fn run(input: &CheckInput) -> Result<CheckReport> {
+    let (tr, mapping, measured, t0) = read_and_map(input)?;
+    let inputs = hashes(input, &tr)?;
+    let declared = Plant::new(&input.conditions)?;
+    let (conditions, operating_point) = operating_point(input, &measured, t0);
+    let plant = Plant::new(&conditions)?;
+    let s = input.bound.clone().validate()?;
+    let reading = Reading {
+        filter_ms: mapping.filter_ms.filter(|&m| m > 0.0 && !mapping.vendor_filtered),
+        sample_t_s: measured.time_s.iter().map(|t| t - t0).collect(),
+    };
+    let curve = DipCurve::new(&plant, &s, reading.clone());
+    let (opt, bound_error) = match optimum(&curve, &plant, &s, &input.mono, input.i_max_pu) {
+        Ok(o) => (Some(o), None),
+        Err(e @ Error::Solver { .. }) => (None, Some(e.to_string())),
+        Err(e) => return Err(e),
+    };
+    let window = opt.as_ref().map_or(
+        (0.5 / conditions.f_nom_hz, s.horizon() - s.window_tail_s),
+        |o| o.summary.window_s,
+    );
+    let spec = spec_for(input, &conditions, s.i_th_pu, window);
+    let m = measure(
+        &measured.time_s,
+        &measured.p_poi_pu,
+        measured.i2_pu.as_deref(),
+        t0,
+        &spec,
+    );
+    // The geometric dip lasts until the frozen-voltage P_poi is back at P_pre, and no longer
+    // than the measured limiter engagement (after it, the excursion is Phase 2's).
+    let geometric_end_s = geometric_end(&plant);
+    let measured_t_lim = m.as_ref().ok().and_then(|m| m.t_lim_s);
+    let geo_window = geometric_end_s.min(measured_t_lim.unwrap_or(f64::INFINITY));
+    let predicted = predicted_deviation(&plant, &measured.time_s, t0, geo_window, reading.filter_ms);
+    let geometric_predicted = non_opposing(&predicted, conditions.dtheta_rad);
+    let cycle = 1.0 / conditions.f_nom_hz;
+    let phase1_end = IdealResponse::new(&plant)
+        .t_lim_s(s.i_th_pu)
+        .unwrap_or(cycle)
+        .min(0.25 * cycle);
+    let phase1 = predicted_deviation(&plant, &measured.time_s, t0, phase1_end, reading.filter_ms);
+    let noise = noise_pu(&measured, t0, spec.pre_window_s, s.dip_tol_pu);
+    let span_needed = window
+        .1
+        .max(input.pack.required_span_s(conditions.f_nom_hz).unwrap_or(0.0));
+    let consistency = consistency::cross_check(&consistency::Inputs {
+        plant: &declared,
+        measured: &measured,
+        t0_s: t0,
+        i_max_pu: input.i_max_pu,
+        tol: input.pack.consistency(),
+        m: m.as_ref().ok(),
+        geo_end_s: geometric_end_s,
+        phase1: &phase1,
+        noise_pu: noise,
+        span_needed_s: span_needed,
+    });
+    let mut report = CheckReport {
+        schema_version: SCHEMA_VERSION,
+        class: Class::Inconclusive,
+        reasons: Vec::new(),
+        i_max_declared_pu: input.i_max_pu,
+        i_mono_pu: opt.as_ref().and_then(|o| o.mono.i_mono_pu),
+        i_mono_status: opt.as_ref().map(|o| o.mono.status),
+        i_mono_measured_pu: opt.as_ref().and_then(|o| o.measured.i_mono_pu),
+        i_max_equivalent_pu: None,
+        equivalent: None,
+        margin_pu: None,
+        consistency,
+        findings: Vec::new(),
+        operating_point,
+        dip_measured_pu: None,
+        dip_bound_pu: opt.as_ref().map(|o| o.dip_seen_pu),
+        geometric_dip_predicted_pu: geometric_predicted,
+        geometric_dip_measured_pu: None,
+        p_pre_pu: None,
+        proposition1: proposition1(&plant),
+        criteria: Vec::new(),
+        robustness: Robustness::default(),
+        traceability: traceability(input, inputs, opt.as_ref()),
+        measurements: None,
+        bound: opt.as_ref().map(|o| o.summary.clone()),
+        conditions: conditions.clone(),
+        conventions: s.clone(),
+        provenance: measured.provenance.clone(),
+        trace_warnings: trace_warnings(input, &tr),
+        dip_curve: curve.points(),
+        series: None,
+    };
+    let m = match m {
+        Ok(m) => m,
+        Err(e) => {
+            let verdict = classify_unmeasured(&report.consistency, &e.to_string());
+            report.class = verdict.class;
+            report.reasons = verdict.reasons;
+            return Ok(report);
+        }
+    };
+    let criteria = evaluate(input, &conditions, &m, &measured, opt.as_ref(), geometric_predicted);
+    let equivalent = match opt.as_ref().filter(|o| o.limiting()) {
+        Some(o) => Some(curve.equivalent(
+            m.dip_window_pu,
+            noise,
+            &o.measured,
+            input.pack.consistency().i_eq_pu,
+        )?),
+        None => None,
+    };
+    let dir = direction(conditions.dtheta_rad);
+    let geometric_measured = excursion(
+        &measured.time_s,
+        &measured.p_poi_pu,
+        m.p_pre_pu,
+        t0,
+        geo_window,
+        dir,
+    );
+    let resolved = report
+        .consistency
+        .iter()
+        .any(|c| c.check == CrossCheck::Sampling && c.outcome == CrossOutcome::Pass);
+    let evidence = Evidence {
+        i_max_declared_pu: input.i_max_pu,
+        i_mono_pu: report.i_mono_pu,
+        i_mono_status: report.i_mono_status,
+        i_mono_measured_pu: report.i_mono_measured_pu,
+        filtered: reading.filter_ms.is_some() || mapping.vendor_filtered,
+        dip_measured_pu: m.dip_window_pu,
+        limiting_phase: opt.as_ref().is_some_and(Optimum::limiting),
+        equivalent,
+        geometric_dip_predicted_pu: geometric_predicted,
+        geometric_dip_measured_pu: geometric_measured,
+        geometric_resolved: resolved,
+        late_non_opposing_pu: late_non_opposing(&m, &measured, t0, &spec, geometric_end_s, dir),
+        settles: m.settling_time_s.is_some() && m.returns,
+        momentary_cessation: m.momentary_cessation,
+        noise_pu: noise,
+        tol_rel: input.pack.tolerance_rel(),
+    };
+    let verdict = classify(&evidence, &report.consistency, &criteria, bound_error.as_deref());
+    report.robustness = robustness(&Study {
+        input,
+        conditions: &conditions,
+        base: &evidence,
+        consistency: &report.consistency,
+        criteria: &criteria,
+        verdict: &verdict,
+        measured: &measured,
+        t0,
+        reading: &reading,
+    });
+    report.margin_pu = evidence.i_mono_used().map(|i| i - input.i_max_pu);
+    report.i_max_equivalent_pu = evidence.equivalent.as_ref().and_then(|e| e.i_max_equivalent_pu);
+    report.equivalent = evidence.equivalent.clone();
+    report.dip_curve = curve.points();
+    report.class = verdict.class;
+    report.reasons = verdict.reasons;
+    report.findings = verdict.findings;
+    report.dip_measured_pu = Some(m.dip_window_pu);
+    report.geometric_dip_measured_pu = Some(geometric_measured);
+    report.p_pre_pu = Some(m.p_pre_pu);
+    report.criteria = criteria;
+    report.series = Some(series(&measured, t0, opt.as_ref(), m.p_pre_pu, reading.filter_ms));
+    report.measurements = Some(m);
+    Ok(report)
+}
+
+/// Stage 1: read the trace and map it; the jump instant is required.
+fn read_and_map(input: &CheckInput) -> Result<(trace::Trace, MappingSpec, Measured, f64)> {
     let file = input.trace_path.display().to_string();
     let tr = trace::read(&input.trace_path, &input.read)?;
     let overrides = input.pack.measurement_overrides(input.conditions.f_nom_hz);
@@ -159,58 +333,65 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
             "declare `jump_time_s` ([test] jump_time_s), or map an angle channel (`map` angle=COL)",
         )
     })?;
-    let plant = Plant::new(&input.conditions)?;
-    let dip = proposition1(&plant);
-    let c = &input.conditions;
-    let s = input.bound.clone().validate()?;
-    let mut inputs = vec![(file.clone(), sha256_file(&input.trace_path)?)];
+    Ok((tr, mapping, measured, t0))
+}
+
+/// The inputs and their SHA-256, for traceability.
+fn hashes(input: &CheckInput, tr: &trace::Trace) -> Result<Vec<(String, String)>> {
+    let mut inputs = vec![(
+        input.trace_path.display().to_string(),
+        sha256_file(&input.trace_path)?,
+    )];
     for f in tr.meta.files.iter().skip(1) {
         inputs.push((f.display().to_string(), sha256_file(f)?));
     }
     if let Some(c) = &input.conditions_path {
         inputs.push((c.display().to_string(), sha256_file(c)?));
     }
-    let (bound, bound_error) = match bound_part(&plant, &s, &input.mono, input.i_max_pu) {
-        Ok(b) => (Some(b), None),
-        Err(e @ Error::Solver { .. }) => (None, Some(e.to_string())),
-        Err(e) => return Err(e),
+    Ok(inputs)
+}
+
+/// Stage 2: the operating point of the bound. When the trace measures Q at the POI, the
+/// bound is solved at the measured pre-jump P and Q at the POI and no reference convention is
+/// needed; otherwise the declaration's, with its references.
+fn operating_point(input: &CheckInput, measured: &Measured, t0: f64) -> (TestConditions, String) {
+    let c = &input.conditions;
+    let pre = |v: &[f64]| {
+        let (a, b) = (idx_at(&measured.time_s, t0 - 0.1), idx_at(&measured.time_s, t0));
+        (b > a).then(|| v[a..b].iter().sum::<f64>() / (b - a) as f64)
     };
-    let mut bound = bound;
-    if let Some(b) = bound.as_mut() {
-        b.dip_bound_pu = filtered_bound_dip(b, mapping.filter_ms);
+    let p = pre(&measured.p_poi_pu);
+    let q = measured.q_poi_pu.as_deref().and_then(pre);
+    match (p, q) {
+        (Some(p), Some(q)) => {
+            let mut m = c.clone();
+            m.p_pre_pu = p;
+            m.q_pre_pu = q;
+            m.p_ref = PqReference::Poi;
+            m.q_ref = PqReference::Poi;
+            let text = format!("measured at the POI before the jump: P = {} pu, Q = {} pu (the bound uses these; the P/Q reference convention was not needed)", short(p), short(q));
+            (m, text)
+        }
+        _ => (c.clone(), format!("declared: P_pre = {} pu at the {}, Q_pre = {} pu at the {}", short(c.p_pre_pu), c.p_ref, short(c.q_pre_pu), c.q_ref)),
     }
-    let window = bound.as_ref().map_or(
-        (
-            0.5 / input.conditions.f_nom_hz,
-            s.horizon() - s.window_tail_s,
-        ),
-        |b| b.summary.window_s,
-    );
-    let spec = spec_for(input, &input.conditions, s.i_th_pu, window);
-    let m = measure(
-        &measured.time_s,
-        &measured.p_poi_pu,
-        &measured.i2_pu,
-        t0,
-        &spec,
-    );
-    // The geometric dip lasts until the frozen-voltage P_poi is back at P_pre, and no longer
-    // than the measured limiter engagement (after it, the excursion is Phase 2's).
-    let geometric_end_s = geometric_end(&plant);
-    let geo_window = geometric_end_s.min(
-        m.as_ref()
-            .ok()
-            .and_then(|m| m.t_lim_s)
-            .unwrap_or(f64::INFINITY),
-    );
-    let dir = if input.conditions.dtheta_rad < 0.0 {
-        1.0
-    } else {
-        -1.0
-    };
-    let geometric_predicted =
-        predicted_geometric(&plant, &measured, t0, geo_window, mapping.filter_ms);
-    let traceability = Traceability {
+}
+
+/// The trace's pre-jump ripple (max − min of P_poi in the pre-window), at least `dip_tol_pu`.
+fn noise_pu(measured: &Measured, t0: f64, pre_window_s: f64, dip_tol_pu: f64) -> f64 {
+    let pre: Vec<f64> = measured
+        .time_s
+        .iter()
+        .zip(&measured.p_poi_pu)
+        .filter(|(&t, _)| t < t0 && t >= t0 - pre_window_s)
+        .map(|(_, &p)| p)
+        .collect();
+    let ripple = pre.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        - pre.iter().copied().fold(f64::INFINITY, f64::min);
+    dip_tol_pu.max(ripple.max(0.0))
+}
+
+fn traceability(input: &CheckInput, inputs: Vec<(String, String)>, opt: Option<&Optimum>) -> Traceability {
+    Traceability {
         gfmcheck_version: env!("CARGO_PKG_VERSION").into(),
         git_commit: option_env!("GFMCHECK_GIT_COMMIT")
             .unwrap_or("unknown")
@@ -219,134 +400,88 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         pack_id: input.pack.id().into(),
         pack_version: input.pack.version().into(),
         pack_source: input.pack_source.clone(),
-        solver_status: bound.as_ref().and_then(|b| b.summary.solver_status),
-        solver_iterations: bound.as_ref().and_then(|b| b.summary.iterations),
-    };
-    let mut report = CheckReport {
-        schema_version: SCHEMA_VERSION,
-        class: Class::Inconclusive,
-        reasons: Vec::new(),
-        i_max_declared_pu: input.i_max_pu,
-        i_mono_pu: bound.as_ref().and_then(|b| b.mono.i_mono_pu),
-        i_mono_status: bound.as_ref().map(|b| b.mono.status),
-        dip_measured_pu: None,
-        dip_bound_pu: bound.as_ref().map(|b| b.dip_bound_pu),
-        geometric_dip_predicted_pu: geometric_predicted,
-        geometric_dip_measured_pu: None,
-        p_pre_pu: None,
-        proposition1: dip,
-        criteria: Vec::new(),
-        robustness: Robustness {
-            class_stable: true,
-            variations: Vec::new(),
-        },
-        traceability,
-        measurements: None,
-        bound: bound.as_ref().map(|b| b.summary.clone()),
-        conditions: input.conditions.clone(),
-        conventions: s.clone(),
-        provenance: measured.provenance.clone(),
-        trace_warnings: tr
-            .meta
-            .warnings
-            .iter()
-            .cloned()
-            .chain(
-                input
-                    .pack
-                    .condition_issues(
-                        c.f_nom_hz,
-                        Some(c.scr),
-                        Some(c.xr),
-                        c.p_pre_pu,
-                        c.dtheta_rad.to_degrees(),
-                    )
-                    .into_iter()
-                    .map(|w| format!("test conditions vs pack '{}': {w}", input.pack.id())),
-            )
-            .collect(),
-        series: None,
-    };
-    let m = match m {
-        Ok(m) => m,
-        Err(e) => {
-            report
-                .reasons
-                .push(format!("measurements could not be made: {e}"));
-            return Ok(report);
+        solver_status: opt.and_then(|o| o.summary.solver_status),
+        solver_iterations: opt.and_then(|o| o.summary.iterations),
+    }
+}
+
+/// Trace warnings, then the pack's warnings about the declared test conditions.
+fn trace_warnings(input: &CheckInput, tr: &trace::Trace) -> Vec<String> {
+    let c = &input.conditions;
+    let issues = input.pack.condition_issues(
+        c.f_nom_hz,
+        Some(c.scr),
+        Some(c.xr),
+        c.p_pre_pu,
+        c.dtheta_rad.to_degrees(),
+    );
+    tr.meta
+        .warnings
+        .iter()
+        .cloned()
+        .chain(
+            issues
+                .into_iter()
+                .map(|w| format!("test conditions vs pack '{}': {w}", input.pack.id())),
+        )
+        .collect()
+}
+
+/// The class when the measurements could not be made: a failed data cross-check still
+/// names the contradiction; otherwise the test is inconclusive.
+fn classify_unmeasured(consistency: &[Consistency], why: &str) -> Verdict {
+    let data: Vec<String> = consistency
+        .iter()
+        .filter(|c| c.outcome == CrossOutcome::Fail && c.check.consequence() == Class::DataInconsistent)
+        .map(|c| format!("cross-check `{}` failed: {}", c.check, c.note))
+        .collect();
+    if data.is_empty() {
+        Verdict {
+            class: Class::Inconclusive,
+            reasons: vec![format!("measurements could not be made: {why}")],
+            findings: Vec::new(),
         }
-    };
-    let current_limited =
-        input
+    } else {
+        Verdict {
+            class: Class::DataInconsistent,
+            reasons: data,
+            findings: Vec::new(),
+        }
+    }
+}
+
+/// Stage 7: the pack's criteria.
+fn evaluate(
+    input: &CheckInput,
+    c: &TestConditions,
+    m: &Measurements,
+    measured: &Measured,
+    opt: Option<&Optimum>,
+    geometric_predicted: f64,
+) -> Vec<CriterionResult> {
+    let i2 = measured.i2_pu.as_deref().unwrap_or(&[]);
+    let current_limited = measured.i2_pu.is_some()
+        && input
             .pack
-            .current_limited(&m, input.i_max_pu, &measured.time_s, &measured.i2_pu);
-    let ctx = Context {
-        m: &m,
-        dtheta_deg: input.conditions.dtheta_rad.to_degrees(),
-        p_pre_pu: input.conditions.p_pre_pu,
+            .current_limited(m, input.i_max_pu, &measured.time_s, i2);
+    input.pack.evaluate(&Context {
+        m,
+        dtheta_deg: c.dtheta_rad.to_degrees(),
+        p_pre_pu: c.p_pre_pu,
         current_limited,
-        f_nom_hz: input.conditions.f_nom_hz,
+        f_nom_hz: c.f_nom_hz,
         i_max_declared_pu: input.i_max_pu,
-        dip_bound_pu: bound.as_ref().map(|b| b.dip_bound_pu),
+        dip_bound_pu: opt.filter(|o| o.limiting()).map(|o| o.dip_seen_pu),
         geometric_dip_predicted_pu: geometric_predicted,
-        scr: Some(input.conditions.scr),
+        scr: Some(c.scr),
         time_s: &measured.time_s,
         p_poi_pu: &measured.p_poi_pu,
-        i2_pu: &measured.i2_pu,
-    };
-    let criteria = input.pack.evaluate(&ctx);
-    let geometric_measured = excursion(
-        &measured.time_s,
-        &measured.p_poi_pu,
-        m.p_pre_pu,
-        t0,
-        geo_window,
-        dir,
-    );
-    let geometric = (geometric_predicted, geometric_measured, geometric_end_s);
-    let evidence = evidence(
-        &m,
-        &measured,
-        t0,
-        &spec,
-        bound.as_ref(),
-        input,
-        geometric,
-        &s,
-    );
-    let verdict = classify(&evidence, &criteria, bound_error.as_deref());
-    report.robustness = robustness(
-        input,
-        &evidence,
-        &criteria,
-        &verdict,
-        &measured,
-        (t0, mapping.filter_ms),
-    );
-    report.class = verdict.class;
-    report.reasons = verdict.reasons;
-    report.dip_measured_pu = Some(m.dip_window_pu);
-    report.geometric_dip_measured_pu = Some(geometric_measured);
-    report.p_pre_pu = Some(m.p_pre_pu);
-    report.criteria = criteria;
-    report.series = Some(series(
-        &measured,
-        t0,
-        bound.as_ref(),
-        m.p_pre_pu,
-        mapping.filter_ms,
-    ));
-    report.measurements = Some(m);
-    Ok(report)
+        i2_pu: i2,
+    })
 }
 
 /// The measurement spec: defaults, the bound's window, then the pack's overrides.
-fn spec_for(
-    input: &CheckInput,
-    c: &TestConditions,
-    i_th_pu: f64,
-    window: (f64, f64),
-) -> MeasureSpec {
+fn spec_for(input: &CheckInput, c: &TestConditions, i_th_pu: f64, window: (f64, f64)) -> MeasureSpec {
     let mut spec = MeasureSpec::new(c.dtheta_rad, c.f_nom_hz, i_th_pu, window.0, window.1);
     input
         .pack
@@ -355,73 +490,39 @@ fn spec_for(
     spec
 }
 
-#[allow(clippy::too_many_arguments)]
-fn evidence(
+/// Largest opposing-direction violation after the initial window (≥ 0).
+fn late_non_opposing(
     m: &Measurements,
     measured: &Measured,
     t0: f64,
     spec: &MeasureSpec,
-    bound: Option<&BoundPart>,
-    input: &CheckInput,
-    geometric: (f64, f64, f64),
-    s: &BoundSettings,
-) -> Evidence {
-    let (geometric_predicted, geometric_measured, geometric_end_s) = geometric;
-    let dir = if input.conditions.dtheta_rad < 0.0 {
-        1.0
-    } else {
-        -1.0
-    };
+    geometric_end_s: f64,
+    dir: f64,
+) -> f64 {
     let late_start = t0 + spec.initial_window_s.max(geometric_end_s);
     let late_end = t0 + spec.window_end_s;
-    let late = measured
+    measured
         .time_s
         .iter()
         .zip(&measured.p_poi_pu)
         .filter(|(&t, _)| t > late_start && t <= late_end)
         .map(|(_, &p)| dir * (p - m.p_pre_pu))
         .fold(0.0, f64::min)
-        .abs();
-    let pre: Vec<f64> = measured
-        .time_s
-        .iter()
-        .zip(&measured.p_poi_pu)
-        .filter(|(&t, _)| t < t0 && t >= t0 - spec.pre_window_s)
-        .map(|(_, &p)| p)
-        .collect();
-    let ripple = pre.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-        - pre.iter().copied().fold(f64::INFINITY, f64::min);
-    Evidence {
-        i_max_declared_pu: input.i_max_pu,
-        i_mono_pu: bound.and_then(|b| b.mono.i_mono_pu),
-        i_mono_status: bound.map(|b| b.mono.status),
-        dip_measured_pu: m.dip_window_pu,
-        dip_bound_pu: bound.map(|b| b.dip_bound_pu),
-        limiting_phase: bound.is_some_and(|b| b.summary.status == BoundStatus::Solved),
-        geometric_dip_predicted_pu: geometric_predicted,
-        geometric_dip_measured_pu: geometric_measured,
-        late_non_opposing_pu: late,
-        i2_max_pu: m.i2_max_pu,
-        settles: m.settling_time_s.is_some() && m.returns,
-        momentary_cessation: m.momentary_cessation,
-        noise_pu: s.dip_tol_pu.max(ripple.max(0.0)),
-        tol_rel: input.pack.tolerance_rel(),
-        i_tol_rel: 0.02,
-    }
+        .abs()
 }
 
 fn series(
     measured: &Measured,
     t0: f64,
-    bound: Option<&BoundPart>,
+    opt: Option<&Optimum>,
     p_pre_measured: f64,
     filter_ms: Option<f64>,
 ) -> Series {
-    let shift = bound.map_or(0.0, |b| p_pre_measured - b.summary.p_pre_pu);
-    let traj = bound.map(|b| b.trajectory.as_slice()).unwrap_or(&[]);
+    let shift = opt.map_or(0.0, |o| p_pre_measured - o.summary.p_pre_pu);
+    let traj = opt.map(|o| o.trajectory.as_slice()).unwrap_or(&[]);
     let horizon = traj.last().map_or(0.0, |x| x.t_s);
-    let (bt, bp) = bound
-        .map(|b| bound_p_seen(b, filter_ms, horizon))
+    let (bt, bp) = opt
+        .map(|o| crate::equivalent::p_seen(traj, o.summary.p_pre_pu, filter_ms, horizon))
         .unwrap_or_default();
     let i_at = |t: f64| {
         let k = traj
@@ -432,7 +533,7 @@ fn series(
     Series {
         t_s: measured.time_s.iter().map(|t| t - t0).collect(),
         p_poi_pu: measured.p_poi_pu.clone(),
-        i2_pu: measured.i2_pu.clone(),
+        i2_pu: measured.i2_pu.clone().unwrap_or_default(),
         bound_i2_pu: bt
             .iter()
             .map(|&t| {

@@ -21,6 +21,10 @@ pub const FIXED_KEYS: &[&str] = &[
     "robustness",
     "traceability",
     "schema_version",
+    "consistency",
+    "i_max_equivalent_pu",
+    "i_mono_measured_pu",
+    "findings",
 ];
 
 /// The bound at the declared I_max, as the report needs it.
@@ -73,20 +77,40 @@ fn unsolved_when_none<S: serde::Serializer>(
 /// One robustness variation and its outcome.
 #[derive(Debug, Clone, Serialize)]
 pub struct Variation {
-    /// What was changed.
+    /// What was changed (the flag and value, or `SCR × f`).
     pub variation: String,
-    /// The class under it (or `inconclusive` with the error).
+    /// Whether the variation is physical for the declared plant (e.g. `rate-anchor off` is
+    /// not with an LC filter: vc is then a capacitor voltage and cannot jump).
+    pub physical: bool,
+    /// The class under it (`inconclusive` when its bound could not be solved).
     pub class: Class,
-    /// I_mono under it.
+    /// The paper's I_mono under it.
     pub i_mono_pu: Option<f64>,
+    /// The I_mono the class uses under it (measured when the trace is filtered).
+    pub i_mono_used_pu: Option<f64>,
+}
+
+/// I_mono's range over the physical robustness variations.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Band {
+    /// The I_mono the class uses (pu).
+    pub i_mono_pu: Option<f64>,
+    /// Smallest over the declared case and the physical variations (pu).
+    pub low_pu: Option<f64>,
+    /// Largest (pu).
+    pub high_pu: Option<f64>,
+    /// The physical variation that moves I_mono most.
+    pub most_sensitive: Option<String>,
 }
 
 /// How robust the class is.
 #[derive(Debug, Clone, Serialize)]
 pub struct Robustness {
-    /// Whether every variation gives the same class.
+    /// Whether every physical variation gives the same class.
     pub class_stable: bool,
-    /// The variations.
+    /// I_mono's band.
+    pub band: Band,
+    /// The variations (non-physical ones labelled, and excluded from the band and stability).
     pub variations: Vec<Variation>,
 }
 
@@ -118,7 +142,7 @@ pub struct Series {
     pub t_s: Vec<f64>,
     /// Measured P_poi (pu).
     pub p_poi_pu: Vec<f64>,
-    /// Measured |i2| (pu).
+    /// Measured |i2| (pu); empty for a power-only trace.
     pub i2_pu: Vec<f64>,
     /// Bound trajectory time after the jump (s).
     pub bound_t_s: Vec<f64>,
@@ -144,6 +168,22 @@ pub struct CheckReport {
     /// Status of the I_mono search.
     #[serde(serialize_with = "unsolved_when_none")]
     pub i_mono_status: Option<MonoStatus>,
+    /// I_mono as the test measures it: the optimum through the declared filter, sampled
+    /// like the trace (pu). The class uses it when the trace is filtered.
+    pub i_mono_measured_pu: Option<f64>,
+    /// The trace's equivalent current: the I_max at which the GFM-optimal inverter, read like
+    /// the trace, dips exactly as deep (pu).
+    pub i_max_equivalent_pu: Option<f64>,
+    /// How the equivalent current was found, and its tolerance.
+    pub equivalent: Option<Equivalent>,
+    /// Margin `I_mono − I_max` (pu; positive: below the mandate), on the I_mono the class uses.
+    pub margin_pu: Option<f64>,
+    /// Declaration-vs-trace cross-checks.
+    pub consistency: Vec<Consistency>,
+    /// Named findings beside the class (e.g. `beats_gfm_optimum`).
+    pub findings: Vec<Finding>,
+    /// How the operating point of the bound was taken (declared, or measured P and Q).
+    pub operating_point: String,
     /// Measured Phase-2 dip (pu).
     pub dip_measured_pu: Option<f64>,
     /// Bound Phase-2 dip at the declared I_max (pu).
@@ -174,9 +214,21 @@ pub struct CheckReport {
     pub provenance: Vec<String>,
     /// Trace warnings, then the pack's warnings about the declared test conditions.
     pub trace_warnings: Vec<String>,
+    /// The solved points of the P_min^ph2(I_max) curve (for the report's plot).
+    pub dip_curve: Vec<CurvePoint>,
     /// Plot series.
     #[serde(skip)]
     pub series: Option<Series>,
+}
+
+impl Default for Robustness {
+    fn default() -> Self {
+        Self {
+            class_stable: true,
+            band: Band::default(),
+            variations: Vec::new(),
+        }
+    }
 }
 
 impl CheckReport {

@@ -28,7 +28,7 @@ impl VariationKind {
         out.extend(
             [PqReference::Poi, PqReference::Grid, PqReference::Terminal]
                 .into_iter()
-                .filter(|&r| r != c.pq_ref)
+                .filter(|&r| r != c.p_ref || r != c.q_ref)
                 .map(Self::PqRef),
         );
         out.push(Self::RateAnchor(!s.rate_anchor));
@@ -54,7 +54,10 @@ impl VariationKind {
     fn apply(self, c: &mut TestConditions, s: &mut BoundSettings) {
         match self {
             Self::ScrFactor(f) => c.scr *= f,
-            Self::PqRef(r) => c.pq_ref = r,
+            Self::PqRef(r) => {
+                c.p_ref = r;
+                c.q_ref = r;
+            }
             Self::RateAnchor(on) => s.rate_anchor = on,
             Self::WindowStart(w) => s.window_start = w,
             Self::RefOrigin(r) => s.ref_origin = r,
@@ -76,60 +79,95 @@ impl fmt::Display for VariationKind {
     }
 }
 
-/// Recomputes the bound with SCR ±10 % and each open convention flipped, and re-classifies
-/// with the same measurements and criteria.
-pub(super) fn robustness(
-    input: &CheckInput,
-    base: &Evidence,
-    criteria: &[CriterionResult],
-    verdict: &Verdict,
-    measured: &Measured,
-    (t0, filter_ms): (f64, Option<f64>),
-) -> Robustness {
-    let cases = VariationKind::all(&input.conditions, &input.bound)
+/// What the robustness study holds fixed: the declared test, the base evidence and the
+/// trace's readings.
+pub(super) struct Study<'a> {
+    pub(super) input: &'a CheckInput,
+    /// The conditions the base bound was solved at (after the operating point stage).
+    pub(super) conditions: &'a TestConditions,
+    pub(super) base: &'a Evidence,
+    pub(super) consistency: &'a [Consistency],
+    pub(super) criteria: &'a [CriterionResult],
+    pub(super) verdict: &'a Verdict,
+    pub(super) measured: &'a Measured,
+    pub(super) t0: f64,
+    pub(super) reading: &'a Reading,
+}
+
+impl VariationKind {
+    /// Whether the variation is physical for `c`: with an LC filter vc is a capacitor voltage
+    /// and cannot jump, so the rate anchor cannot be switched off.
+    fn physical(self, c: &TestConditions) -> bool {
+        !(matches!(self, Self::RateAnchor(false)) && c.filter.is_some())
+    }
+}
+
+/// Recomputes the optimum with SCR ±10 % and each open convention flipped (in parallel), and
+/// re-classifies with the same measurements, cross-checks and criteria.
+pub(super) fn robustness(st: &Study) -> Robustness {
+    use rayon::prelude::*;
+    let kinds = VariationKind::all(st.conditions, &st.input.bound);
+    let variations: Vec<Variation> = kinds.par_iter().map(|&k| variation(st, k)).collect();
+    let physical: Vec<&Variation> = variations.iter().filter(|v| v.physical).collect();
+    let base = st.base.i_mono_used();
+    let used: Vec<f64> = base
         .into_iter()
-        .map(|k| {
-            let (mut c, mut s) = (input.conditions.clone(), input.bound.clone());
-            k.apply(&mut c, &mut s);
-            (k.to_string(), c, s)
-        });
-    let variations: Vec<Variation> = cases
-        .map(|(name, c, s)| {
-            let outcome =
-                Plant::new(&c).and_then(|p| bound_part(&p, &s, &input.mono, input.i_max_pu));
-            match outcome {
-                Ok(b) => {
-                    let mut e = base.clone();
-                    let spec = spec_for(input, &c, s.i_th_pu, b.summary.window_s);
-                    if let Ok(m) = measure(
-                        &measured.time_s,
-                        &measured.p_poi_pu,
-                        &measured.i2_pu,
-                        t0,
-                        &spec,
-                    ) {
-                        e.dip_measured_pu = m.dip_window_pu;
-                    }
-                    e.i_mono_pu = b.mono.i_mono_pu;
-                    e.i_mono_status = Some(b.mono.status);
-                    e.dip_bound_pu = Some(filtered_bound_dip(&b, filter_ms));
-                    e.limiting_phase = b.summary.status == BoundStatus::Solved;
-                    Variation {
-                        variation: name,
-                        class: classify(&e, criteria, None).class,
-                        i_mono_pu: b.mono.i_mono_pu,
-                    }
-                }
-                Err(_) => Variation {
-                    variation: name,
-                    class: Class::Inconclusive,
-                    i_mono_pu: None,
-                },
-            }
-        })
+        .chain(physical.iter().filter_map(|v| v.i_mono_used_pu))
         .collect();
+    let most_sensitive = base.and_then(|b| {
+        physical
+            .iter()
+            .filter_map(|v| v.i_mono_used_pu.map(|i| ((i - b).abs(), v.variation.clone())))
+            .max_by(|x, y| x.0.total_cmp(&y.0))
+            .map(|x| x.1)
+    });
     Robustness {
-        class_stable: variations.iter().all(|v| v.class == verdict.class),
+        class_stable: physical.iter().all(|v| v.class == st.verdict.class),
+        band: Band {
+            i_mono_pu: base,
+            low_pu: used.iter().copied().reduce(f64::min),
+            high_pu: used.iter().copied().reduce(f64::max),
+            most_sensitive,
+        },
         variations,
+    }
+}
+
+fn variation(st: &Study, kind: VariationKind) -> Variation {
+    let (mut c, mut s) = (st.conditions.clone(), st.input.bound.clone());
+    kind.apply(&mut c, &mut s);
+    let out = |class, i_mono_pu, i_mono_used_pu| Variation {
+        variation: kind.to_string(),
+        physical: kind.physical(&c),
+        class,
+        i_mono_pu,
+        i_mono_used_pu,
+    };
+    let reclassify = || -> Result<(Class, Option<f64>, Option<f64>)> {
+        let plant = Plant::new(&c)?;
+        let s = s.clone().validate()?;
+        let curve = DipCurve::new(&plant, &s, st.reading.clone());
+        let o = optimum(&curve, &plant, &s, &st.input.mono, st.input.i_max_pu)?;
+        let mut e = st.base.clone();
+        let spec = spec_for(st.input, &c, s.i_th_pu, o.summary.window_s);
+        let m = &st.measured;
+        if let Ok(mm) = measure(&m.time_s, &m.p_poi_pu, m.i2_pu.as_deref(), st.t0, &spec) {
+            e.dip_measured_pu = mm.dip_window_pu;
+        }
+        e.i_mono_pu = o.mono.i_mono_pu;
+        e.i_mono_status = Some(o.mono.status);
+        e.i_mono_measured_pu = o.measured.i_mono_pu;
+        e.limiting_phase = o.limiting();
+        let tol = st.input.pack.consistency().i_eq_pu;
+        e.equivalent = match o.limiting() {
+            true => Some(curve.equivalent(e.dip_measured_pu, e.noise_pu, &o.measured, tol)?),
+            false => None,
+        };
+        let class = classify(&e, st.consistency, st.criteria, None).class;
+        Ok((class, e.i_mono_pu, e.i_mono_used()))
+    };
+    match reclassify() {
+        Ok((class, raw, used)) => out(class, raw, used),
+        Err(_) => out(Class::Inconclusive, None, None),
     }
 }

@@ -74,13 +74,15 @@ const MARKDOWN: &str = "markdown";
 
 /// The caveat of [`crate::verdict`], stated in every report.
 const CAVEAT: &str =
-    "The OCP bound minimises voltage-tracking error: its P_min is the best dip among \
-    controllers with that grid-forming objective, not among all controllers. A measured dip \
-    shallower than the bound is therefore flagged as inconsistent with the declaration, not \
-    proven impossible.";
+    "The OCP bound minimises voltage-tracking error: its optimum is the best dip among \
+    controllers that stay as close to an ideal voltage source as the current limit allows, not \
+    among all controllers. A controller that trades voltage-source stiffness for power can dip \
+    less, so a shallower dip is a finding to explain (beats_gfm_optimum), not by itself wrong \
+    data.";
 
-const MANDATE: &str = "I_mono is the test's implied overload mandate: the smallest current \
-    capability at which the voltage-tracking-optimal controller has no Phase-2 dip.";
+const MANDATE: &str = "I_mono is the overload a voltage-source inverter needs to recover \
+    monotonically: the smallest current capability at which the voltage-tracking-optimal \
+    controller has no Phase-2 dip (not a bound on every controller).";
 
 fn render_err(e: impl std::fmt::Display) -> Error {
     Error::Render(e.to_string())
@@ -128,6 +130,7 @@ fn render_template(
         r => Value::from(Serde(view)),
         power_svg => Value::from_safe_string(plots.power),
         current_svg => Value::from_safe_string(plots.current),
+        curve_svg => Value::from_safe_string(plots.curve),
     };
     template.render(ctx).map_err(render_err)
 }

@@ -1,7 +1,9 @@
-//! The two inline SVG plots of the HTML report (plotters): P_poi against the OCP-optimal
+//! The inline SVG plots of the HTML report (plotters): P_poi against the OCP-optimal
 //! trajectory at the declared I_max, and |i2| against I_th and I_max, with the geometric and
-//! Phase-2 windows shaded. Long series are decimated to a min/max pair per pixel column. Only
-//! fixed labels and numbers formatted here reach the SVG.
+//! Phase-2 windows shaded; and the optimum's P_min^ph2 against I_max (raw, and read like the
+//! trace) with the declared I_max, I_eq and I_mono marked and the measured minimum drawn.
+//! Long series are decimated to a min/max pair per pixel column. Only fixed labels and
+//! numbers formatted here reach the SVG.
 
 use super::*;
 use crate::numfmt::sig;
@@ -24,6 +26,7 @@ pub(super) const THRESHOLD: RGBColor = RGBColor(148, 103, 189);
 pub(super) struct Plots {
     pub(super) power: String,
     pub(super) current: String,
+    pub(super) curve: String,
 }
 
 impl Plots {
@@ -46,6 +49,8 @@ impl Plots {
                 pick(|s| (&s.bound_t_s, &s.bound_p_poi_pu)),
             ),
             levels: p_pre.map(|p| ("P_pre", p, BLACK)).into_iter().collect(),
+            marks: Vec::new(),
+            x_desc: TIME_AXIS,
             windows: &windows,
         };
         let current = Figure {
@@ -57,13 +62,55 @@ impl Plots {
                 ("I_th", r.conventions.i_th_pu, THRESHOLD),
                 ("I_max declared", r.i_max_declared_pu, BLACK),
             ],
+            marks: Vec::new(),
+            x_desc: TIME_AXIS,
             windows: &windows,
         };
         Ok(Self {
             power: power.svg(x)?,
             current: current.svg(x)?,
+            curve: curve_figure(r)?,
         })
     }
+}
+
+const TIME_AXIS: &str = "time after the jump (ms)";
+
+/// P_min^ph2 against I_max: the solved points of the curve, the declared I_max, I_eq and
+/// I_mono, and the trace's own minimum. Empty without a curve.
+fn curve_figure(r: &CheckReport) -> Result<String> {
+    let pts = &r.dip_curve;
+    let (Some(first), Some(last)) = (pts.first(), pts.last()) else {
+        return Ok(String::new());
+    };
+    let p_pre = r.bound.as_ref().map_or(1.0, |b| b.p_pre_pu);
+    let mut marks = vec![("I_max declared", r.i_max_declared_pu, BLACK)];
+    marks.extend(r.i_max_equivalent_pu.map(|i| ("I_eq", i, MEASURED)));
+    marks.extend(r.i_mono_pu.map(|i| ("I_mono", i, BOUND)));
+    let lo = marks.iter().map(|m| m.1).fold(first.i_max_pu, f64::min);
+    let hi = marks.iter().map(|m| m.1).fold(last.i_max_pu, f64::max);
+    let pad = 0.05 * (hi - lo).max(0.05);
+    let fig = Figure {
+        title: "P_min^ph2 of the optimum against I_max",
+        y_desc: "P_min^ph2 (pu)",
+        measured: (
+            "optimum read like the trace",
+            pts.iter().map(|p| (p.i_max_pu, p_pre - p.dip_seen_pu)).collect(),
+        ),
+        bound: (
+            "optimum, raw P_poi",
+            pts.iter().map(|p| (p.i_max_pu, p.p_min_ph2_pu)).collect(),
+        ),
+        levels: r
+            .dip_measured_pu
+            .map(|d| ("trace's P_pre − dip", p_pre - d, PHASE2))
+            .into_iter()
+            .collect(),
+        marks,
+        x_desc: "current limit I_max (pu)",
+        windows: &[],
+    };
+    fig.svg((lo - pad, hi + pad))
 }
 
 /// A shaded time window (ms) with its legend label.
@@ -148,6 +195,9 @@ pub(super) struct Figure<'a> {
     measured: (&'static str, Vec<(f64, f64)>),
     bound: (&'static str, Vec<(f64, f64)>),
     levels: Vec<(&'static str, f64, RGBColor)>,
+    /// Vertical markers `(label, x, colour)`.
+    marks: Vec<(&'static str, f64, RGBColor)>,
+    x_desc: &'static str,
     windows: &'a [Window],
 }
 
@@ -204,7 +254,7 @@ impl Figure<'_> {
             .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
         chart
             .configure_mesh()
-            .x_desc("time after the jump (ms)")
+            .x_desc(self.x_desc)
             .y_desc(self.y_desc)
             .x_label_formatter(&|v| sig(*v, 3))
             .y_label_formatter(&|v| sig(*v, 3))
@@ -230,6 +280,19 @@ impl Figure<'_> {
             chart
                 .draw_series(LineSeries::new(
                     [(x.0, level), (x.1, level)],
+                    color.stroke_width(1),
+                ))?
+                .label(label)
+                .legend(move |(px, py)| {
+                    PathElement::new([(px, py), (px + 16, py)], color.stroke_width(1))
+                });
+        }
+        for &(label, at, color) in &self.marks {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(at, y.0), (at, y.1)],
+                    3,
+                    3,
                     color.stroke_width(1),
                 ))?
                 .label(label)

@@ -4,6 +4,7 @@
 
 use super::*;
 use crate::mono::status_or_unsolved;
+use crate::numfmt::short;
 
 /// A labelled value with an optional note.
 #[derive(Debug, Serialize)]
@@ -45,9 +46,22 @@ pub(super) struct CriterionView {
 #[derive(Debug, Serialize)]
 pub(super) struct VariationView {
     variation: String,
+    physical: bool,
     class: &'static str,
     i_mono: String,
+    i_mono_used: String,
     same_class: bool,
+}
+
+/// One declaration cross-check, formatted.
+#[derive(Debug, Serialize)]
+pub(super) struct ConsistencyView {
+    check: &'static str,
+    outcome: &'static str,
+    declared: String,
+    measured: String,
+    tolerance: String,
+    note: String,
 }
 
 /// One input file and its SHA-256.
@@ -81,6 +95,14 @@ pub(super) struct View {
     i_max: String,
     i_mono: String,
     mandate: String,
+    i_eq: String,
+    i_mono_measured: String,
+    margin: String,
+    band: String,
+    i_mono_note: String,
+    operating_point: String,
+    consistency: Vec<ConsistencyView>,
+    findings: Vec<String>,
     exit_code: u8,
     exit_meaning: &'static str,
     caveat: &'static str,
@@ -111,6 +133,14 @@ impl View {
             i_max: qty(Some(r.i_max_declared_pu), "pu"),
             i_mono: i_mono(r),
             mandate: mandate(r),
+            i_eq: i_eq(r),
+            i_mono_measured: qty(r.i_mono_measured_pu, "pu"),
+            margin: qty(r.margin_pu, "pu"),
+            band: band(r),
+            i_mono_note: I_MONO_NOTE.into(),
+            operating_point: r.operating_point.clone(),
+            consistency: r.consistency.iter().map(consistency_view).collect(),
+            findings: r.findings.iter().map(|f| f.text.clone()).collect(),
             exit_code: r.exit_code(),
             exit_meaning: exit_meaning(r.exit_code()),
             caveat: CAVEAT,
@@ -152,19 +182,20 @@ pub(super) fn class_label(c: Class) -> &'static str {
 pub(super) fn class_meaning(c: Class) -> &'static str {
     match c {
         Class::DataInconsistent => {
-            "The measurements beat the physical bound at the declared I_max, or exceed the \
-             declared current: the declaration or the data is wrong."
+            "The trace contradicts the declaration (a named cross-check failed): fix the \
+             declaration or the data before any finding is drawn."
         }
         Class::Inconclusive => {
-            "No verdict could be formed: the bound or the measurements could not be computed."
+            "No verdict could be formed: the bound or the measurements could not be computed, \
+             or the trace is too short or too coarse for the pack."
         }
         Class::ControlDeficiency => {
-            "The response is worse than the best voltage-tracking controller allows at the \
-             declared I_max, or does not recover: the control, not the physics, is at fault."
+            "The response dips like an optimal voltage-source inverter with less current than \
+             declared, or does not recover: the control, not the current limit, is at fault."
         }
         Class::InsufficientMargin => {
-            "The dip is the physical one of a current limit below I_mono: only more current \
-             capability removes it."
+            "The dip is the one a voltage-source inverter limited at the declared I_max, below \
+             I_mono, must show: more current capability removes it."
         }
         Class::PhysicalLimitation => {
             "Only the Proposition-1 geometric dip fails a criterion: physics, not control; the \
@@ -215,6 +246,64 @@ pub(super) fn mandate(r: &CheckReport) -> String {
     }
 }
 
+/// The equivalent current with its tolerance, or why there is none.
+pub(super) fn i_eq(r: &CheckReport) -> String {
+    use crate::equivalent::EquivalentStatus as S;
+    match &r.equivalent {
+        Some(e) => match (e.status, e.i_max_equivalent_pu) {
+            (S::Found, Some(i)) => format!("{} ± {} pu", num(i), num(e.tolerance_pu)),
+            (S::BelowIth, Some(i)) => format!("below I_th = {} pu", num(i)),
+            (S::AtLeastMono, Some(i)) => format!("≥ {} pu (no Phase-2 dip)", num(i)),
+            _ => "— (no curve to invert)".into(),
+        },
+        None => "— (no current-limiting phase)".into(),
+    }
+}
+
+/// I_mono's band over the physical robustness variations, in one line.
+pub(super) fn band(r: &CheckReport) -> String {
+    let b = &r.robustness.band;
+    match (b.i_mono_pu, b.low_pu, b.high_pu) {
+        (Some(m), Some(lo), Some(hi)) => format!(
+            "I_mono {} pu ({}–{}){}; class stable: {}",
+            num(m),
+            num(lo),
+            num(hi),
+            b.most_sensitive
+                .as_ref()
+                .map_or(String::new(), |v| format!(", moved most by {v}")),
+            if r.robustness.class_stable { "yes" } else { "no" }
+        ),
+        _ => format!(
+            "I_mono {}; class stable: {}",
+            i_mono(r),
+            if r.robustness.class_stable { "yes" } else { "no" }
+        ),
+    }
+}
+
+/// Why the measured I_mono differs from the paper's.
+const I_MONO_NOTE: &str = "The paper's I_mono reads the raw optimal P_poi; the measured one \
+    reads it as the test does (through the declared filter, at the trace's samples), which \
+    smooths a small dip away sooner, so it is never above the paper's. The class uses the \
+    measured one when the trace is filtered.";
+
+pub(super) fn consistency_view(c: &crate::check::Consistency) -> ConsistencyView {
+    let unit = if c.unit == "samples" { "" } else { c.unit };
+    ConsistencyView {
+        check: c.check.as_str(),
+        outcome: match c.outcome {
+            crate::check::CrossOutcome::Pass => "pass",
+            crate::check::CrossOutcome::Fail => "fail",
+            crate::check::CrossOutcome::NotEvaluated => "not evaluated",
+        },
+        declared: c.declared.map_or("—".into(), |x| format!("{} {unit}", short(x)).trim_end().into()),
+        measured: c.measured.map_or("—".into(), |x| format!("{} {unit}", short(x)).trim_end().into()),
+        tolerance: c.tolerance.map_or("—".into(), |x| format!("{} {unit}", short(x)).trim_end().into()),
+        note: c.note.clone(),
+    }
+}
+
 pub(super) fn key_numbers(r: &CheckReport) -> Vec<Row> {
     vec![
         Row::new(
@@ -222,7 +311,26 @@ pub(super) fn key_numbers(r: &CheckReport) -> Vec<Row> {
             qty(Some(r.i_max_declared_pu), "pu"),
             "terminal current capability",
         ),
-        Row::new("I_mono", i_mono(r), "the test's implied overload mandate"),
+        Row::new(
+            "I_mono",
+            i_mono(r),
+            "the overload a voltage-source inverter needs to recover monotonically (raw P_poi)",
+        ),
+        Row::new(
+            "I_mono, measured",
+            qty(r.i_mono_measured_pu, "pu"),
+            "the same, read through the declared filter at the trace's samples",
+        ),
+        Row::new(
+            "I_eq",
+            i_eq(r),
+            "the I_max at which the optimum, read like the trace, dips as deep",
+        ),
+        Row::new(
+            "margin I_mono − I_max",
+            qty(r.margin_pu, "pu"),
+            "on the I_mono the class uses; positive: below the mandate",
+        ),
         Row::new(
             "Phase-2 dip, measured",
             qty(r.dip_measured_pu, "pu"),
@@ -231,7 +339,7 @@ pub(super) fn key_numbers(r: &CheckReport) -> Vec<Row> {
         Row::new(
             "Phase-2 dip, bound",
             qty(r.dip_bound_pu, "pu"),
-            "OCP optimum at the declared I_max",
+            "OCP optimum at the declared I_max, read like the trace",
         ),
         Row::new(
             "Geometric dip, measured",
@@ -271,8 +379,10 @@ pub(super) fn criterion_view(c: &CriterionResult) -> CriterionView {
 pub(super) fn variation_view(v: &crate::check::Variation, class: Class) -> VariationView {
     VariationView {
         variation: v.variation.clone(),
+        physical: v.physical,
         class: v.class.as_str(),
         i_mono: qty(v.i_mono_pu, "pu"),
+        i_mono_used: qty(v.i_mono_used_pu, "pu"),
         same_class: v.class == class,
     }
 }

@@ -223,6 +223,26 @@ pub(super) fn resolve_quantity(q: &Quantity, ctx: &Context) -> (f64, String) {
 }
 
 pub(super) fn evaluate_metric(k: &Compiled, b: Option<&Bounds>, ctx: &Context) -> Eval {
+    let needs_current = matches!(
+        k,
+        Compiled::Trip(_) | Compiled::Cessation(_) | Compiled::Limit(_)
+    );
+    let (Some(i2_max), Some(min_i2)) = (ctx.m.i2_max_pu, ctx.m.min_i2_pu) else {
+        if needs_current {
+            return Eval::not_applicable(
+                "Power-only trace: this criterion needs the current, which the submission does \
+                 not contain (not checked)"
+                    .into(),
+            );
+        }
+        return evaluate_power(k, b, ctx, None);
+    };
+    evaluate_power(k, b, ctx, Some((i2_max, min_i2)))
+}
+
+/// The metrics, with the current's extremes `(max, min)` when the trace has a current.
+fn evaluate_power(k: &Compiled, b: Option<&Bounds>, ctx: &Context, i2: Option<(f64, f64)>) -> Eval {
+    let (i2_max, min_i2) = i2.unwrap_or((f64::NAN, f64::NAN));
     match k {
         Compiled::Direction(p) => eval_direction(p, ctx),
         Compiled::Peak => eval_peak(b, ctx),
@@ -231,10 +251,10 @@ pub(super) fn evaluate_metric(k: &Compiled, b: Option<&Bounds>, ctx: &Context) -
         Compiled::Settle => eval_settle(b, ctx),
         Compiled::Damping => eval_damping(b, ctx),
         Compiled::Trip(p) => eval_trip(p, ctx),
-        Compiled::Cessation(p) => eval_cessation(p, ctx),
-        Compiled::Limit(p) => eval_limit(p, ctx),
+        Compiled::Cessation(p) => eval_cessation(p, ctx, min_i2),
+        Compiled::Limit(p) => eval_limit(p, ctx, i2_max),
         Compiled::Envelope(cfg) => eval_envelope(cfg, ctx),
-        Compiled::Consistency(p) => eval_consistency(p, ctx),
+        Compiled::Consistency(p) => eval_consistency(p, ctx, i2.map(|x| x.0)),
         Compiled::DipRatio(p) => eval_dip_ratio(p, b, ctx),
     }
 }
@@ -437,10 +457,10 @@ pub(super) fn eval_trip(p: &TripParams, ctx: &Context) -> Eval {
 
 /// `no_momentary_cessation`: `m.min_i2_pu ≥ i_min_pu` (or `!m.momentary_cessation` without
 /// `i_min_pu`); with `exempt_initial`, the minimum over `t ≥ t0 + exempt` of the series.
-pub(super) fn eval_cessation(p: &CessationParams, ctx: &Context) -> Eval {
+pub(super) fn eval_cessation(p: &CessationParams, ctx: &Context, min_i2_pu: f64) -> Eval {
     let m = ctx.m;
     let (min_i2, where_) = match p.exempt_initial.and_then(|q| q.seconds(ctx.f_nom_hz)) {
-        None => (m.min_i2_pu, "after the jump".to_string()),
+        None => (min_i2_pu, "after the jump".to_string()),
         Some(ex) => match series(ctx) {
             Some((t, _, i2)) => {
                 let k = idx_at(t, m.t0_s + ex).min(t.len() - 1);
@@ -455,7 +475,7 @@ pub(super) fn eval_cessation(p: &CessationParams, ctx: &Context) -> Eval {
     let (met, threshold) = match p.i_min_pu {
         Some(x) => (min_i2 >= x, format!("min |i2| ≥ {} pu {where_}", num(x))),
         None => (
-            !m.momentary_cessation,
+            m.momentary_cessation != Some(true),
             "min |i2| ≥ the measurement's cessation threshold".to_string(),
         ),
     };
@@ -470,8 +490,7 @@ pub(super) fn eval_cessation(p: &CessationParams, ctx: &Context) -> Eval {
 
 /// `current_within_declared_limit`: `m.i2_max_pu ≤ I_max + tolerance_pu`, and with
 /// `require_not_engaged` the test is not current-limited.
-pub(super) fn eval_limit(p: &LimitParams, ctx: &Context) -> Eval {
-    let m = ctx.m;
+pub(super) fn eval_limit(p: &LimitParams, ctx: &Context, i2_max_pu: f64) -> Eval {
     let i_max = ctx.i_max_declared_pu;
     if !(i_max.is_finite() && i_max > 0.0) {
         return Eval::unevaluable(format!(
@@ -481,7 +500,7 @@ pub(super) fn eval_limit(p: &LimitParams, ctx: &Context) -> Eval {
     }
     let tol = p.tolerance_pu.unwrap_or(0.0);
     let require = p.require_not_engaged.unwrap_or(false);
-    let within = m.i2_max_pu <= (i_max + tol) * (1.0 + GUARD);
+    let within = i2_max_pu <= (i_max + tol) * (1.0 + GUARD);
     let engaged = require && ctx.current_limited;
     let mut threshold = format!(
         "|i2|max ≤ {} pu (declared I_max {} pu + {} pu)",
@@ -498,7 +517,7 @@ pub(super) fn eval_limit(p: &LimitParams, ctx: &Context) -> Eval {
         ""
     };
     Eval {
-        value: Some(m.i2_max_pu),
+        value: Some(i2_max_pu),
         unit: "pu",
         met: Some(within && !engaged),
         threshold,
@@ -509,13 +528,13 @@ pub(super) fn eval_limit(p: &LimitParams, ctx: &Context) -> Eval {
 /// `ocp_bound_consistency`: the data must not beat the physical bound: measured Phase-2 dip
 /// ≥ bound dip − `tolerance_pu` (value: bound − measured, pu) and `m.i2_max_pu` ≤ declared
 /// I_max + `i_tolerance_pu`.
-pub(super) fn eval_consistency(p: &ConsistencyParams, ctx: &Context) -> Eval {
+pub(super) fn eval_consistency(p: &ConsistencyParams, ctx: &Context, i2_max: Option<f64>) -> Eval {
     let m = ctx.m;
     let tol = p.tolerance_pu.unwrap_or(0.01);
     let itol = p.i_tolerance_pu.unwrap_or(0.01);
     let i_max = ctx.i_max_declared_pu;
-    let i_known = i_max.is_finite() && i_max > 0.0;
-    let i_ok = !i_known || m.i2_max_pu <= (i_max + itol) * (1.0 + GUARD);
+    let i_known = i_max.is_finite() && i_max > 0.0 && i2_max.is_some();
+    let i_ok = !i_known || i2_max.is_some_and(|x| x <= (i_max + itol) * (1.0 + GUARD));
     let shortfall = ctx.dip_bound_pu.map(|b| b - m.dip_window_pu);
     let dip_ok = shortfall.is_none_or(|s| s <= tol * (1.0 + GUARD));
     let dip_text = match ctx.dip_bound_pu {
@@ -529,6 +548,8 @@ pub(super) fn eval_consistency(p: &ConsistencyParams, ctx: &Context) -> Eval {
             num(i_max),
             num(itol)
         )
+    } else if i2_max.is_none() {
+        "power-only trace: current not compared".into()
     } else {
         "I_max not declared: current not compared".into()
     };
@@ -538,9 +559,9 @@ pub(super) fn eval_consistency(p: &ConsistencyParams, ctx: &Context) -> Eval {
         met: Some(dip_ok && i_ok),
         threshold: format!("{dip_text}; {i_text}"),
         note: format!(
-            "Value = bound dip − measured dip. Measured dip {} pu, |i2|max {} pu.",
+            "Value = bound dip − measured dip. Measured dip {} pu, |i2|max {}.",
             num(m.dip_window_pu),
-            num(m.i2_max_pu)
+            i2_max.map_or("not measured".into(), |x| format!("{} pu", num(x)))
         ),
     }
 }

@@ -183,6 +183,23 @@ impl RulePack {
         self.doc.classification.tolerance_rel.unwrap_or(0.15)
     }
 
+    /// The `[consistency]` tolerances (defaults filled in).
+    pub fn consistency(&self) -> ConsistencyTolerances {
+        self.doc.consistency
+    }
+
+    /// How long after the jump a trace must run for every criterion's window to be inside it
+    /// (s): the envelope horizons (from the envelope start); `None` when no criterion fixes one.
+    pub fn required_span_s(&self, f_nom_hz: f64) -> Option<f64> {
+        self.compiled
+            .iter()
+            .filter_map(|k| match k {
+                Compiled::Envelope(cfg) => cfg.raw.horizon.and_then(|q| q.seconds(f_nom_hz)),
+                _ => None,
+            })
+            .reduce(f64::max)
+    }
+
     /// The `[current_limit]` settings (defaults filled in).
     pub fn current_limit(&self) -> CurrentLimit {
         self.doc.current_limit

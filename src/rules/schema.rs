@@ -391,6 +391,46 @@ pub struct Classification {
     pub insufficient_margin: Vec<String>,
 }
 
+/// `[consistency]`: tolerances of the declaration-vs-trace cross-checks and of the
+/// equivalent current (`docs/verdicts.md`). Every key has a default.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ConsistencyTolerances {
+    /// Declared vs measured pre-jump P_poi (pu). Default 0.05.
+    pub p_pre_pu: f64,
+    /// Declared vs measured pre-jump Q_poi (pu), when Q is mapped. Default 0.05.
+    pub q_pre_pu: f64,
+    /// Declared vs measured pre-jump |v_poi| (pu), when V is mapped. Default 0.02.
+    pub v_poi_pu: f64,
+    /// Declared vs detected jump instant (s), at least two sample steps. Default 0.001.
+    pub jump_time_s: f64,
+    /// Measured vs predicted initial (Proposition-1) excursion, relative to the prediction,
+    /// plus the noise. Default 0.5.
+    pub initial_excursion_rel: f64,
+    /// |i2| above the declared I_max, or a current plateau below it (pu). Default 0.02.
+    pub i_max_pu: f64,
+    /// Equivalent current vs declared I_max (pu), before the noise widening. Default 0.02.
+    pub i_eq_pu: f64,
+    /// Samples the trace must have in the predicted geometric-dip window. Default 3 (the dip
+    /// lasts well under a millisecond at high SCR, so a 100 µs export resolves it with a few).
+    pub geometric_samples: usize,
+}
+
+impl Default for ConsistencyTolerances {
+    fn default() -> Self {
+        Self {
+            p_pre_pu: 0.05,
+            q_pre_pu: 0.05,
+            v_poi_pu: 0.02,
+            jump_time_s: 1e-3,
+            initial_excursion_rel: 0.5,
+            i_max_pu: 0.02,
+            i_eq_pu: 0.02,
+            geometric_samples: 3,
+        }
+    }
+}
+
 /// `[[criteria]]`: one acceptance criterion.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -451,6 +491,9 @@ pub struct PackFile {
     /// `[[criteria]]`.
     #[serde(default)]
     pub criteria: Vec<Criterion>,
+    /// `[consistency]`.
+    #[serde(default)]
+    pub consistency: ConsistencyTolerances,
     /// `[classification]`.
     #[serde(default)]
     pub classification: Classification,

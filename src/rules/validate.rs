@@ -659,7 +659,7 @@ pub(super) fn sample_measurements() -> Measurements {
         t_lim_s: None,
         p_min_window_pu: 0.0,
         dip_window_pu: 0.0,
-        i2_max_pu: 0.0,
+        i2_max_pu: None,
         peak_opposing_change_pu: 0.0,
         t_peak_s: 0.0,
         initial_change_pu: 0.0,
@@ -667,8 +667,8 @@ pub(super) fn sample_measurements() -> Measurements {
         displaced_s: None,
         settling_time_s: None,
         damping_ratio: None,
-        min_i2_pu: 0.0,
-        momentary_cessation: false,
+        min_i2_pu: None,
+        momentary_cessation: None,
         returns: true,
     }
 }

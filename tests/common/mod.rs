@@ -9,7 +9,7 @@ use gfmcheck::plant::Plant;
 /// operating point referenced at `pq_ref`.
 pub fn base(dtheta_deg: f64, pq_ref: PqReference) -> Plant {
     let mut c = TestConditions::new().with_dtheta_deg(dtheta_deg);
-    c.pq_ref = pq_ref;
+    c = c.with_pq_ref(pq_ref);
     Plant::new(&c).expect("the paper's base case has a steady state")
 }
 

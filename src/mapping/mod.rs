@@ -11,8 +11,14 @@
 //! | `i2` | `COL` | current magnitude |
 //! | `i2_dq` | `ID,IQ` | `√(id² + iq²)` |
 //! | `i2_abc` | `IA,IB,IC` | space-vector magnitude `(2/3)|ia + a ib + a² ic|` (= phase peak) |
+//! | `q_poi` | `COL` or `COL+COL+…` | reactive power at the POI (Mvar, kvar, var or pu; the power base) |
+//! | `v_poi` | `COL` | POI voltage magnitude (pu) |
+//! | `v_abc`, `i_abc` | `VA,VB,VC` and `IA,IB,IC` | instantaneous phase voltages and currents at the POI: `p = Σ v·i`, `q = (1/√3)[(vb−vc)ia + (vc−va)ib + (va−vb)ic]` (each ×2/3 for peak-valued pu), `|i2|` and `|v|` their space-vector magnitudes `(2/3)|xa + a xb + a² xc|` (= phase peak), when not mapped otherwise |
 //! | `time` | `COL` | use this channel as time (s) instead of the reader's time axis |
 //! | `angle` | `COL` | grid-angle channel (deg) to detect the jump instant |
+//!
+//! Without a current channel (none declared and none proposed, or `no_current`), the trace is
+//! power-only: `i2` is absent and every analysis that needs it says so.
 //!
 //! Without a mapping, a built-in alias list proposes one; several candidates, or none, is an
 //! error that lists what was found. Units: power in `MW`, `kW`, `W` (needs `p_base_mw`) or
@@ -26,6 +32,15 @@ use crate::error::{sanitize, InputError, InputResult};
 use crate::series::{detect_jump, low_pass};
 use crate::trace::Trace;
 use serde::{Deserialize, Serialize};
+
+mod channels;
+mod poi;
+mod units;
+
+pub use channels::propose;
+pub use units::space_vector;
+use channels::*;
+use units::*;
 
 /// Sign convention of the power channels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -64,6 +79,8 @@ pub struct MappingSpec {
     pub vendor_filtered: bool,
     /// Jump instant (s); `None` detects it from the `angle` channel when mapped.
     pub jump_time_s: Option<f64>,
+    /// The trace has no current channel (power-only submission), even if one looks like i2.
+    pub no_current: bool,
 }
 
 /// Per-unit quantities on one time axis, with how they were obtained.
@@ -71,50 +88,20 @@ pub struct MappingSpec {
 pub struct Measured {
     /// Time (s).
     pub time_s: Vec<f64>,
-    /// P_poi (pu, generator convention).
+    /// P_poi (pu, generator convention), after gfmcheck's filter.
     pub p_poi_pu: Vec<f64>,
-    /// |i2| (pu).
-    pub i2_pu: Vec<f64>,
+    /// P_poi before gfmcheck's filter (pu): the jump detector reads the unfiltered step.
+    pub p_poi_raw_pu: Vec<f64>,
+    /// |i2| (pu), after the filter; `None` for a power-only trace.
+    pub i2_pu: Option<Vec<f64>>,
+    /// Q_poi (pu, generator convention) when mapped (unfiltered).
+    pub q_poi_pu: Option<Vec<f64>>,
+    /// |v_poi| (pu) when mapped (unfiltered).
+    pub v_poi_pu: Option<Vec<f64>>,
     /// Jump instant (s), declared or detected; `None` when neither.
     pub jump_time_s: Option<f64>,
     /// Every choice and conversion, in order, as sentences.
     pub provenance: Vec<String>,
-}
-
-const P_ALIASES: &[&str] = &[
-    "p_poi", "ppoi", "p_poi_pu", "p_pu", "p", "pgen", "p_pcc", "p pcc", "ppcc", "pmeas", "p_meas",
-    "m:p:bus", "s:p",
-];
-const I_ALIASES: &[&str] = &[
-    "i2", "i2_pu", "i_poi", "ipoi", "i_mag", "imag", "i_pu", "irms", "i", "m:i1:bus", "s:i1",
-];
-
-fn err(file: &str, msg: impl Into<String>, hint: impl Into<String>) -> InputError {
-    InputError::new(file, None, msg, hint)
-}
-
-/// Name without a trailing unit and without case, for alias matching.
-fn stem(name: &str) -> String {
-    let n = name.split(['[', '(']).next().unwrap_or(name);
-    let n = n.rsplit_once(" in ").map_or(n, |(a, _)| a);
-    n.trim().trim_start_matches('/').to_ascii_lowercase()
-}
-
-/// Channels whose names match the alias list of `key` (`p_poi` or `i2`): the proposed mapping.
-pub fn propose(trace: &Trace, key: &str) -> Vec<String> {
-    let aliases = if key == "p_poi" { P_ALIASES } else { I_ALIASES };
-    trace
-        .channels
-        .iter()
-        .filter(|c| {
-            let s = stem(&c.name);
-            let last = s.rsplit(['.', '/', ':']).next().unwrap_or(&s).to_string();
-            aliases
-                .iter()
-                .any(|a| *a == s || *a == last || (a.contains(':') && s.starts_with(a)))
-        })
-        .map(|c| c.name.clone())
-        .collect()
 }
 
 type Chan = crate::trace::Channel;
@@ -148,7 +135,8 @@ impl MappingSpec {
     /// Checks that every key is known.
     pub fn validate(&self, file: &str) -> InputResult<()> {
         const KEYS: &[&str] = &[
-            "p_poi", "p_abc", "p_dq", "i2", "i2_dq", "i2_abc", "time", "angle",
+            "p_poi", "p_abc", "p_dq", "i2", "i2_dq", "i2_abc", "q_poi", "v_poi", "v_abc", "i_abc",
+            "time", "angle",
         ];
         for (k, _) in &self.map {
             if !KEYS.contains(&k.as_str()) {
@@ -166,32 +154,8 @@ impl MappingSpec {
     pub fn apply(&self, file: &str, trace: &Trace) -> InputResult<Measured> {
         self.validate(file)?;
         let mut prov = Vec::new();
-        let col = |name: &str| -> InputResult<&Chan> {
-            trace.channel(name.trim()).ok_or_else(|| {
-                err(
-                    file,
-                    format!(
-                        "mapped channel '{}' is not in the file",
-                        sanitize(name.trim())
-                    ),
-                    format!("channels found: {}", trace.channel_list()),
-                )
-            })
-        };
-        let list = |expr: &str, n: usize, key: &str| -> InputResult<Vec<&Chan>> {
-            let parts: Vec<&str> = expr.split(',').collect();
-            if parts.len() != n {
-                return Err(err(
-                    file,
-                    format!(
-                        "mapping {key} needs {n} comma-separated channels, got {}",
-                        parts.len()
-                    ),
-                    format!("write `map` {key}=A,B,…"),
-                ));
-            }
-            parts.into_iter().map(col).collect()
-        };
+        let col = |name: &str| column(file, trace, name);
+        let list = |expr: &str, n: usize, key: &str| columns(file, trace, expr, n, key);
         let time_s = match self.get("time") {
             Some(t) => {
                 let c = col(t)?;
@@ -211,7 +175,23 @@ impl MappingSpec {
             None => trace.time_s.clone(),
         };
         let n = time_s.len();
-        let (p_raw, p_unit, p_inst) = if let Some(e) = self.get("p_abc") {
+        let abc = match (self.get("v_abc"), self.get("i_abc")) {
+            (Some(v), Some(i)) => Some(format!("{v},{i}")),
+            (None, None) => None,
+            _ => {
+                return Err(err(
+                    file,
+                    "v_abc and i_abc are mapped together",
+                    "map both `map` v_abc=VA,VB,VC and `map` i_abc=IA,IB,IC",
+                ))
+            }
+        };
+        let p_abc = self.get("p_abc").map(str::to_string).or_else(|| {
+            (self.get("p_dq").is_none() && self.get("p_poi").is_none())
+                .then(|| abc.clone())
+                .flatten()
+        });
+        let (p_raw, p_unit, p_inst) = if let Some(e) = p_abc.as_deref() {
             let c = list(e, 6, "p_abc")?;
             let unit = product_unit(&c[0].unit, &c[3].unit);
             let f = if unit == "pu" { 2.0 / 3.0 } else { 1.0 };
@@ -264,8 +244,24 @@ impl MappingSpec {
         } else {
             1.0
         };
-        let mut p_poi_pu: Vec<f64> = p_raw.iter().map(|v| v * p_scale * sign).collect();
-        let (i_raw, i_unit, i_inst) = if let Some(e) = self.get("i2_abc") {
+        let p_poi_raw_pu: Vec<f64> = p_raw.iter().map(|v| v * p_scale * sign).collect();
+        let mut p_poi_pu = p_poi_raw_pu.clone();
+        let q_poi_pu = self.reactive(file, trace, &time_s, abc.as_deref(), sign, &mut prov)?;
+        let v_poi_pu = self.voltage(file, trace, &time_s, &mut prov)?;
+        let i2_abc = self.get("i2_abc").or(self.get("i_abc"));
+        let power_only = self.no_current
+            || (i2_abc.is_none()
+                && self.get("i2_dq").is_none()
+                && self.get("i2").is_none()
+                && propose(trace, "i2").is_empty());
+        let current = if power_only {
+            prov.push(if self.no_current {
+                "no current channel: power-only submission (declared)".to_string()
+            } else {
+                "no current channel found: power-only submission".to_string()
+            });
+            None
+        } else if let Some(e) = i2_abc {
             let c = list(e, 3, "i2_abc")?;
             prov.push(format!(
                 "|i2| = (2/3)|ia + a·ib + a²·ic| from ({}): the phase peak",
@@ -274,30 +270,37 @@ impl MappingSpec {
             let v = (0..n)
                 .map(|k| space_vector(c[0].values[k], c[1].values[k], c[2].values[k]))
                 .collect();
-            (v, c[0].unit.clone(), true)
+            Some((v, c[0].unit.clone(), true))
         } else if let Some(e) = self.get("i2_dq") {
             let c = list(e, 2, "i2_dq")?;
             prov.push(format!("|i2| = √(id² + iq²) from ({})", sanitize(e)));
             let v = (0..n)
                 .map(|k| c[0].values[k].hypot(c[1].values[k]))
                 .collect();
-            (v, c[0].unit.clone(), true)
+            Some((v, c[0].unit.clone(), true))
         } else {
             let name = self.chosen("i2", file, trace, &mut prov)?;
             let c = col(&name)?;
-            (c.values.clone(), c.unit.clone(), self.i_values_peak)
+            Some((c.values.clone(), c.unit.clone(), self.i_values_peak))
         };
-        let i_unit = if i_unit.is_empty() {
-            self.i_unit.clone().unwrap_or_default()
-        } else {
-            i_unit
+        let mut i2_pu = match current {
+            Some((i_raw, i_unit, i_inst)) => {
+                let i_unit = if i_unit.is_empty() {
+                    self.i_unit.clone().unwrap_or_default()
+                } else {
+                    i_unit
+                };
+                let i_scale = self.current_scale(file, &i_unit, i_inst, &mut prov)?;
+                Some(i_raw.iter().map(|v| v * i_scale).collect::<Vec<f64>>())
+            }
+            None => None,
         };
-        let i_scale = self.current_scale(file, &i_unit, i_inst, &mut prov)?;
-        let mut i2_pu: Vec<f64> = i_raw.iter().map(|v| v * i_scale).collect();
         match (self.filter_ms.filter(|&t| t > 0.0), self.vendor_filtered) {
             (Some(ms), false) => {
                 low_pass(&time_s, &mut p_poi_pu, ms * 1e-3);
-                low_pass(&time_s, &mut i2_pu, ms * 1e-3);
+                if let Some(i) = i2_pu.as_mut() {
+                    low_pass(&time_s, i, ms * 1e-3);
+                }
                 prov.push(format!(
                     "first-order low-pass, τ = {ms} ms, applied to P_poi and |i2|"
                 ));
@@ -328,7 +331,10 @@ impl MappingSpec {
         Ok(Measured {
             time_s,
             p_poi_pu,
+            p_poi_raw_pu,
             i2_pu,
+            q_poi_pu,
+            v_poi_pu,
             jump_time_s,
             provenance: prov,
         })
@@ -364,143 +370,3 @@ impl MappingSpec {
     }
 }
 
-/// The one channel the alias list proposes for `key`, or an error listing the candidates.
-fn single(file: &str, trace: &Trace, key: &str, prov: &mut Vec<String>) -> InputResult<String> {
-    match propose(trace, key).as_slice() {
-        [one] => {
-            prov.push(format!(
-                "{key} mapped to '{}' by name (alias list)",
-                sanitize(one)
-            ));
-            Ok(one.clone())
-        }
-        [] => Err(err(
-            file,
-            format!("no channel looks like {key}"),
-            format!(
-                "pass `map` {key}=COLUMN; channels found: {}",
-                trace.channel_list()
-            ),
-        )),
-        many => Err(err(
-            file,
-            format!(
-                "{key} is ambiguous: {}",
-                many.iter()
-                    .map(|s| sanitize(s))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-            format!("pass `map` {key}=COLUMN"),
-        )),
-    }
-}
-
-/// A quantity's physical units: name, flag, base flag and hint, and `(unit, factor)` pairs to
-/// the base's unit (MW or kA).
-struct Units {
-    what: &'static str,
-    flag: &'static str,
-    base_hint: &'static str,
-    table: &'static [(&'static str, f64)],
-}
-
-const POWER_UNITS: Units = Units {
-    what: "power",
-    flag: "`p_unit` MW|kW|W|pu",
-    base_hint: "declare the plant rating with `p_base_mw`",
-    table: &[("mw", 1.0), ("kw", 1e-3), ("w", 1e-6)],
-};
-const CURRENT_UNITS: Units = Units {
-    what: "current",
-    flag: "`i_unit` kA|A|pu",
-    base_hint: "declare the rated current with `i_base_ka` (RMS)",
-    table: &[("ka", 1.0), ("a", 1e-3)],
-};
-
-/// Factor from `unit` to the base's unit; `None` for pu; an error for no or unknown unit.
-fn physical_factor(file: &str, unit: &str, u: &Units) -> InputResult<Option<f64>> {
-    match normalize_unit(unit).as_str() {
-        "pu" => Ok(None),
-        "" => Err(err(
-            file,
-            format!("the {} channel states no unit", u.what),
-            format!("declare it with {}", u.flag),
-        )),
-        n => u
-            .table
-            .iter()
-            .find(|(k, _)| *k == n)
-            .map(|&(_, f)| Some(f))
-            .ok_or_else(|| {
-                err(
-                    file,
-                    format!("unknown {} unit '{}'", u.what, sanitize(unit)),
-                    format!(
-                        "use {}",
-                        u.flag
-                            .trim_start_matches("`p_unit` ")
-                            .trim_start_matches("`i_unit` ")
-                    ),
-                )
-            }),
-    }
-}
-
-/// The declared base, required positive for a physical unit.
-fn positive_base(file: &str, base: Option<f64>, u: &Units, unit: &str) -> InputResult<f64> {
-    base.filter(|b| *b > 0.0 && b.is_finite()).ok_or_else(|| {
-        err(
-            file,
-            format!("{} in {} but no {} base", u.what, sanitize(unit), u.what),
-            u.base_hint,
-        )
-    })
-}
-
-fn normalize_unit(u: &str) -> String {
-    let u = u.trim().to_ascii_lowercase().replace(['.', ' '], "");
-    if u == "pu" {
-        "pu".into()
-    } else {
-        u
-    }
-}
-
-fn product_unit(v: &str, i: &str) -> String {
-    match (normalize_unit(v).as_str(), normalize_unit(i).as_str()) {
-        ("pu", "pu") => "pu".into(),
-        ("kv", "ka") => "MW".into(),
-        ("kv", "a") => "kW".into(),
-        ("v", "a") => "W".into(),
-        _ => String::new(),
-    }
-}
-
-fn power_scale(
-    file: &str,
-    unit: &str,
-    base_mw: Option<f64>,
-    inst: bool,
-    prov: &mut Vec<String>,
-) -> InputResult<f64> {
-    let Some(mw) = physical_factor(file, unit, &POWER_UNITS)? else {
-        let how = if inst {
-            " (product of pu quantities)"
-        } else {
-            ""
-        };
-        prov.push(format!("power in pu{how}: used as is"));
-        return Ok(1.0);
-    };
-    let base = positive_base(file, base_mw, &POWER_UNITS, unit)?;
-    prov.push(format!("power {} → pu: ÷ {base} MW", sanitize(unit)));
-    Ok(mw / base)
-}
-
-/// `(2/3)|ia + a ib + a² ic|`, `a = e^{j2π/3}`: the phase peak of a balanced set.
-pub fn space_vector(ia: f64, ib: f64, ic: f64) -> f64 {
-    let re = ia - 0.5 * (ib + ic);
-    let im = (3f64.sqrt() / 2.0) * (ib - ic);
-    (2.0 / 3.0) * re.hypot(im)
-}

@@ -1,0 +1,411 @@
+//! Declaration-vs-trace cross-checks, made before any physics is held against the test: a
+//! mis-declared test must come out `data_inconsistent` (naming the check) or `inconclusive`,
+//! never as a finding against the control. Each check is named and numeric: what was
+//! declared (or predicted from the declaration), what the trace shows, the tolerance (pack
+//! `[consistency]`), and the outcome. Definitions and formulas: `docs/verdicts.md`.
+
+use super::*;
+use crate::rules::ConsistencyTolerances;
+use std::fmt;
+
+/// The cross-checks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CrossCheck {
+    /// Declared P_poi(0−) vs the pre-jump mean of P_poi.
+    PPre,
+    /// Declared Q_poi(0−) vs the pre-jump mean of Q_poi (when mapped).
+    QPre,
+    /// Declared |v_poi(0−)| vs the pre-jump mean of |v_poi| (when mapped).
+    VPoi,
+    /// Declared jump instant vs the one the trace shows.
+    JumpTime,
+    /// Sign and size of the initial (Proposition-1) excursion vs the declared Δθ's.
+    InitialExcursion,
+    /// |i2| above the declared I_max.
+    IMaxExceeded,
+    /// |i2| held flat clearly below the declared I_max while P dips: the limiter acts below it.
+    IMaxPlateau,
+    /// The trace resolves the geometric-dip window.
+    Sampling,
+    /// The trace covers the Phase-2 window and the pack's longest criterion window.
+    Duration,
+}
+
+impl CrossCheck {
+    /// The snake_case name, as in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::PPre => "p_pre",
+            Self::QPre => "q_pre",
+            Self::VPoi => "v_poi",
+            Self::JumpTime => "jump_time",
+            Self::InitialExcursion => "initial_excursion",
+            Self::IMaxExceeded => "i_max_exceeded",
+            Self::IMaxPlateau => "i_max_plateau",
+            Self::Sampling => "sampling",
+            Self::Duration => "duration",
+        }
+    }
+
+    /// What a failure makes of the test: the data contradict the declaration, or the trace
+    /// cannot support a verdict.
+    pub fn consequence(self) -> Class {
+        match self {
+            Self::Sampling | Self::Duration => Class::Inconclusive,
+            _ => Class::DataInconsistent,
+        }
+    }
+}
+
+impl fmt::Display for CrossCheck {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Outcome of one cross-check.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CrossOutcome {
+    /// Declaration and trace agree within the tolerance.
+    Pass,
+    /// They do not.
+    Fail,
+    /// Not possible on this trace (the quantity is not mapped, or the sampling is too coarse).
+    NotEvaluated,
+}
+
+/// One cross-check (JSON `consistency[]`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Consistency {
+    /// Which check.
+    pub check: CrossCheck,
+    /// Declared (or predicted from the declaration) value, in `unit`.
+    pub declared: Option<f64>,
+    /// What the trace shows, in `unit`.
+    pub measured: Option<f64>,
+    /// Tolerance, in `unit`.
+    pub tolerance: Option<f64>,
+    /// Unit of the three numbers (`pu`, `s`, `samples`).
+    pub unit: &'static str,
+    /// Outcome.
+    pub outcome: CrossOutcome,
+    /// The sentence a reviewer reads.
+    pub note: String,
+}
+
+impl Consistency {
+    fn new(check: CrossCheck, unit: &'static str) -> Self {
+        Self {
+            check,
+            declared: None,
+            measured: None,
+            tolerance: None,
+            unit,
+            outcome: CrossOutcome::NotEvaluated,
+            note: String::new(),
+        }
+    }
+
+    /// `|declared − measured| ≤ tolerance`.
+    fn compare(mut self, declared: f64, measured: f64, tolerance: f64, what: &str) -> Self {
+        self.declared = Some(declared);
+        self.measured = Some(measured);
+        self.tolerance = Some(tolerance);
+        let ok = (declared - measured).abs() <= tolerance && measured.is_finite();
+        self.outcome = if ok {
+            CrossOutcome::Pass
+        } else {
+            CrossOutcome::Fail
+        };
+        self.note = format!(
+            "{what}: declared {}, trace {} (tolerance {} {})",
+            short(declared),
+            short(measured),
+            short(tolerance),
+            self.unit
+        );
+        self
+    }
+
+    fn not_evaluated(mut self, why: impl Into<String>) -> Self {
+        self.note = why.into();
+        self
+    }
+
+    fn failed(mut self, why: impl Into<String>) -> Self {
+        self.outcome = CrossOutcome::Fail;
+        self.note = why.into();
+        self
+    }
+}
+
+/// What the cross-checks look at.
+pub(super) struct Inputs<'a> {
+    pub(super) plant: &'a Plant,
+    pub(super) measured: &'a Measured,
+    pub(super) t0_s: f64,
+    pub(super) i_max_pu: f64,
+    pub(super) tol: ConsistencyTolerances,
+    /// The measurements, when they could be made.
+    pub(super) m: Option<&'a Measurements>,
+    /// End of the predicted geometric dip after t0 (s): the window the sampling must resolve.
+    pub(super) geo_end_s: f64,
+    /// Predicted (signed) frozen-voltage deviation after the filter at the trace's samples in
+    /// Phase 1 (until the frozen current reaches I_th, at most a quarter cycle): `(t − t0,
+    /// P_pred − P_pre)`. Every voltage-source controller follows it until it limits.
+    pub(super) phase1: &'a [(f64, f64)],
+    /// The measurement noise (pu).
+    pub(super) noise_pu: f64,
+    /// How long after t0 the trace must run (s).
+    pub(super) span_needed_s: f64,
+}
+
+/// Every cross-check, in a fixed order.
+pub(super) fn cross_check(x: &Inputs) -> Vec<Consistency> {
+    let mut out = vec![p_pre(x)];
+    out.extend(q_pre(x));
+    out.extend(v_poi(x));
+    let sampling = sampling(x);
+    out.push(jump_time(x));
+    out.push(initial_excursion(x));
+    out.push(i_max_exceeded(x));
+    out.push(i_max_plateau(x));
+    out.push(sampling);
+    out.push(duration(x));
+    out
+}
+
+/// Mean of `v` over the pre-jump window `[t0 − 0.1 s, t0)` (or what the trace has of it).
+fn pre_mean(time_s: &[f64], v: &[f64], t0: f64) -> Option<f64> {
+    let (a, b) = (idx_at(time_s, t0 - 0.1), idx_at(time_s, t0));
+    (b > a).then(|| v[a..b].iter().sum::<f64>() / (b - a) as f64)
+}
+
+fn p_pre(x: &Inputs) -> Consistency {
+    let c = Consistency::new(CrossCheck::PPre, "pu");
+    let s = &x.plant.steady;
+    let declared = x.plant.p_poi_pu(s.vc_pu, s.i2_pu, s.vg_pu);
+    match pre_mean(&x.measured.time_s, &x.measured.p_poi_pu, x.t0_s) {
+        Some(m) => c.compare(declared, m, x.tol.p_pre_pu, "pre-jump P_poi"),
+        None => c.not_evaluated("the trace has no samples before the jump"),
+    }
+}
+
+fn q_pre(x: &Inputs) -> Option<Consistency> {
+    let q = x.measured.q_poi_pu.as_ref()?;
+    let c = Consistency::new(CrossCheck::QPre, "pu");
+    let s = &x.plant.steady;
+    let declared = s.v2_pu.y * s.i2_pu.x - s.v2_pu.x * s.i2_pu.y;
+    Some(match pre_mean(&x.measured.time_s, q, x.t0_s) {
+        Some(m) => c.compare(declared, m, x.tol.q_pre_pu, "pre-jump Q_poi"),
+        None => c.not_evaluated("the trace has no samples before the jump"),
+    })
+}
+
+fn v_poi(x: &Inputs) -> Option<Consistency> {
+    let v = x.measured.v_poi_pu.as_ref()?;
+    let c = Consistency::new(CrossCheck::VPoi, "pu");
+    let declared = x.plant.steady.v2_pu.norm();
+    Some(match pre_mean(&x.measured.time_s, v, x.t0_s) {
+        Some(m) => c.compare(declared, m, x.tol.v_poi_pu, "pre-jump |v_poi|"),
+        None => c.not_evaluated("the trace has no samples before the jump"),
+    })
+}
+
+/// The onset of the response within 0.25 s of the declared jump: the first sample after a
+/// step of the unfiltered P_poi that stands out (larger than 30 % of the largest step there
+/// and five times the median step). The Proposition-1 step is instantaneous, so on an
+/// unfiltered trace this is the first post-jump sample; a filter moves it by less than its
+/// time constant. Returns the instant and the sample step there.
+pub(super) fn detected_jump(time_s: &[f64], p_raw: &[f64], t0: f64) -> Option<(f64, f64)> {
+    let (a, b) = (idx_at(time_s, t0 - 0.25), idx_at(time_s, t0 + 0.25).min(time_s.len()));
+    let steps: Vec<(usize, f64)> = (a.max(1)..b)
+        .map(|k| (k, (p_raw[k] - p_raw[k - 1]).abs()))
+        .collect();
+    let big = steps.iter().map(|s| s.1).fold(0.0, f64::max);
+    let mut sizes: Vec<f64> = steps.iter().map(|s| s.1).collect();
+    sizes.sort_by(f64::total_cmp);
+    let median = *sizes.get(sizes.len() / 2)?;
+    if !(big > 5.0 * median && big > 0.0) {
+        return None;
+    }
+    let &(k, _) = steps.iter().find(|s| s.1 >= 0.3 * big && s.1 > 5.0 * median)?;
+    Some((time_s[k], time_s[k] - time_s[k - 1]))
+}
+
+fn jump_time(x: &Inputs) -> Consistency {
+    let c = Consistency::new(CrossCheck::JumpTime, "s");
+    let t = &x.measured.time_s;
+    let (first, last) = (t[0], t[t.len() - 1]);
+    let dt = t.get(1).map_or(0.0, |t1| t1 - first);
+    if x.t0_s < first || x.t0_s > last + dt {
+        return Consistency {
+            declared: Some(x.t0_s),
+            ..c.failed(format!(
+                "the declared jump at {} s is outside the trace ({} s … {} s)",
+                short(x.t0_s),
+                short(first),
+                short(last)
+            ))
+        };
+    }
+    if x.t0_s >= last {
+        return c.not_evaluated("the trace ends at the declared jump: nothing after it to check");
+    }
+    match detected_jump(t, &x.measured.p_poi_raw_pu, x.t0_s) {
+        Some((at, dt)) => {
+            let tol = x.tol.jump_time_s.max(2.0 * dt);
+            c.compare(x.t0_s, at, tol, "jump instant (onset of the step of the unfiltered P_poi)")
+        }
+        None => Consistency {
+            declared: Some(x.t0_s),
+            ..c.failed("no step of P_poi stands out within 0.25 s of the declared jump: the trace shows no jump there")
+        },
+    }
+}
+
+fn initial_excursion(x: &Inputs) -> Consistency {
+    let c = Consistency::new(CrossCheck::InitialExcursion, "pu");
+    let Some(m) = x.m else {
+        return c.not_evaluated("no measurements");
+    };
+    let Some(&(t_star, pred)) = x
+        .phase1
+        .iter()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+    else {
+        return c.not_evaluated("the trace has no sample in Phase 1 (before the frozen current reaches I_th)");
+    };
+    let t = &x.measured.time_s;
+    let k = idx_at(t, x.t0_s + t_star).min(t.len() - 1);
+    let meas = x.measured.p_poi_pu[k] - m.p_pre_pu;
+    if pred.abs() <= x.noise_pu {
+        return c.not_evaluated("the predicted initial excursion is within the noise");
+    }
+    let tol = x.tol.initial_excursion_rel * pred.abs() + x.noise_pu;
+    let c = c.compare(pred, meas, tol, "");
+    let same_sign = meas.signum() == pred.signum();
+    let note = format!(
+        "P_poi − P_pre {} ms after the jump: the frozen-voltage response to the declared Δθ \
+         (Proposition 1 and Phase 1, after the filter) predicts {} pu, the trace shows {} pu \
+         (tolerance {} pu){}",
+        short(t_star * 1e3),
+        short(pred),
+        short(meas),
+        short(tol),
+        if same_sign { "" } else { ": the opposite sign (is the sign of Δθ right?)" }
+    );
+    Consistency {
+        outcome: if same_sign { c.outcome } else { CrossOutcome::Fail },
+        note,
+        ..c
+    }
+}
+
+fn i_max_exceeded(x: &Inputs) -> Consistency {
+    let c = Consistency::new(CrossCheck::IMaxExceeded, "pu");
+    match x.m.and_then(|m| m.i2_max_pu) {
+        Some(i) => {
+            let tol = x.tol.i_max_pu;
+            let mut c = c.compare(x.i_max_pu, i, tol, "largest |i2| after the jump");
+            // Only an excess fails: a current below the declared limit is the plateau check's.
+            if i <= x.i_max_pu + tol {
+                c.outcome = CrossOutcome::Pass;
+            }
+            c.note = format!(
+                "largest |i2| after the jump {} pu vs declared I_max {} pu (+{} pu)",
+                short(i),
+                short(x.i_max_pu),
+                short(tol)
+            );
+            c
+        }
+        None => c.not_evaluated("power-only trace: no current to compare"),
+    }
+}
+
+/// |i2| held within 0.5 % of its largest value for at least 2 ms after the jump.
+fn plateau(time_s: &[f64], i2: &[f64], t0: f64, level: f64) -> bool {
+    crate::series::held_above(time_s, i2, t0, 0.995 * level, 2e-3)
+}
+
+fn i_max_plateau(x: &Inputs) -> Consistency {
+    let c = Consistency::new(CrossCheck::IMaxPlateau, "pu");
+    let (Some(m), Some(i2)) = (x.m, x.measured.i2_pu.as_ref()) else {
+        return c.not_evaluated("power-only trace, or no measurements");
+    };
+    let Some(top) = m.i2_max_pu else {
+        return c.not_evaluated("power-only trace");
+    };
+    let tol = x.tol.i_max_pu;
+    let dips = m.dip_window_pu > x.noise_pu;
+    let flat = plateau(&x.measured.time_s, i2, x.t0_s, top);
+    let c = Consistency {
+        declared: Some(x.i_max_pu),
+        measured: Some(top),
+        tolerance: Some(tol),
+        ..c
+    };
+    if dips && flat && top < x.i_max_pu - tol {
+        c.failed(format!(
+            "|i2| is held at {} pu while P_poi dips: the limiter acts there, below the declared \
+             I_max {} pu",
+            short(top),
+            short(x.i_max_pu)
+        ))
+    } else {
+        Consistency {
+            outcome: CrossOutcome::Pass,
+            note: format!(
+                "no current plateau below the declared I_max {} pu during a dip",
+                short(x.i_max_pu)
+            ),
+            ..c
+        }
+    }
+}
+
+fn sampling(x: &Inputs) -> Consistency {
+    let c = Consistency::new(CrossCheck::Sampling, "samples");
+    let t = &x.measured.time_s;
+    let n = idx_at(t, x.t0_s + x.geo_end_s) - idx_at(t, x.t0_s);
+    let need = x.tol.geometric_samples as f64;
+    let mut c = c.compare(need, n as f64, 0.0, "samples in the geometric-dip window");
+    c.outcome = if n as f64 >= need {
+        CrossOutcome::Pass
+    } else {
+        CrossOutcome::Fail
+    };
+    c.note = format!(
+        "{n} samples in the geometric-dip window (0 … {} ms after the jump); {} needed to \
+         resolve the Proposition-1 dip{}",
+        short(x.geo_end_s * 1e3),
+        x.tol.geometric_samples,
+        if n as f64 >= need {
+            ""
+        } else {
+            ": the geometric-dip analyses are not made on this trace"
+        }
+    );
+    c
+}
+
+fn duration(x: &Inputs) -> Consistency {
+    let c = Consistency::new(CrossCheck::Duration, "s");
+    let t = &x.measured.time_s;
+    let have = t[t.len() - 1] - x.t0_s;
+    let mut c = c.compare(x.span_needed_s, have, 0.0, "trace length after the jump");
+    c.outcome = if have >= x.span_needed_s {
+        CrossOutcome::Pass
+    } else {
+        CrossOutcome::Fail
+    };
+    c.note = format!(
+        "the trace runs {} s after the jump; the Phase-2 window and the pack's criteria need {} s",
+        short(have),
+        short(x.span_needed_s)
+    );
+    c
+}

@@ -1,0 +1,313 @@
+//! The bound as a test measures it, and the trace's **equivalent current**.
+//!
+//! A check compares a measured Phase-2 dip with the GFM-optimal one. The depth of a small dip
+//! moves with discretisation and formulation details by tens of percent near I_mono, while the
+//! current at which it occurs does not; so the classification is made in current. This module
+//! holds, for one set of conditions, the curve `I_max ↦` optimal Phase-2 trajectory, solved on
+//! demand and cached ([`DipCurve`]), read the way the trace is read: passed through the
+//! trace's first-order filter and sampled at the trace's own sample instants inside the
+//! Phase-2 window (`p_min_seen`). From it:
+//!
+//! - `i_mono_measured_pu` ([`DipCurve::i_mono_measured`]): the smallest I_max whose optimum,
+//!   seen that way, has no Phase-2 dip (`P_pre − min ≤ dip_tol_pu`). A filter smooths the
+//!   dip, so it is ≤ the paper's I_mono (eq. Imono, on the raw trajectory).
+//! - `i_max_equivalent_pu` ([`DipCurve::equivalent`]): the I_max at which the optimum, seen
+//!   the same way, dips exactly as deep as the trace, `dip_seen(I_eq) = dip_measured`, found
+//!   by Illinois false position between I_th and `i_mono_measured_pu`. Its tolerance is the
+//!   pack's `i_eq_tol_pu` widened by the trace's noise through the curve's slope,
+//!   `tol = i_eq_tol_pu + noise/|d dip_seen/dI|`.
+//!
+//! Caveat, stated wherever I_eq is reported: the optimum minimises voltage-tracking error
+//! (eq. ocp); a controller that gives up voltage-source stiffness can dip less. I_eq is the
+//! current a *voltage-source* inverter would need to dip as the trace does, not a bound on
+//! every controller. This module classifies nothing.
+
+use crate::bound::{trajectory::Sample, Bound, BoundSettings};
+use crate::error::Result;
+use crate::mono::{self, Mono, MonoSettings, MonoStatus};
+use crate::plant::Plant;
+use crate::series::low_pass;
+use serde::Serialize;
+use std::sync::{Arc, Mutex};
+
+/// Resampling step of the optimum before the filter (s).
+const RESAMPLE_S: f64 = 20e-6;
+
+/// The optimal P_poi after the jump (s, pu) as a trace would show it: the trajectory with the
+/// pre-jump value before t = 0, resampled every 20 µs up to `t_end_s` and passed through the
+/// first-order filter `filter_ms`; without a filter, the trajectory's own samples.
+pub fn p_seen(
+    trajectory: &[Sample],
+    p_pre_pu: f64,
+    filter_ms: Option<f64>,
+    t_end_s: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let traj: Vec<(f64, f64)> = trajectory
+        .iter()
+        .filter(|x| x.phase > 0)
+        .map(|x| (x.t_s, x.p_poi_pu))
+        .collect();
+    let Some(tau_s) = filter_ms.filter(|&m| m > 0.0).map(|m| m * 1e-3) else {
+        return traj.into_iter().unzip();
+    };
+    let t_start = -10.0 * tau_s;
+    let n = ((t_end_s - t_start) / RESAMPLE_S).ceil().max(1.0) as usize + 1;
+    let t: Vec<f64> = (0..n).map(|k| t_start + k as f64 * RESAMPLE_S).collect();
+    let mut p: Vec<f64> = t
+        .iter()
+        .map(|&tk| if tk < 0.0 { p_pre_pu } else { interp(&traj, tk) })
+        .collect();
+    low_pass(&t, &mut p, tau_s);
+    (t, p)
+}
+
+/// Linear interpolation in `(t, y)` pairs (held at the ends).
+fn interp(xy: &[(f64, f64)], t: f64) -> f64 {
+    let k = xy.partition_point(|x| x.0 <= t);
+    match (k.checked_sub(1).and_then(|j| xy.get(j)), xy.get(k)) {
+        (Some(a), Some(b)) if b.0 > a.0 => a.1 + (b.1 - a.1) * (t - a.0) / (b.0 - a.0),
+        (Some(a), _) => a.1,
+        (None, Some(b)) => b.1,
+        (None, None) => f64::NAN,
+    }
+}
+
+/// How the trace is read: its filter and its sample instants after the jump.
+#[derive(Debug, Clone, Default)]
+pub struct Reading {
+    /// First-order low-pass applied to the trace (ms); `None` or 0: none.
+    pub filter_ms: Option<f64>,
+    /// The trace's sample instants relative to the jump (s); empty: read the optimum at its
+    /// own (fine) samples.
+    pub sample_t_s: Vec<f64>,
+}
+
+/// Status of the equivalent-current inversion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EquivalentStatus {
+    /// `dip_seen(I_eq) = dip_measured` inside `[I_th, i_mono_measured]`.
+    Found,
+    /// The trace dips deeper than the optimum at I_th: `I_eq < I_th`.
+    BelowIth,
+    /// The trace has no Phase-2 dip: `I_eq ≥ i_mono_measured` (the value given is that bound).
+    AtLeastMono,
+    /// No Phase 2 or no dip anywhere: there is no curve to invert.
+    NoCurve,
+}
+
+/// The equivalent current of a trace.
+#[derive(Debug, Clone, Serialize)]
+pub struct Equivalent {
+    /// How the inversion ended.
+    pub status: EquivalentStatus,
+    /// I_eq (pu): the value for `found`, I_th for `below_i_th`, `i_mono_measured` for
+    /// `at_least_mono`; `None` without a curve.
+    pub i_max_equivalent_pu: Option<f64>,
+    /// Tolerance on I_eq (pu): the pack's, widened by the noise through the slope.
+    pub tolerance_pu: f64,
+    /// `|d dip_seen / d I_max|` at I_eq (pu of power per pu of current), when known.
+    pub slope: Option<f64>,
+}
+
+/// One point of the curve, for the report's plot.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct CurvePoint {
+    /// Current limit (pu).
+    pub i_max_pu: f64,
+    /// Raw `P_min^ph2` (pu).
+    pub p_min_ph2_pu: f64,
+    /// The optimum's dip as the trace would show it (pu).
+    pub dip_seen_pu: f64,
+}
+
+/// The optimum as a function of I_max for one set of conditions, solved on demand and cached,
+/// read like the trace. Shared between threads (the cache is behind a mutex).
+pub struct DipCurve<'a> {
+    plant: &'a Plant,
+    settings: &'a BoundSettings,
+    reading: Reading,
+    cache: Mutex<Vec<(f64, Arc<Bound>)>>,
+}
+
+impl<'a> DipCurve<'a> {
+    /// A curve for `plant` under `settings`, read as `reading` says.
+    pub fn new(plant: &'a Plant, settings: &'a BoundSettings, reading: Reading) -> Self {
+        Self {
+            plant,
+            settings,
+            reading,
+            cache: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// The bound at `i_max_pu` (solved once).
+    pub fn solve(&self, i_max_pu: f64) -> Result<Arc<Bound>> {
+        let hit = |c: &Vec<(f64, Arc<Bound>)>| {
+            c.iter()
+                .find(|(i, _)| i.to_bits() == i_max_pu.to_bits())
+                .map(|(_, b)| b.clone())
+        };
+        if let Some(b) = self.cache.lock().ok().as_deref().and_then(hit) {
+            return Ok(b);
+        }
+        let b = mono::solve_direct(self.plant, self.settings, i_max_pu)?;
+        if let Ok(mut c) = self.cache.lock() {
+            c.push((i_max_pu, b.clone()));
+        }
+        Ok(b)
+    }
+
+    /// Every point solved so far, by current.
+    pub fn points(&self) -> Vec<CurvePoint> {
+        let mut pts: Vec<CurvePoint> = self
+            .cache
+            .lock()
+            .map(|c| {
+                c.iter()
+                    .map(|(i, b)| CurvePoint {
+                        i_max_pu: *i,
+                        p_min_ph2_pu: b.p_min_ph2_pu,
+                        dip_seen_pu: self.dip_seen(b),
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        pts.sort_by(|a, b| a.i_max_pu.total_cmp(&b.i_max_pu));
+        pts
+    }
+
+    /// The optimum's smallest P_poi in its Phase-2 window as the trace would show it: through
+    /// the trace's filter, at the trace's sample instants in the window (the window's own
+    /// fine samples when the trace has none there).
+    pub fn p_min_seen(&self, b: &Bound) -> f64 {
+        let filtered = self.reading.filter_ms.is_some_and(|m| m > 0.0);
+        if !filtered && self.reading.sample_t_s.is_empty() {
+            return b.p_min_ph2_pu;
+        }
+        let (w0, w1) = (b.window_start_s, b.window_end_s);
+        let (t, p) = p_seen(&b.trajectory, b.p_pre_pu, self.reading.filter_ms, w1);
+        let xy: Vec<(f64, f64)> = t.into_iter().zip(p).collect();
+        let inside = |x: &&f64| **x >= w0 && **x <= w1;
+        let at_samples = self
+            .reading
+            .sample_t_s
+            .iter()
+            .filter(inside)
+            .map(|&x| interp(&xy, x))
+            .fold(f64::INFINITY, f64::min);
+        if at_samples.is_finite() {
+            return at_samples;
+        }
+        let fine = xy
+            .iter()
+            .filter(|(x, _)| *x >= w0 && *x <= w1)
+            .map(|&(_, v)| v)
+            .fold(f64::INFINITY, f64::min);
+        if fine.is_finite() {
+            fine
+        } else {
+            b.p_min_ph2_pu
+        }
+    }
+
+    /// The optimum's Phase-2 dip as the trace would show it (pu, ≥ 0).
+    pub fn dip_seen(&self, b: &Bound) -> f64 {
+        (b.p_pre_pu - self.p_min_seen(b)).max(0.0)
+    }
+
+    /// The paper's I_mono (eq. Imono) on the raw optimum, sharing this curve's solves.
+    pub fn i_mono(&self, ms: &MonoSettings) -> Result<Mono> {
+        let mut solve = |i| self.solve(i);
+        mono::search_by(self.plant, self.settings, ms, &mut solve, &|b: &Bound| {
+            b.p_min_ph2_pu
+        })
+    }
+
+    /// I_mono as the test measures it: the optimum read like the trace.
+    pub fn i_mono_measured(&self, ms: &MonoSettings) -> Result<Mono> {
+        let mut solve = |i| self.solve(i);
+        mono::search_by(self.plant, self.settings, ms, &mut solve, &|b: &Bound| {
+            self.p_min_seen(b)
+        })
+    }
+
+    /// The equivalent current of a trace whose Phase-2 dip is `dip_measured_pu` with noise
+    /// `noise_pu`, given this curve's measured I_mono search and the pack's tolerance.
+    pub fn equivalent(
+        &self,
+        dip_measured_pu: f64,
+        noise_pu: f64,
+        measured: &Mono,
+        tol_pu: f64,
+    ) -> Result<Equivalent> {
+        let i_th = self.settings.i_th_pu;
+        let out = |status, i: Option<f64>, slope: Option<f64>| Equivalent {
+            status,
+            i_max_equivalent_pu: i,
+            tolerance_pu: tol_pu + slope.filter(|s| *s > 0.0).map_or(0.0, |s| noise_pu / s),
+            slope,
+        };
+        // The curve's upper end: I_mono, or the largest limit searched when every limit dips.
+        let hi = match (measured.status, measured.i_mono_pu, measured.i_dip_pu) {
+            (MonoStatus::Found, Some(m), _) => m,
+            (MonoStatus::NoneInRange, _, Some(top)) if top > i_th => top,
+            _ => return Ok(out(EquivalentStatus::NoCurve, None, None)),
+        };
+        if dip_measured_pu <= noise_pu {
+            return Ok(out(EquivalentStatus::AtLeastMono, Some(hi), None));
+        }
+        let f = |i: f64| -> Result<f64> { Ok(self.dip_seen(&*self.solve(i)?) - dip_measured_pu) };
+        // Tightest bracket among the points already solved: f(a) > 0 (deeper), f(b) ≤ 0.
+        let (mut a, mut fa) = (i_th, f(i_th)?);
+        if fa <= 0.0 {
+            let slope = self.slope_at(i_th, hi)?;
+            return Ok(out(EquivalentStatus::BelowIth, Some(i_th), slope));
+        }
+        let (mut b, mut fb) = (hi, f(hi)?);
+        if fb > 0.0 {
+            // Every limit searched dips deeper than the trace: I_eq is above the range.
+            return Ok(out(EquivalentStatus::AtLeastMono, Some(hi), None));
+        }
+        for p in self.points() {
+            let v = p.dip_seen_pu - dip_measured_pu;
+            if p.i_max_pu > a && p.i_max_pu < b {
+                if v > 0.0 {
+                    (a, fa) = (p.i_max_pu, v);
+                } else {
+                    (b, fb) = (p.i_max_pu, v);
+                }
+            }
+        }
+        let mut side = 0i8;
+        while b - a > 1e-3 {
+            let c = ((a * fb - b * fa) / (fb - fa)).clamp(a + 1e-4, b - 1e-4);
+            let fc = f(c)?;
+            if fc > 0.0 {
+                (a, fa) = (c, fc);
+                if side == -1 {
+                    fb *= 0.5;
+                }
+                side = -1;
+            } else {
+                (b, fb) = (c, fc);
+                if side == 1 {
+                    fa *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        let i_eq = a + (b - a) * fa / (fa - fb);
+        let slope = self.slope_at(a, b)?;
+        Ok(out(EquivalentStatus::Found, Some(i_eq), slope))
+    }
+
+    /// `|d dip_seen/dI|` from the secant between two solved limits.
+    fn slope_at(&self, a: f64, b: f64) -> Result<Option<f64>> {
+        if b <= a {
+            return Ok(None);
+        }
+        let (da, db) = (self.dip_seen(&*self.solve(a)?), self.dip_seen(&*self.solve(b)?));
+        Ok(Some(((da - db) / (b - a)).abs()))
+    }
+}

@@ -1,0 +1,95 @@
+//! The operating point at the POI beyond P_poi: reactive power (`q_poi`, or from the phase
+//! quantities `v_abc` + `i_abc`) and the voltage magnitude (`v_poi`, or the space vector of
+//! `v_abc` when it is in pu). Both are read unfiltered: they serve the pre-jump operating point
+//! and the declaration cross-checks, not the dip.
+//!
+//! Instantaneous three-phase reactive power: `q = (1/√3)[(vb − vc) ia + (vc − va) ib +
+//! (va − vb) ic]`, which for a balanced positive-sequence set equals `(3/2) V̂ Î sin φ`; in pu
+//! with peak-valued bases it is scaled by 2/3, as `p = Σ v·i` is.
+
+use super::*;
+
+impl MappingSpec {
+    /// Q_poi (pu, the power's sign convention) when mapped or computable; `None` otherwise.
+    pub(super) fn reactive(
+        &self,
+        file: &str,
+        trace: &Trace,
+        time_s: &[f64],
+        abc: Option<&str>,
+        sign: f64,
+        prov: &mut Vec<String>,
+    ) -> InputResult<Option<Vec<f64>>> {
+        let n = time_s.len();
+        let (raw, unit, inst) = if let Some(e) = self.get("q_poi") {
+            prov.push(format!("q_poi mapped to '{}' (declared)", sanitize(e)));
+            let parts: Vec<&Chan> = e
+                .split('+')
+                .map(|c| column(file, trace, c))
+                .collect::<InputResult<_>>()?;
+            let v = (0..n)
+                .map(|k| parts.iter().map(|c| c.values[k]).sum())
+                .collect::<Vec<f64>>();
+            (v, parts[0].unit.clone(), false)
+        } else if let Some(e) = abc {
+            let c = columns(file, trace, e, 6, "v_abc,i_abc")?;
+            let unit = product_unit(&c[0].unit, &c[3].unit);
+            let f = if unit == "pu" { 2.0 / 3.0 } else { 1.0 } / 3f64.sqrt();
+            prov.push(format!(
+                "Q = {}(1/√3)[(vb−vc)ia + (vc−va)ib + (va−vb)ic] ({})",
+                if unit == "pu" { "(2/3)·" } else { "" },
+                sanitize(e)
+            ));
+            let v = (0..n)
+                .map(|k| {
+                    let (va, vb, vc) = (c[0].values[k], c[1].values[k], c[2].values[k]);
+                    let (ia, ib, ic) = (c[3].values[k], c[4].values[k], c[5].values[k]);
+                    f * ((vb - vc) * ia + (vc - va) * ib + (va - vb) * ic)
+                })
+                .collect();
+            (v, unit, true)
+        } else {
+            return Ok(None);
+        };
+        let unit = if unit.is_empty() {
+            self.p_unit.clone().unwrap_or_default()
+        } else {
+            unit
+        };
+        let scale = power_scale(file, &unit, self.p_base_mw, inst, prov)?;
+        Ok(Some(raw.iter().map(|v| v * scale * sign).collect()))
+    }
+
+    /// |v_poi| (pu) when mapped, or the space vector of `v_abc` in pu; `None` otherwise.
+    pub(super) fn voltage(
+        &self,
+        file: &str,
+        trace: &Trace,
+        time_s: &[f64],
+        prov: &mut Vec<String>,
+    ) -> InputResult<Option<Vec<f64>>> {
+        let (values, unit, what) = if let Some(e) = self.get("v_poi") {
+            let c = column(file, trace, e)?;
+            (c.values.clone(), c.unit.clone(), format!("'{}'", sanitize(e)))
+        } else if let Some(e) = self.get("v_abc") {
+            let c = columns(file, trace, e, 3, "v_abc")?;
+            let v = (0..time_s.len())
+                .map(|k| space_vector(c[0].values[k], c[1].values[k], c[2].values[k]))
+                .collect();
+            (v, c[0].unit.clone(), format!("the space vector of ({})", sanitize(e)))
+        } else {
+            return Ok(None);
+        };
+        match normalize_unit(&unit).as_str() {
+            "pu" | "" => {
+                prov.push(format!("|v_poi| from {what}, in pu"));
+                Ok(Some(values))
+            }
+            other => Err(err(
+                file,
+                format!("voltage unit '{}' needs a voltage base", sanitize(other)),
+                "map a voltage channel in pu",
+            )),
+        }
+    }
+}
