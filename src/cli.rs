@@ -355,6 +355,7 @@ impl SearchArgs {
             grid_step_pu: self.grid_step_pu.unwrap_or(d.grid_step_pu),
             tol_pu: self.tol_pu.unwrap_or(d.tol_pu),
             i_max_hi_pu: self.i_max_hi_pu.unwrap_or(d.i_max_hi_pu),
+            start_pu: None,
         }
     }
 }

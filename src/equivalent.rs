@@ -233,13 +233,15 @@ impl<'a> DipCurve<'a> {
     }
 
     /// The equivalent current of a trace whose Phase-2 dip is `dip_measured_pu` with noise
-    /// `noise_pu`, given this curve's measured I_mono search and the pack's tolerance.
+    /// `noise_pu`, given this curve's measured I_mono search and the pack's tolerance, to a
+    /// bracket of `precision_pu`. A `hint` (where I_eq is expected) is tried first.
     pub fn equivalent(
         &self,
         dip_measured_pu: f64,
         noise_pu: f64,
         measured: &Mono,
         tol_pu: f64,
+        (hint, precision_pu): (Option<f64>, f64),
     ) -> Result<Equivalent> {
         let i_th = self.settings.i_th_pu;
         let out = |status, i: Option<f64>, slope: Option<f64>| Equivalent {
@@ -257,48 +259,55 @@ impl<'a> DipCurve<'a> {
         if dip_measured_pu <= noise_pu {
             return Ok(out(EquivalentStatus::AtLeastMono, Some(hi), None));
         }
-        let f = |i: f64| -> Result<f64> { Ok(self.dip_seen(&*self.solve(i)?) - dip_measured_pu) };
-        // Tightest bracket among the points already solved: f(a) > 0 (deeper), f(b) ≤ 0.
-        let (mut a, mut fa) = (i_th, f(i_th)?);
-        if fa <= 0.0 {
-            let slope = self.slope_at(i_th, hi)?;
-            return Ok(out(EquivalentStatus::BelowIth, Some(i_th), slope));
-        }
-        let (mut b, mut fb) = (hi, f(hi)?);
-        if fb > 0.0 {
+        // g(I) = dip_measured − dip_seen(I): negative below I_eq (the optimum dips deeper).
+        let g = |i: f64| -> Result<(f64, ())> {
+            Ok((dip_measured_pu - self.dip_seen(&*self.solve(i)?), ()))
+        };
+        let (b, gb) = (hi, g(hi)?.0);
+        if gb < 0.0 {
             // Every limit searched dips deeper than the trace: I_eq is above the range.
             return Ok(out(EquivalentStatus::AtLeastMono, Some(hi), None));
         }
-        for p in self.points() {
-            let v = p.dip_seen_pu - dip_measured_pu;
-            if p.i_max_pu > a && p.i_max_pu < b {
-                if v > 0.0 {
-                    (a, fa) = (p.i_max_pu, v);
-                } else {
-                    (b, fb) = (p.i_max_pu, v);
-                }
+        // A hint: solve there (or at a point already solved within 5e-3 pu of it), then
+        // 0.02 pu towards the root, so that one step brackets it.
+        let near = |h: f64| {
+            self.points()
+                .into_iter()
+                .map(|p| p.i_max_pu)
+                .find(|i| (i - h).abs() < 5e-3)
+                .unwrap_or(h)
+        };
+        if let Some(h) = hint.map(near).filter(|&h| h > i_th && h < b) {
+            let next = if g(h)?.0 < 0.0 { h + 0.02 } else { h - 0.02 };
+            if next > i_th && next < b {
+                g(next)?;
             }
         }
-        let mut side = 0i8;
-        while b - a > 1e-3 {
-            let c = ((a * fb - b * fa) / (fb - fa)).clamp(a + 1e-4, b - 1e-4);
-            let fc = f(c)?;
-            if fc > 0.0 {
-                (a, fa) = (c, fc);
-                if side == -1 {
-                    fb *= 0.5;
-                }
-                side = -1;
-            } else {
-                (b, fb) = (c, fc);
-                if side == 1 {
-                    fa *= 0.5;
-                }
-                side = 1;
+        // The tightest bracket among the points solved so far: g(lo) < 0 ≤ g(up).
+        let (mut lo, mut up) = (None::<(f64, f64)>, (b, gb));
+        for p in self.points().into_iter().filter(|p| p.i_max_pu <= b) {
+            let v = dip_measured_pu - p.dip_seen_pu;
+            if v < 0.0 && lo.is_none_or(|l| p.i_max_pu > l.0) {
+                lo = Some((p.i_max_pu, v));
+            } else if v >= 0.0 && p.i_max_pu < up.0 && lo.is_none_or(|l| p.i_max_pu > l.0) {
+                up = (p.i_max_pu, v);
             }
         }
-        let i_eq = a + (b - a) * fa / (fa - fb);
-        let slope = self.slope_at(a, b)?;
+        let lo = match lo {
+            Some(l) if l.0 < up.0 => l,
+            _ => {
+                let v = g(i_th)?.0;
+                if v >= 0.0 {
+                    let slope = self.slope_at(i_th, b)?;
+                    return Ok(out(EquivalentStatus::BelowIth, Some(i_th), slope));
+                }
+                (i_th, v)
+            }
+        };
+        let mut f = |i: f64| g(i);
+        let (a, c) = mono::bracket_root((lo.0, lo.1, ()), (up.0, up.1, ()), precision_pu, &mut f)?;
+        let i_eq = a.0 + (c.0 - a.0) * (-a.1) / (c.1 - a.1);
+        let slope = self.slope_at(a.0, c.0)?;
         Ok(out(EquivalentStatus::Found, Some(i_eq), slope))
     }
 

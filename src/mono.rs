@@ -30,6 +30,10 @@ pub struct MonoSettings {
     pub tol_pu: f64,
     /// Largest limit searched (pu). Default 10.
     pub i_max_hi_pu: f64,
+    /// Where I_mono is expected (pu), e.g. the declared case's when the robustness study
+    /// varies it: the first-crossing grid then starts half a step below it instead of at I_th.
+    /// `None` (default): from I_th.
+    pub start_pu: Option<f64>,
 }
 
 impl Default for MonoSettings {
@@ -38,6 +42,7 @@ impl Default for MonoSettings {
             grid_step_pu: 0.1,
             tol_pu: 2e-4,
             i_max_hi_pu: 10.0,
+            start_pu: None,
         }
     }
 }
@@ -192,36 +197,67 @@ pub fn search_by(
         return Ok(m);
     }
     let tol = settings.dip_tol_pu;
-    let lo = eval(solve, p_min, tol, settings.i_th_pu, &mut log)?;
-    if lo.margin >= 0.0 {
-        return Ok(mono(
-            MonoStatus::NotNeeded,
-            None,
-            None,
-            Some(&lo.bound),
-            log,
-        ));
-    }
-    let mut below = lo;
-    let mut k = 1;
-    let above = loop {
-        let i = (settings.i_th_pu + k as f64 * ms.grid_step_pu).min(ms.i_max_hi_pu);
+    let (i_th, step) = (settings.i_th_pu, ms.grid_step_pu);
+    // With a hint the grid starts half a step below it and steps down until a limit dips,
+    // so the bracket is one step wide and I_th is solved only if the descent reaches it.
+    let hinted = ms
+        .start_pu
+        .map(|h| h - 0.5 * step)
+        .filter(|&i| i > i_th + ms.tol_pu && i < ms.i_max_hi_pu);
+    let (mut below, mut above) = (None, None);
+    let mut i = hinted.unwrap_or(f64::NEG_INFINITY);
+    let mut down = step;
+    while i > i_th + ms.tol_pu {
         let e = eval(solve, p_min, tol, i, &mut log)?;
-        if e.margin >= 0.0 {
-            break e;
+        if e.margin < 0.0 {
+            below = Some(e);
+            break;
         }
-        let inactive = e.bound.i2_peak_pu < i - 1e-6;
-        if inactive || i >= ms.i_max_hi_pu {
-            return Ok(mono(
-                MonoStatus::NoneInRange,
-                None,
-                Some(i),
-                Some(&e.bound),
-                log,
-            ));
+        above = Some(e);
+        i -= down;
+        down *= 2.0;
+    }
+    let mut below = match below {
+        Some(b) => b,
+        None => {
+            let lo = eval(solve, p_min, tol, i_th, &mut log)?;
+            if lo.margin >= 0.0 {
+                return Ok(mono(
+                    MonoStatus::NotNeeded,
+                    None,
+                    None,
+                    Some(&lo.bound),
+                    log,
+                ));
+            }
+            lo
         }
-        below = e;
-        k += 1;
+    };
+    // Upward on the grid; from a hint the steps double, since the crossing may be far.
+    let mut up = step;
+    let above = match above.take() {
+        Some(a) => a,
+        None => loop {
+            let i = (below.i_max + up).min(ms.i_max_hi_pu);
+            if hinted.is_some() {
+                up *= 2.0;
+            }
+            let e = eval(solve, p_min, tol, i, &mut log)?;
+            if e.margin >= 0.0 {
+                break e;
+            }
+            let inactive = e.bound.i2_peak_pu < i - 1e-6;
+            if inactive || i >= ms.i_max_hi_pu {
+                return Ok(mono(
+                    MonoStatus::NoneInRange,
+                    None,
+                    Some(i),
+                    Some(&e.bound),
+                    log,
+                ));
+            }
+            below = e;
+        },
     };
     let (found, i_dip) = refine(solve, p_min, tol, ms.tol_pu, (below, above), &mut log)?;
     Ok(mono(
@@ -233,38 +269,72 @@ pub fn search_by(
     ))
 }
 
-/// Illinois false position on `margin(I)` between `a` (dip) and `b` (no dip).
+/// Refines the crossing between `a` (dip) and `b` (no dip) to `tol`.
 fn refine(
     solve: &mut Solve,
     p_min: &PMin,
     dip_tol_pu: f64,
     tol: f64,
-    (mut a, mut b): (Eval, Eval),
+    (a, b): (Eval, Eval),
     log: &mut Vec<(f64, f64)>,
 ) -> Result<(Eval, f64)> {
-    let (mut fa, mut fb) = (a.margin, b.margin);
+    let mut f = |i: f64| -> Result<(f64, Eval)> {
+        let e = eval(solve, p_min, dip_tol_pu, i, log)?;
+        Ok((e.margin, e))
+    };
+    let (lo, hi) = bracket_root((a.i_max, a.margin, a), (b.i_max, b.margin, b), tol, &mut f)?;
+    Ok((hi.2, lo.0))
+}
+
+/// One end of a bracket: `(x, f(x), what the caller keeps with it)`.
+pub(crate) type End<T> = (f64, f64, T);
+
+/// The root of a function known at a bracket's ends, `lo` where it is negative and `hi`
+/// where it is ≥ 0: false position with the Illinois modification, safeguarded by a
+/// bisection step whenever two steps have not halved the bracket (a function flat on one
+/// side, like the no-dip margin, would otherwise creep), the trial kept strictly inside.
+/// Stops when the bracket is narrower than `tol`; returns it.
+pub(crate) fn bracket_root<T>(
+    mut lo: End<T>,
+    mut hi: End<T>,
+    tol: f64,
+    f: &mut dyn FnMut(f64) -> Result<(f64, T)>,
+) -> Result<(End<T>, End<T>)> {
+    let (mut flo, mut fhi) = (lo.1, hi.1);
     let mut side = 0i8;
-    while b.i_max - a.i_max > tol {
-        let mut c = (a.i_max * fb - b.i_max * fa) / (fb - fa);
-        // keep the trial strictly inside, so the bracket always shrinks
-        let guard = 0.1 * tol;
-        c = c.clamp(a.i_max + guard, b.i_max - guard);
-        let e = eval(solve, p_min, dip_tol_pu, c, log)?;
-        if e.margin >= 0.0 {
-            fb = e.margin;
-            b = e;
+    let mut widths = [f64::INFINITY; 2];
+    while (hi.0 - lo.0).abs() > tol {
+        let width = hi.0 - lo.0;
+        let secant = (lo.0 * fhi - hi.0 * flo) / (fhi - flo);
+        let slow = width.abs() > 0.5 * widths[0];
+        widths = [widths[1], width.abs()];
+        let x = if secant.is_finite() && !slow {
+            secant
+        } else {
+            lo.0 + 0.5 * width
+        };
+        let guard = 0.1 * tol * width.signum();
+        let x = if width > 0.0 {
+            x.clamp(lo.0 + guard, hi.0 - guard)
+        } else {
+            x.clamp(hi.0 - guard, lo.0 + guard)
+        };
+        let (fx, t) = f(x)?;
+        if fx >= 0.0 {
+            hi = (x, fx, t);
+            fhi = fx;
             if side == 1 {
-                fa *= 0.5;
+                flo *= 0.5;
             }
             side = 1;
         } else {
-            fa = e.margin;
-            a = e;
+            lo = (x, fx, t);
+            flo = fx;
             if side == -1 {
-                fb *= 0.5;
+                fhi *= 0.5;
             }
             side = -1;
         }
     }
-    Ok((b, a.i_max))
+    Ok((lo, hi))
 }

@@ -159,7 +159,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         sample_t_s: measured.time_s.iter().map(|t| t - t0).collect(),
     };
     let curve = DipCurve::new(&plant, &s, reading.clone());
-    let (opt, bound_error) = match optimum(&curve, &plant, &s, &input.mono, input.i_max_pu) {
+    let (opt, bound_error) = match optimum(&curve, &plant, &s, &input.mono, input.i_max_pu, Searches::Both) {
         Ok(o) => (Some(o), None),
         Err(e @ Error::Solver { .. }) => (None, Some(e.to_string())),
         Err(e) => return Err(e),
@@ -253,6 +253,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
             noise,
             &o.measured,
             input.pack.consistency().i_eq_pu,
+            (None, 1e-3),
         )?),
         None => None,
     };

@@ -25,8 +25,24 @@ impl Optimum {
     }
 }
 
-/// Solves the optimum at `i_max` and both I_mono searches on `curve`.
-pub(super) fn optimum(curve: &DipCurve, plant: &Plant, s: &BoundSettings, ms: &MonoSettings, i_max: f64) -> Result<Optimum> {
+/// Which I_mono searches to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Searches {
+    /// The paper's and the measured one (the declared case).
+    Both,
+    /// Only the one the class uses (a robustness variation): measured when `true`.
+    Used(bool),
+}
+
+/// Solves the optimum at `i_max` and the I_mono searches on `curve`.
+pub(super) fn optimum(
+    curve: &DipCurve,
+    plant: &Plant,
+    s: &BoundSettings,
+    ms: &MonoSettings,
+    i_max: f64,
+    searches: Searches,
+) -> Result<Optimum> {
     let horizon = s.horizon();
     let ideal = IdealResponse::new(plant);
     if ideal.t_lim_s(s.i_th_pu).is_none() {
@@ -50,8 +66,21 @@ pub(super) fn optimum(curve: &DipCurve, plant: &Plant, s: &BoundSettings, ms: &M
             trajectory: Vec::new(),
         });
     }
-    let m = curve.i_mono(ms)?;
-    let measured = curve.i_mono_measured(ms)?;
+    let (m, measured) = match searches {
+        // The two searches share the curve's cache; run side by side.
+        Searches::Both => {
+            let (raw, seen) = rayon::join(|| curve.i_mono(ms), || curve.i_mono_measured(ms));
+            (raw?, seen?)
+        }
+        Searches::Used(true) => {
+            let m = curve.i_mono_measured(ms)?;
+            (m.clone(), m)
+        }
+        Searches::Used(false) => {
+            let m = curve.i_mono(ms)?;
+            (m.clone(), m)
+        }
+    };
     let b = curve.solve(i_max)?;
     let summary = BoundSummary {
         status: BoundStatus::Solved,
