@@ -186,6 +186,9 @@ pub struct CheckArgs {
     /// Test conditions and conventions.
     #[command(flatten)]
     pub settings: Settings,
+    /// The unit's envelope parameters.
+    #[command(flatten)]
+    pub envelope: gfmcheck::declaration::EnvelopeSection,
     /// I_mono search flags.
     #[command(flatten)]
     pub search: SearchArgs,

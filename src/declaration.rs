@@ -44,6 +44,10 @@
 //! [bound]                 # convention overrides, as the bound commands' flags
 //! window_start = "ideal_recovery"
 //! rate_anchor = true
+//! [envelope]              # the unit's parameters for an envelope pack (RTE DyCoV)
+//! d = 152.0
+//! h_s = 2.0
+//! xeff_pu = 0.25
 //! ```
 //!
 //! This module parses and applies declarations; it does not read traces or solve anything.
@@ -82,6 +86,38 @@ pub struct Declaration {
     /// Bound convention overrides.
     #[serde(default)]
     pub bound: BoundSection,
+    /// The unit's envelope parameters (RTE DyCoV packs).
+    #[serde(default)]
+    pub envelope: EnvelopeSection,
+}
+
+/// `[envelope]`: the unit's own swing-equation parameters for a pack's envelope criterion
+/// (RTE DyCoV: Producer.ini `[GFM Parameters]`); given, they replace the pack's example
+/// values, so the band is the unit's.
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+#[serde(deny_unknown_fields)]
+pub struct EnvelopeSection {
+    /// Envelope: damping D of the unit's reference swing equation (pu) [default: the pack's]
+    #[cfg_attr(feature = "cli", arg(long = "d", value_name = "PU"))]
+    pub d: Option<f64>,
+    /// Envelope: inertia constant H of the unit (s) [default: the pack's]
+    #[cfg_attr(feature = "cli", arg(long = "h", value_name = "S"))]
+    pub h_s: Option<f64>,
+    /// Envelope: effective reactance Xeff of the unit (pu) [default: the pack's]
+    #[cfg_attr(feature = "cli", arg(long = "xeff", value_name = "PU"))]
+    pub xeff_pu: Option<f64>,
+}
+
+impl EnvelopeSection {
+    /// Fields given here win over `other`'s (flags over the file).
+    pub fn or(self, other: Self) -> Self {
+        Self {
+            d: self.d.or(other.d),
+            h_s: self.h_s.or(other.h_s),
+            xeff_pu: self.xeff_pu.or(other.xeff_pu),
+        }
+    }
 }
 
 /// `[test]`: the jump and the declared current capability.
@@ -231,6 +267,9 @@ pub struct TraceSection {
     /// The vendor already filtered the data
     #[cfg_attr(feature = "cli", arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL"))]
     pub vendor_filtered: Option<bool>,
+    /// The trace has no current channel (a power-only submission): run what needs only P_poi
+    #[cfg_attr(feature = "cli", arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL"))]
+    pub no_current: Option<bool>,
     /// Reader settings (also what `inspect` takes).
     #[cfg_attr(feature = "cli", command(flatten))]
     #[serde(flatten)]
@@ -384,6 +423,7 @@ impl TraceSection {
         set(&mut m.sign, self.sign);
         m.filter_ms = self.filter_ms.or(m.filter_ms);
         set(&mut m.vendor_filtered, self.vendor_filtered);
+        set(&mut m.no_current, self.no_current);
     }
 }
 

@@ -55,7 +55,13 @@ pub fn p_seen(
     let t: Vec<f64> = (0..n).map(|k| t_start + k as f64 * RESAMPLE_S).collect();
     let mut p: Vec<f64> = t
         .iter()
-        .map(|&tk| if tk < 0.0 { p_pre_pu } else { interp(&traj, tk) })
+        .map(|&tk| {
+            if tk < 0.0 {
+                p_pre_pu
+            } else {
+                interp(&traj, tk)
+            }
+        })
         .collect();
     low_pass(&t, &mut p, tau_s);
     (t, p)
@@ -316,7 +322,10 @@ impl<'a> DipCurve<'a> {
         if b <= a {
             return Ok(None);
         }
-        let (da, db) = (self.dip_seen(&*self.solve(a)?), self.dip_seen(&*self.solve(b)?));
+        let (da, db) = (
+            self.dip_seen(&*self.solve(a)?),
+            self.dip_seen(&*self.solve(b)?),
+        );
         Ok(Some(((da - db) / (b - a)).abs()))
     }
 }

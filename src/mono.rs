@@ -173,8 +173,16 @@ pub fn search_by(
 ) -> Result<Mono> {
     if !(ms.grid_step_pu > 0.0 && ms.tol_pu > 0.0 && ms.i_max_hi_pu.is_finite()) {
         return Err(Error::Settings {
-            field: if ms.grid_step_pu > 0.0 { "tol_pu" } else { "grid_step_pu" },
-            value: if ms.grid_step_pu > 0.0 { ms.tol_pu } else { ms.grid_step_pu },
+            field: if ms.grid_step_pu > 0.0 {
+                "tol_pu"
+            } else {
+                "grid_step_pu"
+            },
+            value: if ms.grid_step_pu > 0.0 {
+                ms.tol_pu
+            } else {
+                ms.grid_step_pu
+            },
             reason: "grid step and tolerance must be > 0 and the ceiling finite".into(),
         });
     }

@@ -21,8 +21,8 @@
 //!      one a voltage-source inverter limited at I_max must show.
 //!    - `I_eq > I_max + tol` → the finding `beats_gfm_optimum` (the trace dips less than the
 //!      tracking optimum allows); the class is what the criteria give (5–7).
-//!    I_mono is the measured one (`i_mono_measured_pu`, the optimum read through the declared
-//!    filter at the trace's samples) when the trace is filtered, the paper's otherwise.
+//!      I_mono is the measured one (`i_mono_measured_pu`, the optimum read through the declared
+//!      filter at the trace's samples) when the trace is filtered, the paper's otherwise.
 //! 5. `physical_limitation` — no Phase-2 dip, the trace resolves the geometric window, the
 //!    initial excursion matches the Proposition-1 prediction within the tolerance, some
 //!    criterion failed, every failed criterion is one the geometric dip alone can fail
@@ -219,7 +219,12 @@ pub fn classify(
     let failed_criteria: Vec<&CriterionResult> = criteria
         .iter()
         .filter(|c| c.result == Outcome::Fail)
-        .filter(|c| !matches!(c.metric, Metric::OcpBoundConsistency | Metric::DipVsOcpBound))
+        .filter(|c| {
+            !matches!(
+                c.metric,
+                Metric::OcpBoundConsistency | Metric::DipVsOcpBound
+            )
+        })
         .collect();
     let ids = || {
         failed_criteria
@@ -251,6 +256,11 @@ pub fn classify(
     let mut reasons = vec!["every applicable criterion passes".to_string()];
     if !dip {
         reasons[0] = "no Phase-2 dip and every applicable criterion passes".into();
+    }
+    if let (Some(used), Some(raw)) = (e.i_mono_used(), e.i_mono_pu) {
+        if e.filtered && used <= e.i_max_declared_pu && e.i_max_declared_pu < raw {
+            reasons.push(format!("as the test measures it (through the declared filter, at the trace's samples) the optimum at the declared I_max = {:.3} pu has no Phase-2 dip: I_mono measured {used:.3} pu ≤ I_max < I_mono {raw:.3} pu on the raw P_poi", e.i_max_declared_pu));
+        }
     }
     if e.geometric_dip_measured_pu > e.noise_pu {
         reasons.push(format!("the initial excursion of {:.4} pu is the Proposition-1 geometric dip (predicted {:.4} pu): reported, not held against the test", e.geometric_dip_measured_pu, e.geometric_dip_predicted_pu));

@@ -72,12 +72,12 @@ fn html_report_renders_its_plots_in_chromium() {
     let dom = String::from_utf8_lossy(&dom.stdout);
     assert_eq!(
         dom.matches("<svg").count(),
-        2,
-        "two plots in the rendered DOM"
+        3,
+        "three plots in the rendered DOM (P_poi, |i2|, P_min^ph2 against I_max)"
     );
     assert!(
-        dom.matches("<polyline").count() >= 4,
-        "measured and bound curves in both plots"
+        dom.matches("<polyline").count() >= 6,
+        "measured and bound curves in the time plots, both curves against I_max"
     );
     let png_path = dir.join("shot.png");
     headless(

@@ -124,7 +124,14 @@ fn trace_csv(c: &Case) -> String {
         dt_s: 1e-4,
         t_end_s: c.t_end_s,
     };
-    let t = trace(&plant, &BoundSettings::default(), c.trace_i_max_pu, c.degrade, sm).unwrap();
+    let t = trace(
+        &plant,
+        &BoundSettings::default(),
+        c.trace_i_max_pu,
+        c.degrade,
+        sm,
+    )
+    .unwrap();
     delimited::write(&t, ',', false)
 }
 
@@ -173,6 +180,7 @@ fn each_demo_case_gets_its_class() {
             pack: RulePack::resolve(&pack_arg).unwrap(),
             pack_source: pack_arg,
             conditions_path: Some(cond_path),
+            envelope: Default::default(),
         };
         let r = run(&input).unwrap();
         assert_eq!(

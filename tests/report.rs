@@ -37,6 +37,7 @@ fn criterion(
         quote: "active power must change to oppose the phase jump".into(),
         note: String::new(),
         severity: OnFail::Fail,
+        band: None,
     }
 }
 
@@ -235,7 +236,10 @@ fn html_first_screen_has_class_reasons_and_mandate() {
             "missing reason {reason}\n{first}"
         );
     }
-    assert!(first.contains("implied overload mandate"), "{first}");
+    assert!(
+        first.contains("the overload a voltage-source inverter needs to recover monotonically"),
+        "{first}"
+    );
     assert!(
         first.contains("1.450 pu") && first.contains("1.200 pu"),
         "{first}"
@@ -352,9 +356,9 @@ fn markdown_has_the_criteria_table_and_every_id() {
         md.contains("“active power must change to oppose the phase jump”"),
         "quote beside the result"
     );
-    assert!(md.contains("implied overload mandate"));
+    assert!(md.contains("the overload a voltage-source inverter needs to recover monotonically"));
     assert!(
-        md.contains("| SCR × 0.9 | insufficient_margin | 1.500 pu | yes |"),
+        md.contains("| SCR × 0.9 | insufficient_margin | 1.500 pu | 1.480 pu | yes |"),
         "{md}"
     );
     assert!(md.contains("e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"));

@@ -71,6 +71,7 @@ fn ctx(m: &Measurements, dtheta_deg: f64, p_pre_pu: f64, limited: bool) -> Conte
         time_s: &[],
         p_poi_pu: &[],
         i2_pu: &[],
+        unit_envelope: Default::default(),
     }
 }
 

@@ -160,6 +160,8 @@ pub(super) struct Inputs<'a> {
     pub(super) noise_pu: f64,
     /// How long after t0 the trace must run (s).
     pub(super) span_needed_s: f64,
+    /// The pack's EMT measurement delay (s): the trace's response starts this long after t0.
+    pub(super) emt_delay_s: f64,
 }
 
 /// Every cross-check, in a fixed order.
@@ -215,12 +217,15 @@ fn v_poi(x: &Inputs) -> Option<Consistency> {
 }
 
 /// The onset of the response within 0.25 s of the declared jump: the first sample after a
-/// step of the unfiltered P_poi that stands out (larger than 30 % of the largest step there
-/// and five times the median step). The Proposition-1 step is instantaneous, so on an
+/// step of the unfiltered P_poi that stands out (larger than 5 % of the largest step there
+/// and eight times the median step). The Proposition-1 step is instantaneous, so on an
 /// unfiltered trace this is the first post-jump sample; a filter moves it by less than its
 /// time constant. Returns the instant and the sample step there.
 pub(super) fn detected_jump(time_s: &[f64], p_raw: &[f64], t0: f64) -> Option<(f64, f64)> {
-    let (a, b) = (idx_at(time_s, t0 - 0.25), idx_at(time_s, t0 + 0.25).min(time_s.len()));
+    let (a, b) = (
+        idx_at(time_s, t0 - 0.25),
+        idx_at(time_s, t0 + 0.25).min(time_s.len()),
+    );
     let steps: Vec<(usize, f64)> = (a.max(1)..b)
         .map(|k| (k, (p_raw[k] - p_raw[k - 1]).abs()))
         .collect();
@@ -231,7 +236,9 @@ pub(super) fn detected_jump(time_s: &[f64], p_raw: &[f64], t0: f64) -> Option<(f
     if !(big > 5.0 * median && big > 0.0) {
         return None;
     }
-    let &(k, _) = steps.iter().find(|s| s.1 >= 0.3 * big && s.1 > 5.0 * median)?;
+    let &(k, _) = steps
+        .iter()
+        .find(|s| s.1 >= 0.05 * big && s.1 > 8.0 * median)?;
     Some((time_s[k], time_s[k] - time_s[k - 1]))
 }
 
@@ -254,10 +261,16 @@ fn jump_time(x: &Inputs) -> Consistency {
     if x.t0_s >= last {
         return c.not_evaluated("the trace ends at the declared jump: nothing after it to check");
     }
-    match detected_jump(t, &x.measured.p_poi_raw_pu, x.t0_s) {
+    let expected = x.t0_s + x.emt_delay_s;
+    match detected_jump(t, &x.measured.p_poi_raw_pu, expected) {
         Some((at, dt)) => {
             let tol = x.tol.jump_time_s.max(2.0 * dt);
-            c.compare(x.t0_s, at, tol, "jump instant (onset of the step of the unfiltered P_poi)")
+            let what = if x.emt_delay_s > 0.0 {
+                "onset of the unfiltered P_poi step (declared jump + the pack's EMT delay)"
+            } else {
+                "jump instant (onset of the step of the unfiltered P_poi)"
+            };
+            c.compare(expected, at, tol, what)
         }
         None => Consistency {
             declared: Some(x.t0_s),
@@ -276,8 +289,21 @@ fn initial_excursion(x: &Inputs) -> Consistency {
         .iter()
         .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
     else {
-        return c.not_evaluated("the trace has no sample in Phase 1 (before the frozen current reaches I_th)");
+        return c.not_evaluated(
+            "the trace has no sample in Phase 1 (before the frozen current reaches I_th)",
+        );
     };
+    if x.phase1.len() < x.tol.geometric_samples || x.emt_delay_s > 0.0 {
+        return c.not_evaluated(format!(
+            "{} samples in Phase 1{}: too few to compare with the frozen-voltage response",
+            x.phase1.len(),
+            if x.emt_delay_s > 0.0 {
+                ", and the pack delays the measurement"
+            } else {
+                ""
+            }
+        ));
+    }
     let t = &x.measured.time_s;
     let k = idx_at(t, x.t0_s + t_star).min(t.len() - 1);
     let meas = x.measured.p_poi_pu[k] - m.p_pre_pu;
@@ -295,10 +321,18 @@ fn initial_excursion(x: &Inputs) -> Consistency {
         short(pred),
         short(meas),
         short(tol),
-        if same_sign { "" } else { ": the opposite sign (is the sign of Δθ right?)" }
+        if same_sign {
+            ""
+        } else {
+            ": the opposite sign (is the sign of Δθ right?)"
+        }
     );
     Consistency {
-        outcome: if same_sign { c.outcome } else { CrossOutcome::Fail },
+        outcome: if same_sign {
+            c.outcome
+        } else {
+            CrossOutcome::Fail
+        },
         note,
         ..c
     }

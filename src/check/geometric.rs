@@ -71,7 +71,9 @@ pub(super) fn geometric_end(plant: &Plant) -> f64 {
     let back = |t: f64| dir * (ideal.powers_at(t).p_poi_pu - p_pre) >= 0.0;
     let cycle = 1.0 / plant.conditions.f_nom_hz;
     let n = 2000;
-    let hit = (1..=n).map(|k| cycle * k as f64 / n as f64).find(|&t| back(t));
+    let hit = (1..=n)
+        .map(|k| cycle * k as f64 / n as f64)
+        .find(|&t| back(t));
     match hit {
         None => 0.5 * cycle,
         Some(b) => {

@@ -17,15 +17,15 @@ use crate::bound::{self, solve::SolveStatus, BoundSettings, RefOrigin, WindowSta
 use crate::conditions::{PqReference, TestConditions};
 use crate::declaration::Declaration;
 use crate::dip::{proposition1, Dip};
+use crate::equivalent::{CurvePoint, DipCurve, Equivalent, Reading};
 use crate::error::{Error, InputError, Location, Result};
 use crate::ideal::IdealResponse;
 use crate::mapping::{MappingSpec, Measured};
 use crate::measure::{measure, MeasureSpec, Measurements};
 use crate::mono::{self, MonoSettings, MonoStatus};
+use crate::numfmt::short;
 use crate::plant::Plant;
 use crate::rules::{Context, CriterionResult, RulePack};
-use crate::equivalent::{CurvePoint, DipCurve, Equivalent, Reading};
-use crate::numfmt::short;
 use crate::series::{excursion, idx_at, low_pass};
 use crate::trace::{self, ReadOptions};
 use crate::verdict::{classify, Class, Evidence, Finding, Verdict};
@@ -59,6 +59,8 @@ pub struct CheckInput {
     pub pack_source: String,
     /// Conditions file, when one was given (for traceability).
     pub conditions_path: Option<PathBuf>,
+    /// The unit's envelope parameters (flags over the file).
+    pub envelope: crate::declaration::EnvelopeSection,
 }
 
 /// What the user asked for: the trace, the conditions file, the flags (the same
@@ -135,6 +137,7 @@ impl CheckInput {
             pack,
             pack_source,
             conditions_path: req.conditions_path,
+            envelope: req.flags.envelope.or(file.envelope),
         })
     }
 }
@@ -155,11 +158,20 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
     let plant = Plant::new(&conditions)?;
     let s = input.bound.clone().validate()?;
     let reading = Reading {
-        filter_ms: mapping.filter_ms.filter(|&m| m > 0.0 && !mapping.vendor_filtered),
+        filter_ms: mapping
+            .filter_ms
+            .filter(|&m| m > 0.0 && !mapping.vendor_filtered),
         sample_t_s: measured.time_s.iter().map(|t| t - t0).collect(),
     };
     let curve = DipCurve::new(&plant, &s, reading.clone());
-    let (opt, bound_error) = match optimum(&curve, &plant, &s, &input.mono, input.i_max_pu, Searches::Both) {
+    let (opt, bound_error) = match optimum(
+        &curve,
+        &plant,
+        &s,
+        &input.mono,
+        input.i_max_pu,
+        Searches::Both,
+    ) {
         Ok(o) => (Some(o), None),
         Err(e @ Error::Solver { .. }) => (None, Some(e.to_string())),
         Err(e) => return Err(e),
@@ -181,7 +193,8 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
     let geometric_end_s = geometric_end(&plant);
     let measured_t_lim = m.as_ref().ok().and_then(|m| m.t_lim_s);
     let geo_window = geometric_end_s.min(measured_t_lim.unwrap_or(f64::INFINITY));
-    let predicted = predicted_deviation(&plant, &measured.time_s, t0, geo_window, reading.filter_ms);
+    let predicted =
+        predicted_deviation(&plant, &measured.time_s, t0, geo_window, reading.filter_ms);
     let geometric_predicted = non_opposing(&predicted, conditions.dtheta_rad);
     let cycle = 1.0 / conditions.f_nom_hz;
     let phase1_end = IdealResponse::new(&plant)
@@ -190,9 +203,12 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         .min(0.25 * cycle);
     let phase1 = predicted_deviation(&plant, &measured.time_s, t0, phase1_end, reading.filter_ms);
     let noise = noise_pu(&measured, t0, spec.pre_window_s, s.dip_tol_pu);
-    let span_needed = window
-        .1
-        .max(input.pack.required_span_s(conditions.f_nom_hz).unwrap_or(0.0));
+    let span_needed = window.1.max(
+        input
+            .pack
+            .required_span_s(conditions.f_nom_hz)
+            .unwrap_or(0.0),
+    );
     let consistency = consistency::cross_check(&consistency::Inputs {
         plant: &declared,
         measured: &measured,
@@ -204,6 +220,11 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         phase1: &phase1,
         noise_pu: noise,
         span_needed_s: span_needed,
+        emt_delay_s: input
+            .pack
+            .measurement_overrides(conditions.f_nom_hz)
+            .emt_delay_s
+            .unwrap_or(0.0),
     });
     let mut report = CheckReport {
         schema_version: SCHEMA_VERSION,
@@ -246,7 +267,14 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
             return Ok(report);
         }
     };
-    let criteria = evaluate(input, &conditions, &m, &measured, opt.as_ref(), geometric_predicted);
+    let criteria = evaluate(
+        input,
+        &conditions,
+        &m,
+        &measured,
+        opt.as_ref(),
+        geometric_predicted,
+    );
     let equivalent = match opt.as_ref().filter(|o| o.limiting()) {
         Some(o) => Some(curve.equivalent(
             m.dip_window_pu,
@@ -288,7 +316,12 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         noise_pu: noise,
         tol_rel: input.pack.tolerance_rel(),
     };
-    let verdict = classify(&evidence, &report.consistency, &criteria, bound_error.as_deref());
+    let verdict = classify(
+        &evidence,
+        &report.consistency,
+        &criteria,
+        bound_error.as_deref(),
+    );
     report.robustness = robustness(&Study {
         input,
         conditions: &conditions,
@@ -301,7 +334,10 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         reading: &reading,
     });
     report.margin_pu = evidence.i_mono_used().map(|i| i - input.i_max_pu);
-    report.i_max_equivalent_pu = evidence.equivalent.as_ref().and_then(|e| e.i_max_equivalent_pu);
+    report.i_max_equivalent_pu = evidence
+        .equivalent
+        .as_ref()
+        .and_then(|e| e.i_max_equivalent_pu);
     report.equivalent = evidence.equivalent.clone();
     report.dip_curve = curve.points();
     report.class = verdict.class;
@@ -311,7 +347,13 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
     report.geometric_dip_measured_pu = Some(geometric_measured);
     report.p_pre_pu = Some(m.p_pre_pu);
     report.criteria = criteria;
-    report.series = Some(series(&measured, t0, opt.as_ref(), m.p_pre_pu, reading.filter_ms));
+    report.series = Some(series(
+        &measured,
+        t0,
+        opt.as_ref(),
+        m.p_pre_pu,
+        reading.filter_ms,
+    ));
     report.measurements = Some(m);
     Ok(report)
 }
@@ -358,7 +400,10 @@ fn hashes(input: &CheckInput, tr: &trace::Trace) -> Result<Vec<(String, String)>
 fn operating_point(input: &CheckInput, measured: &Measured, t0: f64) -> (TestConditions, String) {
     let c = &input.conditions;
     let pre = |v: &[f64]| {
-        let (a, b) = (idx_at(&measured.time_s, t0 - 0.1), idx_at(&measured.time_s, t0));
+        let (a, b) = (
+            idx_at(&measured.time_s, t0 - 0.1),
+            idx_at(&measured.time_s, t0),
+        );
         (b > a).then(|| v[a..b].iter().sum::<f64>() / (b - a) as f64)
     };
     let p = pre(&measured.p_poi_pu);
@@ -373,7 +418,16 @@ fn operating_point(input: &CheckInput, measured: &Measured, t0: f64) -> (TestCon
             let text = format!("measured at the POI before the jump: P = {} pu, Q = {} pu (the bound uses these; the P/Q reference convention was not needed)", short(p), short(q));
             (m, text)
         }
-        _ => (c.clone(), format!("declared: P_pre = {} pu at the {}, Q_pre = {} pu at the {}", short(c.p_pre_pu), c.p_ref, short(c.q_pre_pu), c.q_ref)),
+        _ => (
+            c.clone(),
+            format!(
+                "declared: P_pre = {} pu at the {}, Q_pre = {} pu at the {}",
+                short(c.p_pre_pu),
+                c.p_ref,
+                short(c.q_pre_pu),
+                c.q_ref
+            ),
+        ),
     }
 }
 
@@ -391,7 +445,11 @@ fn noise_pu(measured: &Measured, t0: f64, pre_window_s: f64, dip_tol_pu: f64) ->
     dip_tol_pu.max(ripple.max(0.0))
 }
 
-fn traceability(input: &CheckInput, inputs: Vec<(String, String)>, opt: Option<&Optimum>) -> Traceability {
+fn traceability(
+    input: &CheckInput,
+    inputs: Vec<(String, String)>,
+    opt: Option<&Optimum>,
+) -> Traceability {
     Traceability {
         gfmcheck_version: env!("CARGO_PKG_VERSION").into(),
         git_commit: option_env!("GFMCHECK_GIT_COMMIT")
@@ -433,7 +491,9 @@ fn trace_warnings(input: &CheckInput, tr: &trace::Trace) -> Vec<String> {
 fn classify_unmeasured(consistency: &[Consistency], why: &str) -> Verdict {
     let data: Vec<String> = consistency
         .iter()
-        .filter(|c| c.outcome == CrossOutcome::Fail && c.check.consequence() == Class::DataInconsistent)
+        .filter(|c| {
+            c.outcome == CrossOutcome::Fail && c.check.consequence() == Class::DataInconsistent
+        })
         .map(|c| format!("cross-check `{}` failed: {}", c.check, c.note))
         .collect();
     if data.is_empty() {
@@ -478,11 +538,17 @@ fn evaluate(
         time_s: &measured.time_s,
         p_poi_pu: &measured.p_poi_pu,
         i2_pu: i2,
+        unit_envelope: input.envelope,
     })
 }
 
 /// The measurement spec: defaults, the bound's window, then the pack's overrides.
-fn spec_for(input: &CheckInput, c: &TestConditions, i_th_pu: f64, window: (f64, f64)) -> MeasureSpec {
+fn spec_for(
+    input: &CheckInput,
+    c: &TestConditions,
+    i_th_pu: f64,
+    window: (f64, f64),
+) -> MeasureSpec {
     let mut spec = MeasureSpec::new(c.dtheta_rad, c.f_nom_hz, i_th_pu, window.0, window.1);
     input
         .pack

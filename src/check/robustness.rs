@@ -117,7 +117,10 @@ pub(super) fn robustness(st: &Study) -> Robustness {
     let most_sensitive = base.and_then(|b| {
         physical
             .iter()
-            .filter_map(|v| v.i_mono_used_pu.map(|i| ((i - b).abs(), v.variation.clone())))
+            .filter_map(|v| {
+                v.i_mono_used_pu
+                    .map(|i| ((i - b).abs(), v.variation.clone()))
+            })
             .max_by(|x, y| x.0.total_cmp(&y.0))
             .map(|x| x.1)
     });
@@ -163,7 +166,14 @@ fn variation(st: &Study, kind: VariationKind) -> Variation {
             start_pu: st.base.i_mono_used(),
             ..st.input.mono.clone()
         };
-        let o = optimum(&curve, &plant, &s, &ms, st.input.i_max_pu, Searches::Used(st.base.filtered))?;
+        let o = optimum(
+            &curve,
+            &plant,
+            &s,
+            &ms,
+            st.input.i_max_pu,
+            Searches::Used(st.base.filtered),
+        )?;
         let mut e = st.base.clone();
         let spec = spec_for(st.input, &c, s.i_th_pu, o.summary.window_s);
         let m = &st.measured;
@@ -177,7 +187,11 @@ fn variation(st: &Study, kind: VariationKind) -> Variation {
         let tol = st.input.pack.consistency().i_eq_pu;
         e.equivalent = match o.limiting() {
             true => {
-                let hint = st.base.equivalent.as_ref().and_then(|q| q.i_max_equivalent_pu);
+                let hint = st
+                    .base
+                    .equivalent
+                    .as_ref()
+                    .and_then(|q| q.i_max_equivalent_pu);
                 let eq = (hint, 4e-3);
                 Some(curve.equivalent(e.dip_measured_pu, e.noise_pu, &o.measured, tol, eq)?)
             }

@@ -39,9 +39,13 @@ pub fn propose(trace: &Trace, key: &str) -> Vec<String> {
         .collect()
 }
 
-
 /// The one channel the alias list proposes for `key`, or an error listing the candidates.
-pub(super) fn single(file: &str, trace: &Trace, key: &str, prov: &mut Vec<String>) -> InputResult<String> {
+pub(super) fn single(
+    file: &str,
+    trace: &Trace,
+    key: &str,
+    prov: &mut Vec<String>,
+) -> InputResult<String> {
     match propose(trace, key).as_slice() {
         [one] => {
             prov.push(format!(
@@ -71,7 +75,6 @@ pub(super) fn single(file: &str, trace: &Trace, key: &str, prov: &mut Vec<String
         )),
     }
 }
-
 
 /// The channel `name` of `trace`, or an error listing the channels found.
 pub(super) fn column<'t>(file: &str, trace: &'t Trace, name: &str) -> InputResult<&'t Chan> {

@@ -38,8 +38,8 @@ mod poi;
 mod units;
 
 pub use channels::propose;
-pub use units::space_vector;
 use channels::*;
+pub use units::space_vector;
 use units::*;
 
 /// Sign convention of the power channels.
@@ -369,4 +369,3 @@ impl MappingSpec {
         Ok(ka / (base * factor))
     }
 }
-

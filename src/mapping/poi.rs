@@ -70,13 +70,21 @@ impl MappingSpec {
     ) -> InputResult<Option<Vec<f64>>> {
         let (values, unit, what) = if let Some(e) = self.get("v_poi") {
             let c = column(file, trace, e)?;
-            (c.values.clone(), c.unit.clone(), format!("'{}'", sanitize(e)))
+            (
+                c.values.clone(),
+                c.unit.clone(),
+                format!("'{}'", sanitize(e)),
+            )
         } else if let Some(e) = self.get("v_abc") {
             let c = columns(file, trace, e, 3, "v_abc")?;
             let v = (0..time_s.len())
                 .map(|k| space_vector(c[0].values[k], c[1].values[k], c[2].values[k]))
                 .collect();
-            (v, c[0].unit.clone(), format!("the space vector of ({})", sanitize(e)))
+            (
+                v,
+                c[0].unit.clone(),
+                format!("the space vector of ({})", sanitize(e)),
+            )
         } else {
             return Ok(None);
         };

@@ -17,7 +17,14 @@ pub(super) const POWER_UNITS: Units = Units {
     what: "power",
     flag: "`p_unit` MW|kW|W|pu",
     base_hint: "declare the plant rating with `p_base_mw`",
-    table: &[("mw", 1.0), ("kw", 1e-3), ("w", 1e-6), ("mvar", 1.0), ("kvar", 1e-3), ("var", 1e-6)],
+    table: &[
+        ("mw", 1.0),
+        ("kw", 1e-3),
+        ("w", 1e-6),
+        ("mvar", 1.0),
+        ("kvar", 1e-3),
+        ("var", 1e-6),
+    ],
 };
 pub(super) const CURRENT_UNITS: Units = Units {
     what: "current",
@@ -56,7 +63,12 @@ pub(super) fn physical_factor(file: &str, unit: &str, u: &Units) -> InputResult<
 }
 
 /// The declared base, required positive for a physical unit.
-pub(super) fn positive_base(file: &str, base: Option<f64>, u: &Units, unit: &str) -> InputResult<f64> {
+pub(super) fn positive_base(
+    file: &str,
+    base: Option<f64>,
+    u: &Units,
+    unit: &str,
+) -> InputResult<f64> {
     base.filter(|b| *b > 0.0 && b.is_finite()).ok_or_else(|| {
         err(
             file,

@@ -95,7 +95,9 @@ fn curve_figure(r: &CheckReport) -> Result<String> {
         y_desc: "P_min^ph2 (pu)",
         measured: (
             "optimum read like the trace",
-            pts.iter().map(|p| (p.i_max_pu, p_pre - p.dip_seen_pu)).collect(),
+            pts.iter()
+                .map(|p| (p.i_max_pu, p_pre - p.dip_seen_pu))
+                .collect(),
         ),
         bound: (
             "optimum, raw P_poi",

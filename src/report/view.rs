@@ -58,6 +58,8 @@ pub(super) struct VariationView {
 pub(super) struct ConsistencyView {
     check: &'static str,
     outcome: &'static str,
+    /// CSS class of the outcome.
+    outcome_class: &'static str,
     declared: String,
     measured: String,
     tolerance: String,
@@ -272,12 +274,20 @@ pub(super) fn band(r: &CheckReport) -> String {
             b.most_sensitive
                 .as_ref()
                 .map_or(String::new(), |v| format!(", moved most by {v}")),
-            if r.robustness.class_stable { "yes" } else { "no" }
+            if r.robustness.class_stable {
+                "yes"
+            } else {
+                "no"
+            }
         ),
         _ => format!(
             "I_mono {}; class stable: {}",
             i_mono(r),
-            if r.robustness.class_stable { "yes" } else { "no" }
+            if r.robustness.class_stable {
+                "yes"
+            } else {
+                "no"
+            }
         ),
     }
 }
@@ -297,9 +307,20 @@ pub(super) fn consistency_view(c: &crate::check::Consistency) -> ConsistencyView
             crate::check::CrossOutcome::Fail => "fail",
             crate::check::CrossOutcome::NotEvaluated => "not evaluated",
         },
-        declared: c.declared.map_or("—".into(), |x| format!("{} {unit}", short(x)).trim_end().into()),
-        measured: c.measured.map_or("—".into(), |x| format!("{} {unit}", short(x)).trim_end().into()),
-        tolerance: c.tolerance.map_or("—".into(), |x| format!("{} {unit}", short(x)).trim_end().into()),
+        outcome_class: match c.outcome {
+            crate::check::CrossOutcome::Pass => "pass",
+            crate::check::CrossOutcome::Fail => "fail",
+            crate::check::CrossOutcome::NotEvaluated => "not_evaluated",
+        },
+        declared: c.declared.map_or("—".into(), |x| {
+            format!("{} {unit}", short(x)).trim_end().into()
+        }),
+        measured: c.measured.map_or("—".into(), |x| {
+            format!("{} {unit}", short(x)).trim_end().into()
+        }),
+        tolerance: c.tolerance.map_or("—".into(), |x| {
+            format!("{} {unit}", short(x)).trim_end().into()
+        }),
         note: c.note.clone(),
     }
 }

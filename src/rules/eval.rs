@@ -37,8 +37,10 @@ pub struct Context<'a> {
     pub time_s: &'a [f64],
     /// P_poi (pu).
     pub p_poi_pu: &'a [f64],
-    /// |i2| (pu).
+    /// |i2| (pu); empty for a power-only trace.
     pub i2_pu: &'a [f64],
+    /// The unit's envelope parameters, when declared (they replace the pack's).
+    pub unit_envelope: crate::declaration::EnvelopeSection,
 }
 
 /// Result of one criterion.
@@ -103,6 +105,9 @@ pub struct CriterionResult {
     pub note: String,
     /// The criterion's `on_fail` (`info`: never part of a verdict).
     pub severity: OnFail,
+    /// For an envelope criterion, the band it compared against.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub band: Option<EnvelopeBand>,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -118,6 +123,24 @@ pub(super) struct Eval {
     /// Threshold text when the metric builds its own (metrics without a `threshold`).
     pub(super) threshold: String,
     pub(super) note: String,
+    /// The band an envelope criterion compared against.
+    pub(super) band: Option<EnvelopeBand>,
+}
+
+/// The envelope band one criterion used, on its own time axis (s after the jump), so that a
+/// reviewer can reproduce it with `gfmcheck envelope` (same parameters, event at 0).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EnvelopeBand {
+    /// Semantics (`physical` or `dycov-0d1f7f26`).
+    pub compat: Compat,
+    /// Time after the jump (s).
+    pub time_s: Vec<f64>,
+    /// Nominal response (pu).
+    pub p_pcc_pu: Vec<f64>,
+    /// Lower edge (pu).
+    pub p_down_pu: Vec<f64>,
+    /// Upper edge (pu).
+    pub p_up_pu: Vec<f64>,
 }
 
 impl Eval {
@@ -154,6 +177,7 @@ impl Eval {
             met: Some(met),
             threshold: String::new(),
             note,
+            band: None,
         }
     }
 }
@@ -295,6 +319,7 @@ pub(super) fn eval_direction(p: &DirectionParams, ctx: &Context) -> Eval {
             num(ctx.geometric_dip_predicted_pu),
             num(m.peak_opposing_change_pu)
         ),
+        band: None,
     }
 }
 
@@ -452,6 +477,7 @@ pub(super) fn eval_trip(p: &TripParams, ctx: &Context) -> Eval {
             },
             m.returns
         ),
+        band: None,
     }
 }
 
@@ -485,6 +511,7 @@ pub(super) fn eval_cessation(p: &CessationParams, ctx: &Context, min_i2_pu: f64)
         met: Some(met),
         threshold,
         note: String::new(),
+        band: None,
     }
 }
 
@@ -522,6 +549,7 @@ pub(super) fn eval_limit(p: &LimitParams, ctx: &Context, i2_max_pu: f64) -> Eval
         met: Some(within && !engaged),
         threshold,
         note: note.into(),
+        band: None,
     }
 }
 
@@ -563,6 +591,7 @@ pub(super) fn eval_consistency(p: &ConsistencyParams, ctx: &Context, i2_max: Opt
             num(m.dip_window_pu),
             i2_max.map_or("not measured".into(), |x| format!("{} pu", num(x)))
         ),
+        band: None,
     }
 }
 
@@ -588,7 +617,7 @@ pub(super) fn eval_dip_ratio(p: &DipRatioParams, b: Option<&Bounds>, ctx: &Conte
 /// the jump (t0 → 0), P0 = measured P_pre, Δθ and SCR of the test; checked from
 /// `emt_delay + start_offset` after the jump to `horizon` (or the trace's end).
 pub(super) fn eval_envelope(cfg: &EnvelopeCfg, ctx: &Context) -> Eval {
-    let Some((t, p, _)) = series(ctx) else {
+    let Some((t, p)) = power_series(ctx) else {
         return Eval::unevaluable("the envelope needs the P_poi series");
     };
     let f = ctx.f_nom_hz;
@@ -635,6 +664,13 @@ pub(super) fn eval_envelope(cfg: &EnvelopeCfg, ctx: &Context) -> Eval {
             num(env.summary.epsilon),
             env.summary.regime
         ),
+        band: Some(EnvelopeBand {
+            compat,
+            time_s: env.time_s,
+            p_pcc_pu: env.p_pcc_pu,
+            p_down_pu: env.p_down_pu,
+            p_up_pu: env.p_up_pu,
+        }),
     }
 }
 
@@ -644,10 +680,11 @@ pub(super) fn envelope_params(
     emt_delay_s: f64,
 ) -> EnvelopeParams {
     let r = &cfg.raw;
+    let unit = ctx.unit_envelope;
     EnvelopeParams {
-        d: r.d,
-        h_s: r.h_s,
-        xeff_pu: r.xeff_pu,
+        d: unit.d.unwrap_or(r.d),
+        h_s: unit.h_s.unwrap_or(r.h_s),
+        xeff_pu: unit.xeff_pu.unwrap_or(r.xeff_pu),
         scr: ctx.scr.unwrap_or(cfg.scr_default),
         dtheta_rad: ctx.dtheta_deg.to_radians(),
         p0_pu: ctx.m.p_pre_pu,
@@ -671,12 +708,14 @@ pub(super) fn envelope_params(
 // Series helpers
 // ---------------------------------------------------------------------------------------------
 
-/// The context's series when present and of equal lengths.
+/// The context's series when present and of equal lengths (the current too).
 pub(super) fn series<'a>(ctx: &Context<'a>) -> Option<(&'a [f64], &'a [f64], &'a [f64])> {
+    let (t, p) = power_series(ctx)?;
+    (ctx.i2_pu.len() == t.len()).then_some((t, p, ctx.i2_pu))
+}
+
+/// The time and P_poi series when present and of equal lengths (power-only traces too).
+pub(super) fn power_series<'a>(ctx: &Context<'a>) -> Option<(&'a [f64], &'a [f64])> {
     let n = ctx.time_s.len();
-    (n > 0 && ctx.p_poi_pu.len() == n && ctx.i2_pu.len() == n).then_some((
-        ctx.time_s,
-        ctx.p_poi_pu,
-        ctx.i2_pu,
-    ))
+    (n > 0 && ctx.p_poi_pu.len() == n).then_some((ctx.time_s, ctx.p_poi_pu))
 }

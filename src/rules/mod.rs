@@ -53,7 +53,7 @@ mod schema;
 mod validate;
 
 pub use builtin::{builtin, builtin_list};
-pub use eval::{Context, CriterionResult, Outcome};
+pub use eval::{Context, CriterionResult, EnvelopeBand, Outcome};
 pub use metric::Metric;
 pub use overrides::MeasureOverrides;
 pub use quantity::{Quantity, Range, Threshold, Unit};
@@ -376,6 +376,7 @@ impl RulePack {
             quote: c.quote.clone(),
             note,
             severity: c.on_fail,
+            band: eval.band,
         }
     }
 }

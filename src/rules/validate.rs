@@ -687,5 +687,6 @@ pub(super) fn sample_context(m: &Measurements, f_nom_hz: f64) -> Context<'_> {
         time_s: &[],
         p_poi_pu: &[],
         i2_pu: &[],
+        unit_envelope: Default::default(),
     }
 }

@@ -1,0 +1,335 @@
+//! Verdicts a reviewer can defend (issue 8): a mis-declared test is `data_inconsistent`
+//! naming the cross-check, never a finding against the control; the class is made in current
+//! (the equivalent current I_eq), so it does not move with the discretisation of an optimal
+//! trace; and a power-only DyCoV curve checks against the envelope pack with the band that
+//! `gfmcheck envelope` computes.
+
+use gfmcheck::bound::BoundSettings;
+use gfmcheck::check::{run, CheckInput, CheckReport, CheckRequest, CrossOutcome};
+use gfmcheck::conditions::{PqReference, TestConditions};
+use gfmcheck::declaration::Declaration;
+use gfmcheck::plant::Plant;
+use gfmcheck::synth::{trace, Degrade, Sampling};
+use gfmcheck::trace::{delimited, Trace};
+use gfmcheck::verdict::Class;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn cli_json(args: &[&str]) -> Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_gfmcheck"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("binary runs");
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{args:?}: {e}: {}", String::from_utf8_lossy(&out.stderr)))
+}
+
+fn failed_checks(v: &Value) -> Vec<String> {
+    v["consistency"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["outcome"] == "fail")
+        .map(|c| c["check"].as_str().unwrap().to_string())
+        .collect()
+}
+
+/// The insufficient-margin demo trace (−25°, P_pre 1 pu, limited at 1.3 pu, jump at 0.2 s)
+/// declared wrongly in one respect: data_inconsistent naming that check.
+#[test]
+fn mis_declared_demo_traces_are_data_inconsistent_naming_the_check() {
+    let base = [
+        "check",
+        "fixtures/demo/insufficient_margin.csv",
+        "--conditions",
+        "fixtures/demo/insufficient_margin.toml",
+        "--format",
+        "json",
+    ];
+    let correct = cli_json(&base);
+    assert_eq!(
+        correct["class"], "insufficient_margin",
+        "{}",
+        correct["reasons"]
+    );
+    assert!(failed_checks(&correct).is_empty());
+    for (flags, check) in [
+        (["--p-pre", "0.5"], "p_pre"),
+        (["--jump-time", "0.3"], "jump_time"),
+        (["--dtheta", "25"], "initial_excursion"),
+        (["--i-max", "1.6"], "i_max_plateau"),
+    ] {
+        let args: Vec<&str> = base.iter().copied().chain(flags).collect();
+        let v = cli_json(&args);
+        assert_eq!(
+            v["class"], "data_inconsistent",
+            "{flags:?}: {}",
+            v["reasons"]
+        );
+        assert!(
+            failed_checks(&v).contains(&check.to_string()),
+            "{flags:?}: failed {:?}",
+            failed_checks(&v)
+        );
+        let reasons = v["reasons"].to_string();
+        assert!(
+            reasons.contains(&format!("`{check}`")),
+            "{flags:?}: {reasons}"
+        );
+    }
+}
+
+/// The paper's base case as the paper states it: P_poi(0−) = 1 pu, Q = 0 at the infinite bus.
+fn base_conditions() -> TestConditions {
+    let mut c = TestConditions::new();
+    c.p_ref = PqReference::Poi;
+    c.q_ref = PqReference::Grid;
+    c
+}
+
+fn write_trace(dir: &Path, name: &str, t: &Trace) -> PathBuf {
+    let path = dir.join(format!("{name}.csv"));
+    std::fs::write(&path, delimited::write(t, ',', false)).unwrap();
+    path
+}
+
+/// `check` on a synthetic trace under the base conditions, unfiltered (`filter_ms` 0) unless
+/// `filter_ms` says otherwise.
+fn check(path: &Path, i_max_pu: f64, filter_ms: f64) -> CheckReport {
+    let text = format!(
+        "[test]\ndtheta_deg = -25.0\njump_time_s = 0.2\ni_max_pu = {i_max_pu:?}\n\
+         [operating_point]\np_pre_pu = 1.0\nq_pre_pu = 0.0\np_ref = \"poi\"\nq_ref = \"grid\"\n\
+         [trace]\nmap = {{ p_poi = \"P_POI [pu]\", i2 = \"I2 [pu]\" }}\n\
+         filter_ms = {filter_ms:?}\n"
+    );
+    let flags = Declaration::parse("test", &text).unwrap();
+    let input = CheckInput::resolve(CheckRequest {
+        trace_path: path.to_path_buf(),
+        flags,
+        ..CheckRequest::default()
+    })
+    .unwrap();
+    assert_eq!(input.conditions, base_conditions());
+    run(&input).unwrap()
+}
+
+fn synthetic(i_max_pu: f64, s: &BoundSettings, dt_s: f64) -> Trace {
+    let plant = Plant::new(&base_conditions()).unwrap();
+    let sm = Sampling {
+        t0_s: 0.2,
+        dt_s,
+        t_end_s: 0.6,
+    };
+    trace(&plant, s, i_max_pu, Degrade::None, sm).unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gfmcheck-verdicts-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Two optimal trajectories at I_max = 1.3 pu, computed on different meshes (uniform 100 µs,
+/// and graded from 25 µs), dip by different depths; unfiltered, both are
+/// `insufficient_margin` with I_eq within 0.01 pu of the declared I_max. Through the default
+/// 1 ms filter both get one class too (the filter may smooth the small dip away: then the
+/// measured I_mono is at most the declared I_max and the reasons say so).
+#[test]
+fn optimal_traces_from_different_discretisations_are_insufficient_margin() {
+    let dir = tmp("discretisation");
+    let uniform = BoundSettings {
+        step_s: 100e-6,
+        grading_s: 1e9,
+        ..BoundSettings::default()
+    };
+    let graded = BoundSettings {
+        step_s: 25e-6,
+        ..BoundSettings::default()
+    };
+    let (mut dips, mut classes) = (Vec::new(), Vec::new());
+    for (name, s, dt) in [("uniform", &uniform, 100e-6), ("graded", &graded, 25e-6)] {
+        let path = write_trace(&dir, name, &synthetic(1.3, s, dt));
+        let r = check(&path, 1.3, 0.0);
+        assert_eq!(
+            r.class,
+            Class::InsufficientMargin,
+            "{name}: {:?}",
+            r.reasons
+        );
+        let i_eq = r.i_max_equivalent_pu.expect("an equivalent current");
+        assert!((i_eq - 1.3).abs() <= 0.01, "{name}: I_eq {i_eq}");
+        dips.push(r.dip_measured_pu.unwrap());
+        let f = check(&path, 1.3, 1.0);
+        classes.push(f.class);
+        if f.class == Class::Compliant {
+            assert!(
+                f.reasons.iter().any(|x| x.contains("I_mono measured")),
+                "{:?}",
+                f.reasons
+            );
+        }
+    }
+    eprintln!("Phase-2 dips, uniform 100 µs vs graded 25 µs: {dips:?}");
+    assert_eq!(classes[0], classes[1]);
+}
+
+/// At −25°, P_poi(0−) = 1 pu and Q = 0 at the infinite bus: the optimum at 1.22 pu is
+/// insufficient margin; a trace limited at 1.3 pu that dips like the 1.20 optimum is a
+/// control deficiency with I_eq ≈ 1.20; the optimum at 1.6 pu is compliant, and declared as
+/// 1.3 pu it is data_inconsistent naming the current.
+#[test]
+fn base_case_classes_in_current() {
+    let dir = tmp("base");
+    let s = BoundSettings::default();
+    let at_122 = write_trace(&dir, "opt122", &synthetic(1.22, &s, 50e-6));
+    let r = check(&at_122, 1.22, 0.0);
+    assert_eq!(r.class, Class::InsufficientMargin, "{:?}", r.reasons);
+    assert!(r.margin_pu.unwrap() > 0.0);
+
+    // P_poi of the 1.20 optimum, |i2| of the 1.3 optimum (it reaches 1.3 pu).
+    let mut weak = synthetic(1.20, &s, 50e-6);
+    let strong = synthetic(1.3, &s, 50e-6);
+    weak.channels[1] = strong.channels[1].clone();
+    let weak_path = write_trace(&dir, "weak", &weak);
+    let r = check(&weak_path, 1.3, 0.0);
+    assert_eq!(r.class, Class::ControlDeficiency, "{:?}", r.reasons);
+    let i_eq = r.i_max_equivalent_pu.unwrap();
+    assert!((i_eq - 1.20).abs() <= 0.01, "I_eq {i_eq}");
+
+    let at_16 = write_trace(&dir, "opt16", &synthetic(1.6, &s, 50e-6));
+    let r = check(&at_16, 1.6, 0.0);
+    assert_eq!(r.class, Class::Compliant, "{:?}", r.reasons);
+    let r = check(&at_16, 1.3, 0.0);
+    assert_eq!(r.class, Class::DataInconsistent, "{:?}", r.reasons);
+    let exceeded = r
+        .consistency
+        .iter()
+        .find(|c| c.check.as_str() == "i_max_exceeded")
+        .unwrap();
+    assert_eq!(exceeded.outcome, CrossOutcome::Fail);
+    assert!(r.reasons.iter().any(|x| x.contains("i_max_exceeded")));
+}
+
+/// The DyCoV Underdamped curve has no current channel: `check` runs against the envelope pack
+/// power-only, and its DyCoV-0d1f7f26 band is the one `gfmcheck envelope --compat
+/// dycov-0d1f7f26` computes with the same parameters, on every sample.
+#[test]
+fn dycov_curve_checks_power_only_with_the_envelope_commands_band() {
+    let file =
+        "fixtures/external/dynawo-dycov-gfm-phase-jump/Underdamped_PhaseJump_DeltaP_event.csv";
+    let v = cli_json(&[
+        "check",
+        file,
+        "--rules",
+        "rte-dycov-envelope",
+        "--i-max",
+        "1.5",
+        "--dtheta",
+        "-8",
+        "--jump-time",
+        "0.2",
+        "--scr",
+        "10",
+        "--f-nom",
+        "50",
+        "--p-pre",
+        "0.8",
+        "--d",
+        "200",
+        "--h",
+        "10",
+        "--xeff",
+        "0.06",
+        "--format",
+        "json",
+    ]);
+    assert!(
+        v["provenance"].to_string().contains("power-only"),
+        "{}",
+        v["provenance"]
+    );
+    let not_evaluated = |name: &str| {
+        v["consistency"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c["check"] == name && c["outcome"] == "not_evaluated")
+    };
+    assert!(not_evaluated("i_max_exceeded") && not_evaluated("i_max_plateau"));
+    let criterion = v["criteria"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["id"] == "envelope-dycov-0d1f7f26")
+        .expect("the pack's DyCoV-parity criterion");
+    assert_ne!(criterion["result"], "not_applicable");
+    let band = &criterion["band"];
+    let n = band["time_s"].as_array().unwrap().len();
+    let t_end = band["time_s"][n - 1].as_f64().unwrap();
+    let env = Command::new(env!("CARGO_BIN_EXE_gfmcheck"))
+        .args([
+            "envelope",
+            "--compat",
+            "dycov-0d1f7f26",
+            "--d",
+            "200",
+            "--h",
+            "10",
+            "--xeff",
+            "0.06",
+            "--scr",
+            "10",
+            "--dtheta",
+            "-8",
+            "--p0",
+            "0.8",
+            "--ratio-min",
+            "0.9",
+            "--ratio-max",
+            "1.1",
+            "--margin-high",
+            "0.5",
+            "--margin-low",
+            "0.5",
+            "--tunnel-pn",
+            "0.02",
+            "--tunnel-variation",
+            "0.05",
+            "--p-min",
+            "-1",
+            "--p-max",
+            "1",
+            "--wb",
+            "314",
+            "--emt-delay",
+            "0.02",
+            "--dt",
+            "0.005",
+            "--t-end",
+            &t_end.to_string(),
+            "--format",
+            "json",
+        ])
+        .output()
+        .unwrap();
+    let rows: Value = serde_json::from_slice(&env.stdout).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), n);
+    for (k, row) in rows.iter().enumerate() {
+        for (col, key) in [
+            ("p_down_pu", "p_down_pu"),
+            ("p_up_pu", "p_up_pu"),
+            ("p_pcc_pu", "p_pcc_pu"),
+        ] {
+            let a = row[col].as_f64().unwrap();
+            let b = band[key][k].as_f64().unwrap();
+            assert!((a - b).abs() < 1e-12, "sample {k} {col}: {a} vs {b}");
+        }
+    }
+}
