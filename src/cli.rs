@@ -65,6 +65,11 @@ pub enum Command {
         /// Search flags.
         #[command(flatten)]
         search: SearchArgs,
+        /// Also I_mono's band over the variations of `check`'s robustness study (SCR ±10 %,
+        /// I_th ± 0.1 pu, each open convention flipped): `I_mono X pu (low–high)` and the
+        /// variation that moves it most
+        #[arg(long)]
+        band: bool,
     },
     /// What a trace file holds: format, channels with units, sample rates, duration, and the
     /// proposed channel mapping. Exit 0 when every file reads, 2 when one does not.

@@ -40,7 +40,27 @@ fn run_simple(cmd: &Command) -> Result<String> {
             i_max_pu,
             trajectory,
         } => bound_cmd(common, *i_max_pu, trajectory.as_deref()),
-        Command::Mono { common, search } => {
+        Command::Mono {
+            common,
+            search,
+            band: true,
+        } => {
+            let r = common.settings.resolve();
+            let b = gfmcheck::variation::band(&r.conditions, &r.bound, &search.resolve())?;
+            if common.format == Format::Text {
+                let num = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{v:.3}"));
+                let head = format!(
+                    "I_mono {} pu ({}–{}), moved most by {}\n\n",
+                    num(b.band.i_mono_pu),
+                    num(b.band.low_pu),
+                    num(b.band.high_pu),
+                    b.band.most_sensitive.as_deref().unwrap_or("none")
+                );
+                return Ok(head + &table::rows(&b.variations, Format::Text)?);
+            }
+            render(&b, common.format)
+        }
+        Command::Mono { common, search, .. } => {
             let plant = plant(common)?;
             let m = mono::search(&plant, &common.settings.resolve().bound, &search.resolve())?;
             if common.format == Format::Text {

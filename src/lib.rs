@@ -57,6 +57,7 @@ pub mod sweep;
 pub mod synth;
 pub(crate) mod toml_spans;
 pub mod trace;
+pub mod variation;
 pub mod verdict;
 
 pub use error::{Error, InputError, Location, Result};

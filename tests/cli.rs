@@ -204,7 +204,11 @@ fn robustness_labels_are_real_flag_values() {
             ref_origin: r,
             ..BoundSettings::default()
         };
-        labels.extend(VariationKind::all(&c, &s).iter().map(|k| k.to_string()));
+        labels.extend(
+            VariationKind::all(&c, &s, 2.0)
+                .iter()
+                .map(|k| k.to_string()),
+        );
     }
     for value in [
         "ideal-recovery",

@@ -3,6 +3,7 @@
 //! typed here; they become strings only in serde's and the report's hands.
 
 use super::*;
+pub use crate::variation::Band;
 
 /// JSON report schema version (bump on any key change).
 pub const SCHEMA_VERSION: &str = "gfmcheck.report/1";
@@ -88,19 +89,6 @@ pub struct Variation {
     pub i_mono_pu: Option<f64>,
     /// The I_mono the class uses under it (measured when the trace is filtered).
     pub i_mono_used_pu: Option<f64>,
-}
-
-/// I_mono's range over the physical robustness variations.
-#[derive(Debug, Clone, Default, Serialize)]
-pub struct Band {
-    /// The I_mono the class uses (pu).
-    pub i_mono_pu: Option<f64>,
-    /// Smallest over the declared case and the physical variations (pu).
-    pub low_pu: Option<f64>,
-    /// Largest (pu).
-    pub high_pu: Option<f64>,
-    /// The physical variation that moves I_mono most.
-    pub most_sensitive: Option<String>,
 }
 
 /// How robust the class is.

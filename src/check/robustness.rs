@@ -1,83 +1,9 @@
-//! How robust the class is: the bound recomputed with SCR ±10 % and each open convention
-//! flipped ([`VariationKind`], labelled with the flag spellings), and the test re-classified
-//! with the same measurements and criteria.
+//! How robust the class is: the optimum recomputed under each variation of
+//! [`crate::variation`] (SCR ±10 %, the I_th range, each open convention flipped), and the
+//! test re-classified with the same measurements, cross-checks and criteria.
 
 use super::*;
-use std::fmt;
-
-/// One change the robustness study makes to the declared test or the bound conventions.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum VariationKind {
-    /// SCR multiplied by this factor.
-    ScrFactor(f64),
-    /// Another reference point for P_pre and Q_pre.
-    PqRef(PqReference),
-    /// The rate anchor on (`true`) or off.
-    RateAnchor(bool),
-    /// Another start of the P_min window.
-    WindowStart(WindowStart),
-    /// Another time origin of the voltage reference.
-    RefOrigin(RefOrigin),
-}
-
-impl VariationKind {
-    /// Every variation of the study for this test: SCR × 0.9 and × 1.1, then each open
-    /// convention set to each value it does not have.
-    pub fn all(c: &TestConditions, s: &BoundSettings) -> Vec<Self> {
-        let mut out = vec![Self::ScrFactor(0.9), Self::ScrFactor(1.1)];
-        out.extend(
-            [PqReference::Poi, PqReference::Grid, PqReference::Terminal]
-                .into_iter()
-                .filter(|&r| r != c.p_ref || r != c.q_ref)
-                .map(Self::PqRef),
-        );
-        out.push(Self::RateAnchor(!s.rate_anchor));
-        out.extend(
-            [
-                WindowStart::Tlim,
-                WindowStart::Recovery,
-                WindowStart::IdealRecovery,
-            ]
-            .into_iter()
-            .filter(|&w| w != s.window_start)
-            .map(Self::WindowStart),
-        );
-        out.extend(
-            [RefOrigin::Tlim, RefOrigin::Jump]
-                .into_iter()
-                .filter(|&r| r != s.ref_origin)
-                .map(Self::RefOrigin),
-        );
-        out
-    }
-
-    fn apply(self, c: &mut TestConditions, s: &mut BoundSettings) {
-        match self {
-            Self::ScrFactor(f) => c.scr *= f,
-            Self::PqRef(r) => {
-                c.p_ref = r;
-                c.q_ref = r;
-            }
-            Self::RateAnchor(on) => s.rate_anchor = on,
-            Self::WindowStart(w) => s.window_start = w,
-            Self::RefOrigin(r) => s.ref_origin = r,
-        }
-    }
-}
-
-impl fmt::Display for VariationKind {
-    /// `SCR × 0.9`, or the flag and its value as typed on the command line
-    /// (`window-start ideal-recovery`).
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::ScrFactor(x) => write!(f, "SCR × {x}"),
-            Self::PqRef(r) => write!(f, "pq-ref {r}"),
-            Self::RateAnchor(on) => write!(f, "rate-anchor {}", if *on { "on" } else { "off" }),
-            Self::WindowStart(w) => write!(f, "window-start {w}"),
-            Self::RefOrigin(r) => write!(f, "ref-origin {r}"),
-        }
-    }
-}
+use crate::variation::{summarise, BandRow, VariationKind};
 
 /// What the robustness study holds fixed: the declared test, the base evidence and the
 /// trace's readings.
@@ -94,44 +20,26 @@ pub(super) struct Study<'a> {
     pub(super) reading: &'a Reading,
 }
 
-impl VariationKind {
-    /// Whether the variation is physical for `c`: with an LC filter vc is a capacitor voltage
-    /// and cannot jump, so the rate anchor cannot be switched off.
-    fn physical(self, c: &TestConditions) -> bool {
-        !(matches!(self, Self::RateAnchor(false)) && c.filter.is_some())
-    }
-}
-
 /// Recomputes the optimum with SCR ±10 % and each open convention flipped (in parallel), and
 /// re-classifies with the same measurements, cross-checks and criteria.
 pub(super) fn robustness(st: &Study) -> Robustness {
     use rayon::prelude::*;
-    let kinds = VariationKind::all(st.conditions, &st.input.bound);
+    let kinds = VariationKind::all(st.conditions, &st.input.bound, st.input.i_max_pu);
     let variations: Vec<Variation> = kinds.par_iter().map(|&k| variation(st, k)).collect();
-    let physical: Vec<&Variation> = variations.iter().filter(|v| v.physical).collect();
-    let base = st.base.i_mono_used();
-    let used: Vec<f64> = base
-        .into_iter()
-        .chain(physical.iter().filter_map(|v| v.i_mono_used_pu))
+    let rows: Vec<BandRow> = variations
+        .iter()
+        .map(|v| BandRow {
+            variation: v.variation.clone(),
+            physical: v.physical,
+            i_mono_pu: v.i_mono_used_pu,
+        })
         .collect();
-    let most_sensitive = base.and_then(|b| {
-        physical
-            .iter()
-            .filter_map(|v| {
-                v.i_mono_used_pu
-                    .map(|i| ((i - b).abs(), v.variation.clone()))
-            })
-            .max_by(|x, y| x.0.total_cmp(&y.0))
-            .map(|x| x.1)
-    });
     Robustness {
-        class_stable: physical.iter().all(|v| v.class == st.verdict.class),
-        band: Band {
-            i_mono_pu: base,
-            low_pu: used.iter().copied().reduce(f64::min),
-            high_pu: used.iter().copied().reduce(f64::max),
-            most_sensitive,
-        },
+        class_stable: variations
+            .iter()
+            .filter(|v| v.physical)
+            .all(|v| v.class == st.verdict.class),
+        band: summarise(st.base.i_mono_used(), &rows),
         variations,
     }
 }

@@ -177,8 +177,9 @@ impl RulePack {
         self.doc.pack.sources.iter().find(|s| s.id == id)
     }
 
-    /// Relative tolerance of the measured Phase-2 dip against the bound's, for
-    /// classification (`[classification].tolerance_rel`, default 0.15).
+    /// Relative tolerance of the measured geometric (Proposition-1) dip against its
+    /// prediction, for `physical_limitation` (`[classification].tolerance_rel`, default
+    /// 0.15). The Phase-2 dip is compared in current (`[consistency] i_eq_pu`).
     pub fn tolerance_rel(&self) -> f64 {
         self.doc.classification.tolerance_rel.unwrap_or(0.15)
     }

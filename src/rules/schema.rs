@@ -378,7 +378,7 @@ impl Default for CurrentLimit {
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Classification {
-    /// Relative tolerance of the measured dip against the bound's (default 0.15).
+    /// Relative tolerance of the measured geometric dip against its prediction (default 0.15).
     pub tolerance_rel: Option<f64>,
     /// Criteria whose miss means the data or the declaration is wrong (checked first).
     #[serde(default)]
