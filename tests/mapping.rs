@@ -77,6 +77,36 @@ fn three_phase_power_and_current_match_closed_forms() {
     assert!(m.provenance.iter().any(|p| p.contains("(2/3)")));
 }
 
+/// v_abc + i_abc give P, Q, |i2| and |v|: for a balanced set with the current lagging by ψ,
+/// `Q = (3/2) V̂ Î sin ψ` (physical) and `V̂ Î sin ψ` in peak-based pu.
+#[test]
+fn phase_quantities_give_the_operating_point() {
+    let t = balanced(1.0, 1.2, 0.2, "pu", "pu");
+    let m = spec(&[("v_abc", "va,vb,vc"), ("i_abc", "ia,ib,ic")])
+        .apply("syn", &t)
+        .unwrap();
+    let q = m.q_poi_pu.as_ref().unwrap();
+    for k in 0..t.time_s.len() {
+        assert!((m.p_poi_pu[k] - 1.2 * 0.2f64.cos()).abs() < 1e-12);
+        assert!((q[k] - 1.2 * 0.2f64.sin()).abs() < 1e-12, "{}", q[k]);
+        assert!((m.i2_pu.as_ref().unwrap()[k] - 1.2).abs() < 1e-12);
+        assert!((m.v_poi_pu.as_ref().unwrap()[k] - 1.0).abs() < 1e-12);
+    }
+    let t = balanced(28.17, 2.5, 0.3, "kV", "kA");
+    let mut s = spec(&[("v_abc", "va,vb,vc"), ("i_abc", "ia,ib,ic")]);
+    s.p_base_mw = Some(100.0);
+    s.i_base_ka = Some(2.0);
+    let m = s.apply("syn", &t).unwrap();
+    let q_mvar = 1.5 * 28.17 * 2.5 * 0.3f64.sin();
+    assert!((m.q_poi_pu.as_ref().unwrap()[5] - q_mvar / 100.0).abs() < 1e-9);
+    assert!(m.v_poi_pu.is_none(), "no voltage base: |v| is not made up");
+    // Without a current channel the trace is power-only, said in the provenance.
+    let t = trace(vec![0.0, 1.0], vec![("P_poi", "pu", vec![1.0, 1.0])]);
+    let m = spec(&[]).apply("syn", &t).unwrap();
+    assert!(m.i2_pu.is_none());
+    assert!(m.provenance.iter().any(|p| p.contains("power-only")));
+}
+
 #[test]
 fn dq_power_and_magnitude() {
     let t = trace(

@@ -113,4 +113,28 @@ proptest! {
         prop_assert!((v.dot(&i) - p).abs() < 1e-10);
         prop_assert!((v.y * i.x - v.x * i.y - q).abs() < 1e-10);
     }
+
+    #[test]
+    fn p_and_q_can_be_referenced_at_different_points(
+        scr in 1.5f64..20.0, xr in 1.0f64..20.0, p in -1.0f64..1.0, q in -0.4f64..0.4,
+        rp in 0usize..3, rq in 0usize..3,
+    ) {
+        let refs = [PqReference::Poi, PqReference::Grid, PqReference::Terminal];
+        let mut c = TestConditions::new();
+        c.scr = scr; c.xr = xr; c.p_pre_pu = p; c.q_pre_pu = q;
+        c.p_ref = refs[rp];
+        c.q_ref = refs[rq];
+        let Ok(plant) = Plant::new(&c) else { return Ok(()) };
+        let s = &plant.steady;
+        let at = |r: PqReference| match r {
+            PqReference::Grid => s.vg_pu,
+            PqReference::Poi => s.v2_pu,
+            PqReference::Terminal => s.vc_pu,
+        };
+        let i = s.i2_pu;
+        // P at its point, Q at its own (S = v i*).
+        prop_assert!((at(c.p_ref).dot(&i) - p).abs() < 1e-10);
+        let vq = at(c.q_ref);
+        prop_assert!((vq.y * i.x - vq.x * i.y - q).abs() < 1e-10);
+    }
 }

@@ -129,6 +129,20 @@ impl Consistency {
         self
     }
 
+    /// `have ≥ need`, with the sentence `note`.
+    fn at_least(mut self, need: f64, have: f64, note: String) -> Self {
+        self.declared = Some(need);
+        self.measured = Some(have);
+        self.tolerance = Some(0.0);
+        self.outcome = if have >= need {
+            CrossOutcome::Pass
+        } else {
+            CrossOutcome::Fail
+        };
+        self.note = note;
+        self
+    }
+
     fn not_evaluated(mut self, why: impl Into<String>) -> Self {
         self.note = why.into();
         self
@@ -402,44 +416,29 @@ fn i_max_plateau(x: &Inputs) -> Consistency {
 }
 
 fn sampling(x: &Inputs) -> Consistency {
-    let c = Consistency::new(CrossCheck::Sampling, "samples");
     let t = &x.measured.time_s;
     let n = idx_at(t, x.t0_s + x.geo_end_s) - idx_at(t, x.t0_s);
-    let need = x.tol.geometric_samples as f64;
-    let mut c = c.compare(need, n as f64, 0.0, "samples in the geometric-dip window");
-    c.outcome = if n as f64 >= need {
-        CrossOutcome::Pass
-    } else {
-        CrossOutcome::Fail
-    };
-    c.note = format!(
-        "{n} samples in the geometric-dip window (0 … {} ms after the jump); {} needed to \
+    let need = x.tol.geometric_samples;
+    let note = format!(
+        "{n} samples in the geometric-dip window (0 … {} ms after the jump); {need} needed to \
          resolve the Proposition-1 dip{}",
         short(x.geo_end_s * 1e3),
-        x.tol.geometric_samples,
-        if n as f64 >= need {
+        if n >= need {
             ""
         } else {
             ": the geometric-dip analyses are not made on this trace"
         }
     );
-    c
+    Consistency::new(CrossCheck::Sampling, "samples").at_least(need as f64, n as f64, note)
 }
 
 fn duration(x: &Inputs) -> Consistency {
-    let c = Consistency::new(CrossCheck::Duration, "s");
     let t = &x.measured.time_s;
     let have = t[t.len() - 1] - x.t0_s;
-    let mut c = c.compare(x.span_needed_s, have, 0.0, "trace length after the jump");
-    c.outcome = if have >= x.span_needed_s {
-        CrossOutcome::Pass
-    } else {
-        CrossOutcome::Fail
-    };
-    c.note = format!(
+    let note = format!(
         "the trace runs {} s after the jump; the Phase-2 window and the pack's criteria need {} s",
         short(have),
         short(x.span_needed_s)
     );
-    c
+    Consistency::new(CrossCheck::Duration, "s").at_least(x.span_needed_s, have, note)
 }

@@ -77,6 +77,13 @@ impl MappingSpec {
             )
         } else if let Some(e) = self.get("v_abc") {
             let c = columns(file, trace, e, 3, "v_abc")?;
+            if !matches!(normalize_unit(&c[0].unit).as_str(), "pu" | "") {
+                prov.push(format!(
+                    "|v_poi| not computed: v_abc is in {} and gfmcheck takes no voltage base",
+                    sanitize(&c[0].unit)
+                ));
+                return Ok(None);
+            }
             let v = (0..time_s.len())
                 .map(|k| space_vector(c[0].values[k], c[1].values[k], c[2].values[k]))
                 .collect();
