@@ -86,11 +86,12 @@ fn phase_quantities_give_the_operating_point() {
         .apply("syn", &t)
         .unwrap();
     let q = m.q_poi_pu.as_ref().unwrap();
-    for k in 0..t.time_s.len() {
+    let (i2, v) = (m.i2_pu.as_ref().unwrap(), m.v_poi_pu.as_ref().unwrap());
+    for (k, qk) in q.iter().enumerate() {
         assert!((m.p_poi_pu[k] - 1.2 * 0.2f64.cos()).abs() < 1e-12);
-        assert!((q[k] - 1.2 * 0.2f64.sin()).abs() < 1e-12, "{}", q[k]);
-        assert!((m.i2_pu.as_ref().unwrap()[k] - 1.2).abs() < 1e-12);
-        assert!((m.v_poi_pu.as_ref().unwrap()[k] - 1.0).abs() < 1e-12);
+        assert!((qk - 1.2 * 0.2f64.sin()).abs() < 1e-12, "{qk}");
+        assert!((i2[k] - 1.2).abs() < 1e-12);
+        assert!((v[k] - 1.0).abs() < 1e-12);
     }
     let t = balanced(28.17, 2.5, 0.3, "kV", "kA");
     let mut s = spec(&[("v_abc", "va,vb,vc"), ("i_abc", "ia,ib,ic")]);
