@@ -77,9 +77,10 @@ impl MappingSpec {
             )
         } else if let Some(e) = self.get("v_abc") {
             let c = columns(file, trace, e, 3, "v_abc")?;
-            if !matches!(normalize_unit(&c[0].unit).as_str(), "pu" | "") {
+            if normalize_unit(&c[0].unit) != "pu" {
                 prov.push(format!(
-                    "|v_poi| not computed: v_abc is in {} and gfmcheck takes no voltage base",
+                    "|v_poi| not computed: v_abc is in '{}', not pu, and gfmcheck takes no \
+                     voltage base",
                     sanitize(&c[0].unit)
                 ));
                 return Ok(None);
@@ -96,8 +97,14 @@ impl MappingSpec {
             return Ok(None);
         };
         match normalize_unit(&unit).as_str() {
-            "pu" | "" => {
+            "pu" => {
                 prov.push(format!("|v_poi| from {what}, in pu"));
+                Ok(Some(values))
+            }
+            "" => {
+                prov.push(format!(
+                    "|v_poi| from {what}, assumed in pu (the file states no unit)"
+                ));
                 Ok(Some(values))
             }
             other => Err(err(
