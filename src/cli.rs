@@ -191,9 +191,9 @@ pub struct CheckArgs {
     /// Test conditions and conventions.
     #[command(flatten)]
     pub settings: Settings,
-    /// The unit's envelope parameters.
+    /// The unit's own parameters for envelope packs.
     #[command(flatten)]
-    pub envelope: gfmcheck::declaration::EnvelopeSection,
+    pub unit: gfmcheck::declaration::UnitSection,
     /// I_mono search flags.
     #[command(flatten)]
     pub search: SearchArgs,

@@ -324,7 +324,7 @@ fn inspect_record(t: &gfmcheck::trace::Trace) -> Value {
 pub fn check(a: &crate::cli::CheckArgs) -> Result<(String, u8)> {
     let mut flags = a.settings.declaration();
     flags.trace = a.trace_settings.clone();
-    flags.envelope = a.envelope;
+    flags.unit = a.unit;
     flags.test.i_max_pu = a.i_max_pu;
     flags.test.jump_time_s = a.jump_time_s;
     for m in &a.map {

@@ -44,9 +44,9 @@
 //! [bound]                 # convention overrides, as the bound commands' flags
 //! window_start = "ideal_recovery"
 //! rate_anchor = true
-//! [envelope]              # the unit's parameters for an envelope pack (RTE DyCoV)
+//! [unit]                  # the unit's own parameters for an envelope pack (RTE DyCoV)
 //! d = 152.0
-//! h_s = 2.0
+//! h = 2.0                 # s
 //! xeff_pu = 0.25
 //! ```
 //!
@@ -86,30 +86,37 @@ pub struct Declaration {
     /// Bound convention overrides.
     #[serde(default)]
     pub bound: BoundSection,
-    /// The unit's envelope parameters (RTE DyCoV packs).
+    /// The unit's own parameters for envelope packs (RTE DyCoV).
     #[serde(default)]
-    pub envelope: EnvelopeSection,
+    pub unit: UnitSection,
 }
 
-/// `[envelope]`: the unit's own swing-equation parameters for a pack's envelope criterion
-/// (RTE DyCoV: Producer.ini `[GFM Parameters]`); given, they replace the pack's example
-/// values, so the band is the unit's.
+/// `[unit]`: the unit's own swing-equation parameters for a pack's envelope criterion (RTE
+/// DyCoV: Producer.ini `[GFM Parameters]`); given, they replace the pack's example values, so
+/// the band is the unit's.
 #[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq)]
 #[cfg_attr(feature = "cli", derive(clap::Args))]
 #[serde(deny_unknown_fields)]
-pub struct EnvelopeSection {
-    /// Envelope: damping D of the unit's reference swing equation (pu) [default: the pack's]
-    #[cfg_attr(feature = "cli", arg(long = "d", value_name = "PU"))]
+pub struct UnitSection {
+    /// Damping D of the unit's reference swing equation (pu), for envelope packs [default: the pack's]
+    #[cfg_attr(
+        feature = "cli",
+        arg(id = "unit_d", long = "unit-d", value_name = "PU")
+    )]
     pub d: Option<f64>,
-    /// Envelope: inertia constant H of the unit (s) [default: the pack's]
-    #[cfg_attr(feature = "cli", arg(long = "h", value_name = "S"))]
+    /// Inertia constant H of the unit (s), for envelope packs [default: the pack's]
+    #[cfg_attr(feature = "cli", arg(id = "unit_h", long = "unit-h", value_name = "S"))]
+    #[serde(rename = "h")]
     pub h_s: Option<f64>,
-    /// Envelope: effective reactance Xeff of the unit (pu) [default: the pack's]
-    #[cfg_attr(feature = "cli", arg(long = "xeff", value_name = "PU"))]
+    /// Effective reactance Xeff of the unit (pu), for envelope packs [default: the pack's]
+    #[cfg_attr(
+        feature = "cli",
+        arg(id = "unit_xeff", long = "unit-xeff", value_name = "PU")
+    )]
     pub xeff_pu: Option<f64>,
 }
 
-impl EnvelopeSection {
+impl UnitSection {
     /// Fields given here win over `other`'s (flags over the file).
     pub fn or(self, other: Self) -> Self {
         Self {

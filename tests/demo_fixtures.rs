@@ -180,7 +180,7 @@ fn each_demo_case_gets_its_class() {
             pack: RulePack::resolve(&pack_arg).unwrap(),
             pack_source: pack_arg,
             conditions_path: Some(cond_path),
-            envelope: Default::default(),
+            unit: Default::default(),
         };
         let r = run(&input).unwrap();
         assert_eq!(

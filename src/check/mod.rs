@@ -60,7 +60,7 @@ pub struct CheckInput {
     /// Conditions file, when one was given (for traceability).
     pub conditions_path: Option<PathBuf>,
     /// The unit's envelope parameters (flags over the file).
-    pub envelope: crate::declaration::EnvelopeSection,
+    pub unit: crate::declaration::UnitSection,
 }
 
 /// What the user asked for: the trace, the conditions file, the flags (the same
@@ -137,7 +137,7 @@ impl CheckInput {
             pack,
             pack_source,
             conditions_path: req.conditions_path,
-            envelope: req.flags.envelope.or(file.envelope),
+            unit: req.flags.unit.or(file.unit),
         })
     }
 }
@@ -538,7 +538,7 @@ fn evaluate(
         time_s: &measured.time_s,
         p_poi_pu: &measured.p_poi_pu,
         i2_pu: i2,
-        unit_envelope: input.envelope,
+        unit_envelope: input.unit,
     })
 }
 

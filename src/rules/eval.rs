@@ -40,7 +40,7 @@ pub struct Context<'a> {
     /// |i2| (pu); empty for a power-only trace.
     pub i2_pu: &'a [f64],
     /// The unit's envelope parameters, when declared (they replace the pack's).
-    pub unit_envelope: crate::declaration::EnvelopeSection,
+    pub unit_envelope: crate::declaration::UnitSection,
 }
 
 /// Result of one criterion.
