@@ -167,8 +167,9 @@ pub(super) struct Inputs<'a> {
     /// End of the predicted geometric dip after t0 (s): the window the sampling must resolve.
     pub(super) geo_end_s: f64,
     /// Predicted (signed) frozen-voltage deviation after the filter at the trace's samples in
-    /// Phase 1 (until the frozen current reaches I_th, at most a quarter cycle): `(t − t0,
-    /// P_pred − P_pre)`. Every voltage-source controller follows it until it limits.
+    /// Phase 1 (until the frozen current reaches I_th, at most 1 ms): `(t − t0, P_pred −
+    /// P_pre)`. Every voltage-source controller follows it until it limits or its voltage
+    /// loop acts.
     pub(super) phase1: &'a [(f64, f64)],
     /// The measurement noise (pu).
     pub(super) noise_pu: f64,
@@ -318,38 +319,49 @@ fn initial_excursion(x: &Inputs) -> Consistency {
             }
         ));
     }
-    let t = &x.measured.time_s;
-    let k = idx_at(t, x.t0_s + t_star).min(t.len() - 1);
-    let meas = x.measured.p_poi_pu[k] - m.p_pre_pu;
     if pred.abs() <= x.noise_pu {
         return c.not_evaluated("the predicted initial excursion is within the noise");
     }
-    let tol = x.tol.initial_excursion_rel * pred.abs() + x.noise_pu;
-    let c = c.compare(pred, meas, tol, "");
-    let same_sign = meas.signum() == pred.signum();
-    let note = format!(
-        "P_poi − P_pre {} ms after the jump: the frozen-voltage response to the declared Δθ \
-         (Proposition 1 and Phase 1, after the filter) predicts {} pu, the trace shows {} pu \
-         (tolerance {} pu){}",
-        short(t_star * 1e3),
+    // The trace's deviation at the same samples, and its least-squares scale on the
+    // prediction: k = Σ m·p / Σ p² (1 when the trace follows the declared Δθ; about
+    // Δθ_true/Δθ_declared when the angle is wrong, negative when its sign is).
+    let t = &x.measured.time_s;
+    let at = |dt: f64| {
+        let k = idx_at(t, x.t0_s + dt - 1e-12).min(t.len() - 1);
+        x.measured.p_poi_pu[k] - m.p_pre_pu
+    };
+    let (mp, pp) = x.phase1.iter().fold((0.0, 0.0), |(mp, pp), &(dt, p)| {
+        (mp + at(dt) * p, pp + p * p)
+    });
+    let scale = mp / pp;
+    let allowed = x.tol.initial_excursion_rel + x.noise_pu / pred.abs();
+    let mut c = c.compare(
+        pred,
+        scale * pred,
+        x.tol.initial_excursion_rel * pred.abs() + x.noise_pu,
+        "",
+    );
+    if scale <= 0.0 || (scale - 1.0).abs() > allowed {
+        c.outcome = CrossOutcome::Fail;
+    }
+    c.note = format!(
+        "over the first {} ms after the jump the trace follows the frozen-voltage response to \
+         the declared Δθ (Proposition 1 and Phase 1, after the filter; {} pu at {} ms) scaled by \
+         {} (allowed 1 ± {}){}",
+        short(x.phase1.last().map_or(0.0, |p| p.0) * 1e3),
         short(pred),
-        short(meas),
-        short(tol),
-        if same_sign {
-            ""
-        } else {
+        short(t_star * 1e3),
+        short(scale),
+        short(allowed),
+        if scale <= 0.0 {
             ": the opposite sign (is the sign of Δθ right?)"
+        } else if (scale - 1.0).abs() > allowed {
+            ": the size does not match (is |Δθ| right?)"
+        } else {
+            ""
         }
     );
-    Consistency {
-        outcome: if same_sign {
-            c.outcome
-        } else {
-            CrossOutcome::Fail
-        },
-        note,
-        ..c
-    }
+    c
 }
 
 fn i_max_exceeded(x: &Inputs) -> Consistency {

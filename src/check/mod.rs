@@ -149,6 +149,10 @@ pub fn sha256_file(path: &Path) -> Result<String> {
     Ok(format!("{:x}", sha2::Sha256::digest(&bytes)))
 }
 
+/// Longest stretch after the jump over which the trace is compared with the frozen-voltage
+/// response (the `initial_excursion` cross-check), s.
+const PHASE1_MAX_S: f64 = 1e-3;
+
 /// Runs one check.
 pub fn run(input: &CheckInput) -> Result<CheckReport> {
     let (tr, mapping, measured, t0) = read_and_map(input)?;
@@ -197,9 +201,12 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         predicted_deviation(&plant, &measured.time_s, t0, geo_window, reading.filter_ms);
     let geometric_predicted = non_opposing(&predicted, conditions.dtheta_rad);
     let cycle = 1.0 / conditions.f_nom_hz;
+    // Phase 1 as far as every voltage-source controller follows it: until the frozen current
+    // reaches I_th, and no longer than 1 ms (inner voltage loops act within a few ms).
     let phase1_end = IdealResponse::new(&plant)
         .t_lim_s(s.i_th_pu)
         .unwrap_or(cycle)
+        .min(PHASE1_MAX_S)
         .min(0.25 * cycle);
     let phase1 = predicted_deviation(&plant, &measured.time_s, t0, phase1_end, reading.filter_ms);
     let noise = noise_pu(&measured, t0, spec.pre_window_s, s.dip_tol_pu);

@@ -404,8 +404,8 @@ pub struct ConsistencyTolerances {
     pub v_poi_pu: f64,
     /// Declared vs detected jump instant (s), at least two sample steps. Default 0.001.
     pub jump_time_s: f64,
-    /// Measured vs predicted initial (Proposition-1) excursion, relative to the prediction,
-    /// plus the noise. Default 0.5.
+    /// How far the trace's least-squares scale on the predicted frozen-voltage response may
+    /// be from 1 over Phase 1 (plus the noise relative to the prediction). Default 0.25.
     pub initial_excursion_rel: f64,
     /// |i2| above the declared I_max, or a current plateau below it (pu). Default 0.02.
     pub i_max_pu: f64,
@@ -423,7 +423,7 @@ impl Default for ConsistencyTolerances {
             q_pre_pu: 0.05,
             v_poi_pu: 0.02,
             jump_time_s: 1e-3,
-            initial_excursion_rel: 0.5,
+            initial_excursion_rel: 0.25,
             i_max_pu: 0.02,
             i_eq_pu: 0.02,
             geometric_samples: 3,
