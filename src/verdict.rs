@@ -280,10 +280,7 @@ fn in_current(e: &Evidence, dip: bool, findings: &mut Vec<Finding>) -> Option<(C
     let mono_text = e.i_mono_text();
     let below_mono = e.i_mono_used().is_none_or(|m| i_max < m);
     match (eq.status, eq.i_max_equivalent_pu) {
-        (EquivalentStatus::NoCurve, _) if dip => {
-            let no_dip_anywhere = e.i_mono_status == Some(MonoStatus::NotNeeded);
-            no_dip_anywhere.then(|| (Class::ControlDeficiency, format!("a Phase-2 dip of {:.4} pu exists although the optimum has none at any I_max ≥ I_th", e.dip_measured_pu)))
-        }
+        (EquivalentStatus::NoCurve, _) if dip => Some((Class::ControlDeficiency, format!("a Phase-2 dip of {:.4} pu exists although the optimum, read like the trace, has none at any I_max ≥ I_th", e.dip_measured_pu))),
         (EquivalentStatus::BelowIth, _) if dip => Some((Class::ControlDeficiency, format!("the Phase-2 dip of {:.4} pu is deeper than the optimum's even at I_th: it dips like an inverter with less current than its limiter threshold; {:.3} pu of the declared current is not put to use", e.dip_measured_pu, i_max))),
         (EquivalentStatus::Found, Some(i_eq)) if dip && i_eq < i_max - tol => Some((Class::ControlDeficiency, format!("dips like an optimal inverter with {i_eq:.3} pu: {:.3} pu of the declared I_max = {i_max:.3} pu is not put to use (tolerance {tol:.3} pu)", i_max - i_eq))),
         (EquivalentStatus::Found, Some(i_eq)) if dip && i_eq <= i_max + tol && below_mono => Some((Class::InsufficientMargin, format!("behaves like the optimum at {i_eq:.3} pu (declared I_max = {i_max:.3} pu, tolerance {tol:.3} pu); monotone recovery needs {mono_text}: the dip is the one a voltage-source inverter limited at I_max must show, and more current capability is the remedy"))),

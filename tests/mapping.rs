@@ -108,6 +108,32 @@ fn phase_quantities_give_the_operating_point() {
     assert!(m.provenance.iter().any(|p| p.contains("power-only")));
 }
 
+/// Unit-less pu phase columns with the power unit declared as pu get the pu factor (2/3), and
+/// an explicit `i2` is not overridden by `i_abc`.
+#[test]
+fn declared_pu_and_explicit_current_win() {
+    let mut t = balanced(1.0, 1.2, 0.2, "", "");
+    t.channels.push(gfmcheck::trace::Channel {
+        name: "I_rms".into(),
+        unit: "pu".into(),
+        values: vec![0.7; t.time_s.len()],
+    });
+    let mut s = spec(&[
+        ("v_abc", "va,vb,vc"),
+        ("i_abc", "ia,ib,ic"),
+        ("i2", "I_rms"),
+    ]);
+    s.p_unit = Some("pu".into());
+    let m = s.apply("syn", &t).unwrap();
+    assert!(
+        (m.p_poi_pu[3] - 1.2 * 0.2f64.cos()).abs() < 1e-12,
+        "{}",
+        m.p_poi_pu[3]
+    );
+    assert!((m.q_poi_pu.as_ref().unwrap()[3] - 1.2 * 0.2f64.sin()).abs() < 1e-12);
+    assert_eq!(m.i2_pu.as_ref().unwrap()[3], 0.7);
+}
+
 #[test]
 fn dq_power_and_magnitude() {
     let t = trace(

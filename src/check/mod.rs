@@ -161,10 +161,10 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
     let (conditions, operating_point) = operating_point(input, &measured, t0);
     let plant = Plant::new(&conditions)?;
     let s = input.bound.clone().validate()?;
+    // The trace's filter, whoever applied it: gfmcheck (filter_ms), or the vendor
+    // (vendor_filtered, with filter_ms declaring its τ). Predictions go through the same one.
     let reading = Reading {
-        filter_ms: mapping
-            .filter_ms
-            .filter(|&m| m > 0.0 && !mapping.vendor_filtered),
+        filter_ms: mapping.filter_ms.filter(|&m| m > 0.0),
         sample_t_s: measured.time_s.iter().map(|t| t - t0).collect(),
     };
     let curve = DipCurve::new(&plant, &s, reading.clone());
@@ -282,15 +282,19 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         opt.as_ref(),
         geometric_predicted,
     );
-    let equivalent = match opt.as_ref().filter(|o| o.limiting()) {
-        Some(o) => Some(curve.equivalent(
+    let (equivalent, bound_error) = match opt.as_ref().filter(|o| o.limiting()) {
+        Some(o) => match curve.equivalent(
             m.dip_window_pu,
             noise,
             &o.measured,
             input.pack.consistency().i_eq_pu,
             (None, 1e-3),
-        )?),
-        None => None,
+        ) {
+            Ok(e) => (Some(e), bound_error),
+            Err(e @ Error::Solver { .. }) => (None, Some(e.to_string())),
+            Err(e) => return Err(e),
+        },
+        None => (None, bound_error),
     };
     let dir = direction(conditions.dtheta_rad);
     let geometric_measured = excursion(
@@ -310,7 +314,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         i_mono_pu: report.i_mono_pu,
         i_mono_status: report.i_mono_status,
         i_mono_measured_pu: report.i_mono_measured_pu,
-        filtered: reading.filter_ms.is_some() || mapping.vendor_filtered,
+        filtered: reading.filter_ms.is_some(),
         dip_measured_pu: m.dip_window_pu,
         limiting_phase: opt.as_ref().is_some_and(Optimum::limiting),
         equivalent,
@@ -339,6 +343,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         measured: &measured,
         t0,
         reading: &reading,
+        measured_op: measured.q_poi_pu.is_some(),
     });
     report.margin_pu = evidence.i_mono_used().map(|i| i - input.i_max_pu);
     report.i_max_equivalent_pu = evidence

@@ -18,13 +18,19 @@ pub(super) struct Study<'a> {
     pub(super) measured: &'a Measured,
     pub(super) t0: f64,
     pub(super) reading: &'a Reading,
+    /// The operating point was measured (Q mapped): no P/Q reference to vary.
+    pub(super) measured_op: bool,
 }
 
 /// Recomputes the optimum with SCR ±10 % and each open convention flipped (in parallel), and
 /// re-classifies with the same measurements, cross-checks and criteria.
 pub(super) fn robustness(st: &Study) -> Robustness {
     use rayon::prelude::*;
-    let kinds = VariationKind::all(st.conditions, &st.input.bound, st.input.i_max_pu);
+    let kinds: Vec<VariationKind> =
+        VariationKind::all(st.conditions, &st.input.bound, st.input.i_max_pu)
+            .into_iter()
+            .filter(|k| !(st.measured_op && matches!(k, VariationKind::PqRef(_))))
+            .collect();
     let variations: Vec<Variation> = kinds.par_iter().map(|&k| variation(st, k)).collect();
     let rows: Vec<BandRow> = variations
         .iter()
@@ -106,7 +112,10 @@ fn variation(st: &Study, kind: VariationKind) -> Variation {
             false => None,
         };
         let class = classify(&e, st.consistency, st.criteria, None).class;
-        Ok((class, e.i_mono_pu, e.i_mono_used()))
+        // Only the I_mono the class uses was searched: the paper's is not reported for a
+        // filtered trace.
+        let raw = (!st.base.filtered).then_some(e.i_mono_pu).flatten();
+        Ok((class, raw, e.i_mono_used()))
     };
     match reclassify() {
         Ok((class, raw, used)) => out(class, raw, used),

@@ -132,6 +132,22 @@ impl MappingSpec {
         }
     }
 
+    /// The unit of a product of instantaneous voltage and current channels: from their units,
+    /// else the declared power unit (so the pu factor is chosen on the unit actually used).
+    fn product_unit(&self, v: &str, i: &str) -> String {
+        let u = product_unit(v, i);
+        if u.is_empty() {
+            let declared = self.p_unit.clone().unwrap_or_default();
+            if normalize_unit(&declared) == "pu" {
+                "pu".into()
+            } else {
+                declared
+            }
+        } else {
+            u
+        }
+    }
+
     /// Checks that every key is known.
     pub fn validate(&self, file: &str) -> InputResult<()> {
         const KEYS: &[&str] = &[
@@ -193,7 +209,7 @@ impl MappingSpec {
         });
         let (p_raw, p_unit, p_inst) = if let Some(e) = p_abc.as_deref() {
             let c = list(e, 6, "p_abc")?;
-            let unit = product_unit(&c[0].unit, &c[3].unit);
+            let unit = self.product_unit(&c[0].unit, &c[3].unit);
             let f = if unit == "pu" { 2.0 / 3.0 } else { 1.0 };
             prov.push(format!(
                 "P = {}Σ v·i over phases ({})",
@@ -210,7 +226,7 @@ impl MappingSpec {
             (v, unit, true)
         } else if let Some(e) = self.get("p_dq") {
             let c = list(e, 4, "p_dq")?;
-            let unit = product_unit(&c[0].unit, &c[2].unit);
+            let unit = self.product_unit(&c[0].unit, &c[2].unit);
             let f = if unit == "pu" { 1.0 } else { 1.5 };
             prov.push(format!(
                 "P = {}(vd·id + vq·iq) ({})",
@@ -248,7 +264,12 @@ impl MappingSpec {
         let mut p_poi_pu = p_poi_raw_pu.clone();
         let q_poi_pu = self.reactive(file, trace, &time_s, abc.as_deref(), sign, &mut prov)?;
         let v_poi_pu = self.voltage(file, trace, &time_s, &mut prov)?;
-        let i2_abc = self.get("i2_abc").or(self.get("i_abc"));
+        // i_abc gives |i2| only when no current is mapped otherwise.
+        let i2_abc = self.get("i2_abc").or_else(|| {
+            (self.get("i2_dq").is_none() && self.get("i2").is_none())
+                .then(|| self.get("i_abc"))
+                .flatten()
+        });
         let power_only = self.no_current
             || (i2_abc.is_none()
                 && self.get("i2_dq").is_none()

@@ -33,7 +33,7 @@ impl MappingSpec {
             (v, parts[0].unit.clone(), false)
         } else if let Some(e) = abc {
             let c = columns(file, trace, e, 6, "v_abc,i_abc")?;
-            let unit = product_unit(&c[0].unit, &c[3].unit);
+            let unit = self.product_unit(&c[0].unit, &c[3].unit);
             let f = if unit == "pu" { 2.0 / 3.0 } else { 1.0 } / 3f64.sqrt();
             prov.push(format!(
                 "Q = {}(1/√3)[(vb−vc)ia + (vc−va)ib + (va−vb)ic] ({})",

@@ -312,6 +312,17 @@ pub fn finish(
                 .collect();
         }
     }
+    if time_s.len() < 2 {
+        return Err(InputError::new(
+            file,
+            None,
+            format!(
+                "{} distinct time stamp(s) after keeping the last of repeated ones: a trace needs at least two",
+                time_s.len()
+            ),
+            "check that the export contains data rows with distinct times",
+        ));
+    }
     if let Some(keep) = &opts.keep {
         check_keep(file, opts, channels.iter().map(|c| c.name.as_str()))?;
         channels.retain(|c| keep.contains(&c.name));
