@@ -164,6 +164,16 @@ impl<'a> DipCurve<'a> {
         Ok(b)
     }
 
+    /// Solves the limits not yet in the cache, in parallel (e.g. the first points every
+    /// search of this curve will ask for), so that searches run side by side do not solve
+    /// them twice. A point that fails to solve is left for its search to report.
+    pub fn prefetch(&self, limits: &[f64]) {
+        use rayon::prelude::*;
+        limits.par_iter().for_each(|&i| {
+            let _ = self.solve(i);
+        });
+    }
+
     /// Every point solved so far, by current.
     pub fn points(&self) -> Vec<CurvePoint> {
         let mut pts: Vec<CurvePoint> = self

@@ -66,6 +66,15 @@ pub(super) fn optimum(
             trajectory: Vec::new(),
         });
     }
+    // The searches' common first points (I_th and the first grid steps) and I_max, solved
+    // in parallel once.
+    // (Accumulated as the search steps, so that the cache keys are the same bits.)
+    let grid = std::iter::successors(Some(s.i_th_pu), |i| Some(i + ms.grid_step_pu)).take(4);
+    let first: Vec<f64> = match searches {
+        Searches::Both => grid.chain([i_max]).collect(),
+        Searches::Used(_) => vec![i_max],
+    };
+    curve.prefetch(&first);
     let (m, measured) = match searches {
         // The two searches share the curve's cache; run side by side.
         Searches::Both => {

@@ -5,6 +5,10 @@
 use super::*;
 use crate::variation::{summarise, BandRow, VariationKind};
 
+/// Bracket width of the study's I_mono and I_eq searches (pu): the band is reported to a few
+/// hundredths and the classes compare I_eq with a 0.02 pu tolerance, so no more is needed.
+const STUDY_TOL_PU: f64 = 6e-3;
+
 /// What the robustness study holds fixed: the declared test, the base evidence and the
 /// trace's readings.
 pub(super) struct Study<'a> {
@@ -72,11 +76,11 @@ fn variation(st: &Study, kind: VariationKind) -> Variation {
         .validate()?;
         let curve = DipCurve::new(&plant, &s, st.reading.clone());
         // Warm-started near the declared case's I_mono on a 0.02 pu grid (doubling), to a
-        // 4e-3 pu bracket: the band and the class need no more, and the study stays within
+        // STUDY_TOL_PU bracket: the band and the class need no more, and the study stays within
         // its time budget.
         let ms = MonoSettings {
             grid_step_pu: st.input.mono.grid_step_pu.min(0.02),
-            tol_pu: st.input.mono.tol_pu.max(4e-3),
+            tol_pu: st.input.mono.tol_pu.max(STUDY_TOL_PU),
             start_pu: st.base.i_mono_used(),
             ..st.input.mono.clone()
         };
@@ -106,7 +110,7 @@ fn variation(st: &Study, kind: VariationKind) -> Variation {
                     .equivalent
                     .as_ref()
                     .and_then(|q| q.i_max_equivalent_pu);
-                let eq = (hint, 4e-3);
+                let eq = (hint, STUDY_TOL_PU);
                 Some(curve.equivalent(e.dip_measured_pu, e.noise_pu, &o.measured, tol, eq)?)
             }
             false => None,
