@@ -158,7 +158,12 @@ impl<'a> DipCurve<'a> {
             return Ok(b);
         }
         let b = mono::solve_direct(self.plant, self.settings, i_max_pu)?;
+        // Two searches running side by side may have solved the same limit: keep one, so that
+        // the cached points (and the report's curve) do not depend on thread timing.
         if let Ok(mut c) = self.cache.lock() {
+            if let Some(first) = hit(&c) {
+                return Ok(first);
+            }
             c.push((i_max_pu, b.clone()));
         }
         Ok(b)
