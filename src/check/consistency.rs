@@ -76,6 +76,17 @@ pub enum CrossOutcome {
     NotEvaluated,
 }
 
+impl CrossOutcome {
+    /// The snake_case name, as in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Pass => "pass",
+            Self::Fail => "fail",
+            Self::NotEvaluated => "not_evaluated",
+        }
+    }
+}
+
 /// One cross-check (JSON `consistency[]`).
 #[derive(Debug, Clone, Serialize)]
 pub struct Consistency {
@@ -195,7 +206,7 @@ pub(super) fn cross_check(x: &Inputs) -> Vec<Consistency> {
 }
 
 /// Mean of `v` over the pre-jump window `[t0 − 0.1 s, t0)` (or what the trace has of it).
-fn pre_mean(time_s: &[f64], v: &[f64], t0: f64) -> Option<f64> {
+pub(super) fn pre_mean(time_s: &[f64], v: &[f64], t0: f64) -> Option<f64> {
     let (a, b) = (idx_at(time_s, t0 - 0.1), idx_at(time_s, t0));
     (b > a).then(|| v[a..b].iter().sum::<f64>() / (b - a) as f64)
 }

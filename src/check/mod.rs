@@ -411,13 +411,7 @@ fn hashes(input: &CheckInput, tr: &trace::Trace) -> Result<Vec<(String, String)>
 /// needed; otherwise the declaration's, with its references.
 fn operating_point(input: &CheckInput, measured: &Measured, t0: f64) -> (TestConditions, String) {
     let c = &input.conditions;
-    let pre = |v: &[f64]| {
-        let (a, b) = (
-            idx_at(&measured.time_s, t0 - 0.1),
-            idx_at(&measured.time_s, t0),
-        );
-        (b > a).then(|| v[a..b].iter().sum::<f64>() / (b - a) as f64)
-    };
+    let pre = |v: &[f64]| consistency::pre_mean(&measured.time_s, v, t0);
     let p = pre(&measured.p_poi_pu);
     let q = measured.q_poi_pu.as_deref().and_then(pre);
     match (p, q) {

@@ -57,7 +57,7 @@ pub(super) struct VariationView {
 #[derive(Debug, Serialize)]
 pub(super) struct ConsistencyView {
     check: &'static str,
-    outcome: &'static str,
+    outcome: String,
     /// CSS class of the outcome.
     outcome_class: &'static str,
     declared: String,
@@ -300,27 +300,18 @@ const I_MONO_NOTE: &str = "The paper's I_mono reads the raw optimal P_poi; the m
 
 pub(super) fn consistency_view(c: &crate::check::Consistency) -> ConsistencyView {
     let unit = if c.unit == "samples" { "" } else { c.unit };
+    let value = |x: Option<f64>| {
+        x.map_or("—".into(), |x| {
+            format!("{} {unit}", short(x)).trim_end().to_string()
+        })
+    };
     ConsistencyView {
         check: c.check.as_str(),
-        outcome: match c.outcome {
-            crate::check::CrossOutcome::Pass => "pass",
-            crate::check::CrossOutcome::Fail => "fail",
-            crate::check::CrossOutcome::NotEvaluated => "not evaluated",
-        },
-        outcome_class: match c.outcome {
-            crate::check::CrossOutcome::Pass => "pass",
-            crate::check::CrossOutcome::Fail => "fail",
-            crate::check::CrossOutcome::NotEvaluated => "not_evaluated",
-        },
-        declared: c.declared.map_or("—".into(), |x| {
-            format!("{} {unit}", short(x)).trim_end().into()
-        }),
-        measured: c.measured.map_or("—".into(), |x| {
-            format!("{} {unit}", short(x)).trim_end().into()
-        }),
-        tolerance: c.tolerance.map_or("—".into(), |x| {
-            format!("{} {unit}", short(x)).trim_end().into()
-        }),
+        outcome: c.outcome.as_str().replace('_', " "),
+        outcome_class: c.outcome.as_str(),
+        declared: value(c.declared),
+        measured: value(c.measured),
+        tolerance: value(c.tolerance),
         note: c.note.clone(),
     }
 }
