@@ -25,7 +25,7 @@ fn benches(c: &mut Criterion) {
     g.sample_size(10);
     let grid = SweepGrid::paper(&cond);
     g.bench_function("paper_sweep_42_cases", |b| {
-        b.iter(|| sweep::mono_sweep(black_box(&cond), &s, &ms, &grid))
+        b.iter(|| sweep::mono_sweep(black_box(&cond), &s, &ms, &grid).expect("valid grid"))
     });
     g.finish();
 }

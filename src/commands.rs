@@ -143,11 +143,11 @@ fn run_simple(cmd: &Command) -> Result<String> {
             match i_max_list {
                 Some(l) => {
                     let i_max = parse_list(l).with_context(|| format!("--i-max-list {l}"))?;
-                    let rows = sweep::pmin_sweep(&base, &settings, &grid, &i_max);
+                    let rows = sweep::pmin_sweep(&base, &settings, &grid, &i_max)?;
                     Ok(table::rows(&rows, common.format)?)
                 }
                 None => Ok(table::rows(
-                    &sweep::mono_sweep(&base, &settings, &search.resolve(), &grid),
+                    &sweep::mono_sweep(&base, &settings, &search.resolve(), &grid)?,
                     common.format,
                 )?),
             }

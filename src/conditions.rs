@@ -170,11 +170,11 @@ impl TestConditions {
             reason: reason.to_string(),
         };
         let dtheta_deg = self.dtheta_rad.to_degrees();
-        if !dtheta_deg.is_finite() || dtheta_deg.abs() >= 180.0 {
+        if !dtheta_deg.is_finite() || dtheta_deg.abs() >= 180.0 || dtheta_deg == 0.0 {
             return Err(bad(
                 "dtheta_deg",
                 dtheta_deg,
-                "a phase jump must satisfy |Δθ| < 180°",
+                "a phase jump must satisfy 0° < |Δθ| < 180° (in degrees)",
             ));
         }
         positive("scr", self.scr)?;

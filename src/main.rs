@@ -58,6 +58,7 @@ fn with_flags(message: &str) -> String {
         stack.extend(cmd.get_subcommands().cloned());
     }
     pairs.push(("dtheta_rad".into(), "dtheta".into()));
+    pairs.push(("dtheta_deg".into(), "dtheta".into()));
     pairs.iter().fold(message.to_string(), |m, (id, long)| {
         m.replace(&format!("`{id}`"), &format!("`--{long}`"))
     })

@@ -36,6 +36,57 @@ pub struct MonoSettings {
     pub start_pu: Option<f64>,
 }
 
+/// Finest first-crossing grid accepted (pu): finer grids cost solves without moving I_mono
+/// (the bracket is refined to `tol_pu` anyway).
+pub const MIN_GRID_STEP_PU: f64 = 1e-3;
+/// Finest final bracket accepted (pu): below it the bracket is narrower than the solver's
+/// reproducibility of P_min can resolve.
+pub const MIN_TOL_PU: f64 = 1e-6;
+/// Highest search ceiling accepted (pu).
+pub const MAX_I_MAX_HI_PU: f64 = 100.0;
+
+impl MonoSettings {
+    /// Checks every range, and the ceiling against the limiter threshold `i_th_pu`.
+    pub fn validate(&self, i_th_pu: f64) -> Result<()> {
+        let checks: [(&'static str, f64, bool, String); 3] = [
+            (
+                "grid_step_pu",
+                self.grid_step_pu,
+                (MIN_GRID_STEP_PU..=1.0).contains(&self.grid_step_pu),
+                format!("must be in [{MIN_GRID_STEP_PU}, 1] pu"),
+            ),
+            (
+                "tol_pu",
+                self.tol_pu,
+                self.tol_pu >= MIN_TOL_PU && self.tol_pu <= self.grid_step_pu,
+                format!(
+                    "must be in [{MIN_TOL_PU} pu, the grid step {} pu]",
+                    self.grid_step_pu
+                ),
+            ),
+            (
+                "i_max_hi_pu",
+                self.i_max_hi_pu,
+                self.i_max_hi_pu > i_th_pu && self.i_max_hi_pu <= MAX_I_MAX_HI_PU,
+                format!(
+                    "must be above the limiter threshold I_th = {i_th_pu} pu and at most \
+                     {MAX_I_MAX_HI_PU} pu"
+                ),
+            ),
+        ];
+        for (field, value, ok, reason) in checks {
+            if !(value.is_finite() && ok) {
+                return Err(Error::Settings {
+                    field,
+                    value,
+                    reason,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for MonoSettings {
     fn default() -> Self {
         Self {
@@ -171,21 +222,7 @@ pub fn search_by(
     solve: &mut Solve,
     p_min: &PMin,
 ) -> Result<Mono> {
-    if !(ms.grid_step_pu > 0.0 && ms.tol_pu > 0.0 && ms.i_max_hi_pu.is_finite()) {
-        return Err(Error::Settings {
-            field: if ms.grid_step_pu > 0.0 {
-                "tol_pu"
-            } else {
-                "grid_step_pu"
-            },
-            value: if ms.grid_step_pu > 0.0 {
-                ms.tol_pu
-            } else {
-                ms.grid_step_pu
-            },
-            reason: "grid step and tolerance must be > 0 and the ceiling finite".into(),
-        });
-    }
+    ms.validate(settings.i_th_pu)?;
     let mut log = Vec::new();
     let mono = |status, i_mono_pu, i_dip_pu, b: Option<&Bound>, log: Vec<(f64, f64)>| Mono {
         status,

@@ -6,11 +6,15 @@
 
 use crate::bound::{self, BoundOutcome, BoundSettings};
 use crate::conditions::TestConditions;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::mono::{self, MonoSettings};
 use crate::plant::Plant;
 use rayon::prelude::*;
 use serde::Serialize;
+
+/// The most solves one sweep may ask for (cases × solves per case): beyond it the lists are
+/// refused before anything is solved, since memory and time grow with the product.
+pub const MAX_SWEEP_CASES: usize = 10_000;
 
 /// The axes of a sweep; the cases are their Cartesian product (in this field order).
 #[derive(Debug, Clone, Serialize)]
@@ -40,6 +44,80 @@ impl SweepGrid {
             scr: vec![base.scr],
             xr: vec![base.xr],
             p_pre_pu: vec![base.p_pre_pu],
+        }
+    }
+
+    /// Number of cases (the product of the axis lengths), saturating.
+    pub fn len(&self) -> usize {
+        [
+            &self.dtheta_deg,
+            &self.i_th_pu,
+            &self.horizon_tau,
+            &self.scr,
+            &self.xr,
+            &self.p_pre_pu,
+        ]
+        .iter()
+        .fold(1usize, |n, axis| n.saturating_mul(axis.len()))
+    }
+
+    /// Whether the grid has no case.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Checks the grid before anything is solved: no axis empty, at most
+    /// [`MAX_SWEEP_CASES`] solves (cases × `per_case`), and every value of every axis,
+    /// applied alone to `base` and `s`, valid under the same ranges as a single run. An
+    /// invalid value is reported under its list's name (`dtheta_list`, …).
+    fn validate(&self, base: &TestConditions, s: &BoundSettings, per_case: usize) -> Result<()> {
+        let jobs = self.len().saturating_mul(per_case);
+        if jobs == 0 || jobs > MAX_SWEEP_CASES {
+            return Err(Error::Settings {
+                field: "sweep_cases",
+                value: jobs as f64,
+                reason: format!(
+                    "a sweep needs between 1 and {MAX_SWEEP_CASES} solves (the product of the \
+                     list lengths); give every list at least one value, or split the sweep"
+                ),
+            });
+        }
+        type Set = fn(&mut Case, f64);
+        let axes: [(&'static str, &[f64], Set); 6] = [
+            ("dtheta_list", &self.dtheta_deg, |c, v| c.dtheta_deg = v),
+            ("i_th_list", &self.i_th_pu, |c, v| c.i_th_pu = v),
+            ("horizon_tau_list", &self.horizon_tau, |c, v| {
+                c.horizon_tau = v
+            }),
+            ("scr_list", &self.scr, |c, v| c.scr = v),
+            ("xr_list", &self.xr, |c, v| c.xr = v),
+            ("p_pre_list", &self.p_pre_pu, |c, v| c.p_pre_pu = v),
+        ];
+        for (field, values, set) in axes {
+            for &v in values {
+                let mut case = self.cases_first();
+                set(&mut case, v);
+                case.apply(base, s)
+                    .and_then(|(_, s)| s.validate())
+                    .map_err(|e| Error::Settings {
+                        field,
+                        value: v,
+                        reason: e.to_string(),
+                    })?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The first case (the first value of every axis); only called on a non-empty grid.
+    fn cases_first(&self) -> Case {
+        Case {
+            dtheta_deg: self.dtheta_deg[0],
+            i_th_pu: self.i_th_pu[0],
+            horizon_tau: self.horizon_tau[0],
+            scr: self.scr[0],
+            xr: self.xr[0],
+            p_pre_pu: self.p_pre_pu[0],
         }
     }
 
@@ -145,8 +223,13 @@ pub fn mono_sweep(
     s: &BoundSettings,
     ms: &MonoSettings,
     grid: &SweepGrid,
-) -> Vec<MonoRow> {
-    grid.cases()
+) -> Result<Vec<MonoRow>> {
+    grid.validate(base, s, 1)?;
+    for &i_th in &grid.i_th_pu {
+        ms.validate(i_th)?;
+    }
+    Ok(grid
+        .cases()
         .par_iter()
         .map(|case| {
             let run = case
@@ -173,7 +256,7 @@ pub fn mono_sweep(
                 },
             }
         })
-        .collect()
+        .collect())
 }
 
 /// P_min^ph2 for every case of `grid` and every limit in `i_max_pu`.
@@ -182,13 +265,22 @@ pub fn pmin_sweep(
     s: &BoundSettings,
     grid: &SweepGrid,
     i_max_pu: &[f64],
-) -> Vec<PminRow> {
+) -> Result<Vec<PminRow>> {
+    grid.validate(base, s, i_max_pu.len())?;
+    if let Some(&bad) = i_max_pu.iter().find(|i| !(i.is_finite() && **i > 0.0)) {
+        return Err(Error::Settings {
+            field: "i_max_list",
+            value: bad,
+            reason: "every current limit must be a finite number > 0 pu".into(),
+        });
+    }
     let jobs: Vec<(Case, f64)> = grid
         .cases()
         .into_iter()
         .flat_map(|c| i_max_pu.iter().map(move |&i| (c, i)))
         .collect();
-    jobs.par_iter()
+    Ok(jobs
+        .par_iter()
         .map(|&(case, i_max)| {
             let mut row = PminRow {
                 case,
@@ -216,5 +308,5 @@ pub fn pmin_sweep(
             }
             row
         })
-        .collect()
+        .collect())
 }

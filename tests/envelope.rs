@@ -709,7 +709,7 @@ fn invalid_params_name_the_field() {
             1.0,
             0.005
         ),
-        "dtheta_rad"
+        "dtheta_deg"
     );
     assert_eq!(
         field(
@@ -720,7 +720,7 @@ fn invalid_params_name_the_field() {
             1.0,
             0.005
         ),
-        "dtheta_rad"
+        "dtheta_deg"
     );
     assert_eq!(
         field(

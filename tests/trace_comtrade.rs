@@ -3,6 +3,7 @@
 //! format, and panic-freedom on random and mutated input.
 
 use gfmcheck::trace::comtrade::{self, DatFormat};
+use gfmcheck::trace::source::Loaded;
 use gfmcheck::trace::{Channel, ReadOptions, Trace};
 use gfmcheck::{InputError, Location};
 use proptest::prelude::*;
@@ -20,7 +21,7 @@ fn bytes(rel: &str) -> Vec<u8> {
 
 fn read_with(rel: &str, opts: &ReadOptions) -> Result<Trace, InputError> {
     let path = fixture(rel);
-    comtrade::read(&path, &bytes(rel), opts)
+    comtrade::read(&path, &Loaded::from(bytes(rel)), opts)
 }
 
 fn read(rel: &str) -> Trace {
@@ -367,7 +368,12 @@ fn missing_dat_companion_names_the_file() {
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = dir.join("lonely.cfg");
     std::fs::write(&cfg, ascii_cfg()).unwrap();
-    let e = comtrade::read(&cfg, ascii_cfg().as_bytes(), &ReadOptions::default()).unwrap_err();
+    let e = comtrade::read(
+        &cfg,
+        &Loaded::from(ascii_cfg().into_bytes()),
+        &ReadOptions::default(),
+    )
+    .unwrap_err();
     assert!(
         e.message
             .contains(&dir.join("lonely.dat").display().to_string()),
@@ -378,9 +384,19 @@ fn missing_dat_companion_names_the_file() {
     let dat = bytes("dparrini-python-comtrade/sample_ascii.dat");
     std::fs::write(dir.join("lonely.DAT"), &dat).unwrap();
     check_dparrini_ascii(
-        &comtrade::read(&cfg, ascii_cfg().as_bytes(), &ReadOptions::default()).unwrap(),
+        &comtrade::read(
+            &cfg,
+            &Loaded::from(ascii_cfg().into_bytes()),
+            &ReadOptions::default(),
+        )
+        .unwrap(),
     );
-    let t = comtrade::read(&dir.join("lonely.DAT"), &dat, &ReadOptions::default()).unwrap();
+    let t = comtrade::read(
+        &dir.join("lonely.DAT"),
+        &Loaded::from(dat.clone()),
+        &ReadOptions::default(),
+    )
+    .unwrap();
     assert_eq!(t.meta.files, [cfg.clone(), dir.join("lonely.DAT")]);
     std::fs::remove_dir_all(&dir).unwrap();
 }

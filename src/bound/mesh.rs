@@ -28,6 +28,12 @@ pub fn graded(horizon_s: f64, step_s: f64, grading_s: f64) -> Vec<f64> {
     hs
 }
 
+/// The number of intervals [`graded`] gives, closely (±1), without building them:
+/// `∫₀ᵀ dτ/h(τ) = (grading/step)·ln(1 + T/grading)`. Non-finite for non-finite inputs.
+pub fn count(horizon_s: f64, step_s: f64, grading_s: f64) -> f64 {
+    grading_s / step_s * (horizon_s / grading_s).ln_1p()
+}
+
 /// Knot times `τ_0 = 0, …, τ_N = horizon` (s) of a mesh.
 pub fn knots(hs: &[f64]) -> Vec<f64> {
     let mut t = Vec::with_capacity(hs.len() + 1);

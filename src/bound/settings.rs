@@ -16,10 +16,22 @@
 //! | `step_s`, `grading_s` | 50 µs, 5 ms | RK4, N unstated | converged: halving `step` moves I_mono < 0.2 % |
 //! | `dip_tol_pu` | 1e-4 | "beyond numerical noise" | 100× the measured discretisation noise of P_min |
 //!
+//! Ranges (checked by [`BoundSettings::validate`], before anything is built): `step_s` ≥ 1 µs
+//! and ≤ T/10, `grading_s` ≥ `step_s`, T ≤ 10 s, at most [`MAX_OCP_INTERVALS`] mesh intervals,
+//! `window_tail_s` ≤ T/2 (a longer tail would shrink the P_min window until no dip is seen).
+//!
 //! This module validates ranges; it does not build or solve anything.
 
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
+
+/// Finest discretisation step accepted (s): 1 µs, 50× finer than the converged default.
+pub const MIN_STEP_S: f64 = 1e-6;
+/// Longest OCP horizon accepted (s).
+pub const MAX_HORIZON_S: f64 = 10.0;
+/// Most OCP intervals a mesh may have (the defaults give about 260): solver memory and time
+/// grow with it, so a finer mesh is refused before anything is built.
+pub const MAX_OCP_INTERVALS: usize = 100_000;
 
 /// Time origin of the voltage reference of eq. (vc_ref).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -138,7 +150,8 @@ impl BoundSettings {
     /// Checks every range; returns the settings unchanged when valid.
     pub fn validate(self) -> Result<Self> {
         let t = self.horizon();
-        let checks: [(&'static str, f64, bool, &str); 12] = [
+        let intervals = super::mesh::count(t, self.step_s, self.grading_s);
+        let checks: [(&'static str, f64, bool, &str); 13] = [
             (
                 "i_th_pu",
                 self.i_th_pu,
@@ -151,18 +164,30 @@ impl BoundSettings {
                 self.tau_sync_s > 0.0,
                 "must be > 0 s",
             ),
-            ("horizon_s", t, t > 0.0, "must be > 0 s"),
+            (
+                "horizon_s",
+                t,
+                t > 0.0 && t <= MAX_HORIZON_S,
+                "must be > 0 s and at most 10 s (the OCP covers re-synchronisation, τ_sync scale)",
+            ),
             (
                 "step_s",
                 self.step_s,
-                self.step_s > 0.0 && self.step_s <= t / 10.0,
-                "must be > 0 and at most a tenth of the horizon",
+                self.step_s >= MIN_STEP_S && self.step_s <= t / 10.0,
+                "must be at least 1 µs and at most a tenth of the horizon",
             ),
             (
                 "grading_s",
                 self.grading_s,
-                self.grading_s > 0.0,
-                "must be > 0 s",
+                self.grading_s >= self.step_s,
+                "must be at least the step",
+            ),
+            (
+                "step_s",
+                self.step_s,
+                intervals <= MAX_OCP_INTERVALS as f64,
+                "with this horizon and grading gives more than 100,000 OCP intervals (the cap \
+                 on solver memory and time); lengthen the step or the grading",
             ),
             (
                 "v_max_pu",
@@ -187,8 +212,9 @@ impl BoundSettings {
             (
                 "window_tail_s",
                 self.window_tail_s,
-                self.window_tail_s >= 0.0 && self.window_tail_s < t,
-                "must be ≥ 0 and shorter than the horizon",
+                self.window_tail_s >= 0.0 && self.window_tail_s <= 0.5 * t,
+                "must be ≥ 0 and at most half the horizon: a longer tail leaves a P_min window \
+                 too short to see a Phase-2 dip",
             ),
             (
                 "dip_tol_pu",

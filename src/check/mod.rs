@@ -57,8 +57,9 @@ pub struct CheckInput {
     pub pack: RulePack,
     /// Where the pack came from (path or `builtin:<id>`).
     pub pack_source: String,
-    /// Conditions file, when one was given (for traceability).
-    pub conditions_path: Option<PathBuf>,
+    /// Conditions file, when one was given, with the SHA-256 of the bytes that were parsed
+    /// (for traceability).
+    pub conditions_file: Option<(PathBuf, String)>,
     /// The unit's envelope parameters (flags over the file).
     pub unit: crate::declaration::UnitSection,
     /// Where the trace was measured, when declared (flags over the file).
@@ -85,11 +86,13 @@ impl CheckInput {
     /// Resolves a request: defaults, then the conditions file, then the flags; loads the pack.
     /// Errors: an unreadable or invalid conditions file or pack, or no declared I_max.
     pub fn resolve(req: CheckRequest) -> Result<CheckInput> {
+        let mut conditions_file = None;
         let file = match &req.conditions_path {
             Some(p) => {
                 let name = p.display().to_string();
-                let bytes = trace::read_file(p)?;
-                let text = String::from_utf8(bytes).map_err(|e| {
+                let loaded = trace::source::load(p)?;
+                conditions_file = Some((p.clone(), loaded.sha256));
+                let text = String::from_utf8(loaded.bytes).map_err(|e| {
                     InputError::new(
                         &name,
                         Some(Location::Byte(e.utf8_error().valid_up_to() as u64)),
@@ -155,7 +158,7 @@ impl CheckInput {
             i_max_pu,
             pack,
             pack_source,
-            conditions_path: req.conditions_path,
+            conditions_file,
             unit: req.flags.unit.or(file.unit),
             measurement_point: req
                 .flags
@@ -166,13 +169,6 @@ impl CheckInput {
     }
 }
 
-/// SHA-256 of a file, hex.
-pub fn sha256_file(path: &Path) -> Result<String> {
-    use sha2::Digest;
-    let bytes = trace::read_file(path)?;
-    Ok(format!("{:x}", sha2::Sha256::digest(&bytes)))
-}
-
 /// Longest stretch after the jump over which the trace is compared with the frozen-voltage
 /// response (the `initial_excursion` cross-check), s.
 const PHASE1_MAX_S: f64 = 1e-3;
@@ -180,7 +176,7 @@ const PHASE1_MAX_S: f64 = 1e-3;
 /// Runs one check.
 pub fn run(input: &CheckInput) -> Result<CheckReport> {
     let (tr, mapping, measured, t0) = read_and_map(input)?;
-    let inputs = hashes(input, &tr)?;
+    let inputs = hashes(input, &tr);
     let declared = Plant::new(&input.conditions)?;
     let (conditions, operating_point) = operating_point(input, &measured, t0);
     let plant = Plant::new(&conditions)?;
@@ -420,19 +416,13 @@ fn read_and_map(input: &CheckInput) -> Result<(trace::Trace, MappingSpec, Measur
     Ok((tr, mapping, measured, t0))
 }
 
-/// The inputs and their SHA-256, for traceability.
-fn hashes(input: &CheckInput, tr: &trace::Trace) -> Result<Vec<(String, String)>> {
-    let mut inputs = vec![(
-        input.trace_path.display().to_string(),
-        sha256_file(&input.trace_path)?,
-    )];
-    for f in tr.meta.files.iter().skip(1) {
-        inputs.push((f.display().to_string(), sha256_file(f)?));
-    }
-    if let Some(c) = &input.conditions_path {
-        inputs.push((c.display().to_string(), sha256_file(c)?));
-    }
-    Ok(inputs)
+/// The inputs and their SHA-256 (of the bytes that were parsed), for traceability.
+fn hashes(input: &CheckInput, tr: &trace::Trace) -> Vec<(String, String)> {
+    let files = tr.meta.files.iter().zip(&tr.meta.sha256);
+    files
+        .chain(input.conditions_file.iter().map(|(p, h)| (p, h)))
+        .map(|(p, h)| (p.display().to_string(), h.clone()))
+        .collect()
 }
 
 /// Stage 2: the operating point of the bound. When the trace measures Q at the POI, the

@@ -72,8 +72,9 @@ pub const MARGIN_DELAY_S: f64 = 0.01;
 pub const TUNNEL_START_OFFSET_S: f64 = 0.02;
 /// Time constant of the time tunnel (s), DyCoV's `TIME_TUNNEL_EXP_TAU` (note §1, §5).
 pub const TUNNEL_TAU_S: f64 = 0.3;
-/// Largest time axis [`compute`] builds (samples); a finer `dt` is rejected, not allocated.
-pub const MAX_SAMPLES: usize = 20_000_000;
+/// Largest time axis [`compute`] builds (samples; 10 s at 10 µs): a finer `dt` is rejected, not
+/// allocated, so that the rendered table (≈ 150 bytes a sample in JSON) stays within ~150 MB.
+pub const MAX_SAMPLES: usize = 1_000_000;
 
 /// Relative guard on time comparisons (a fraction of `dt`), so that e.g. the sample at
 /// 40·0.005 s counts as "at te = 0.2 s" whatever the rounding of `40·dt`.
@@ -220,9 +221,9 @@ impl EnvelopeParams {
         }
         if self.dtheta_rad == 0.0 || self.dtheta_rad.abs() > std::f64::consts::PI {
             return bad(
-                "dtheta_rad",
-                self.dtheta_rad,
-                "the phase jump must be non-zero and within ±π rad (±180°); the library takes radians",
+                "dtheta_deg",
+                self.dtheta_rad.to_degrees(),
+                "the phase jump must be non-zero and within ±180° (in degrees)",
             );
         }
         if self.p_max_pu <= self.p_min_pu {

@@ -91,15 +91,22 @@ impl RulePack {
     /// Reads and validates the pack at `path`.
     pub fn load(path: &Path) -> Result<RulePack, InputError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let loaded = crate::trace::source::load(path).map_err(|e| InputError {
+            fix: format!(
+                "{}; or give a built-in id ({})",
+                e.fix,
+                builtin_list().join(", ")
+            ),
+            ..e
+        })?;
+        let text = String::from_utf8(loaded.bytes).map_err(|e| {
             InputError::new(
                 &file,
-                None,
-                format!("cannot read the file: {e}"),
-                format!(
-                    "give a rule-pack path or a built-in id ({})",
-                    builtin_list().join(", ")
-                ),
+                Some(crate::error::Location::Byte(
+                    e.utf8_error().valid_up_to() as u64
+                )),
+                "not UTF-8 text",
+                "a rule pack is TOML text in UTF-8",
             )
         })?;
         RulePack::from_toml(&file, &text)

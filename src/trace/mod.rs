@@ -16,6 +16,7 @@ pub mod comtrade;
 pub mod delimited;
 pub mod mcap;
 pub mod pscad;
+pub mod source;
 
 use crate::error::{sanitize, InputError, InputResult, Location};
 use serde::{Deserialize, Serialize};
@@ -64,8 +65,11 @@ pub enum Format {
 pub struct TraceMeta {
     /// Format and revision in words, e.g. `COMTRADE 1999 BINARY` or `CSV (';', decimal comma)`.
     pub revision: String,
-    /// Every file that was read, in order.
+    /// Every file that was read, in order (empty for the byte-level `parse…` entries).
     pub files: Vec<PathBuf>,
+    /// SHA-256 (lowercase hex) of each of `files`, of exactly the bytes that were parsed.
+    #[serde(skip)]
+    pub sha256: Vec<String>,
     /// Declared sample rates (Hz) where the format declares them; otherwise measured from the
     /// time axis (distinct rates, rounded to 1e-6 relative).
     pub sample_rates_hz: Vec<f64>,
@@ -118,69 +122,41 @@ fn looks_textual(head: &[u8]) -> bool {
 
 /// Reads a trace from `path` (for PSCAD the `.inf` or any of its `.out`; for COMTRADE the
 /// `.cfg` or `.cff`). Text formats are streamed, so only the kept channels stay in memory.
+/// Every file read is listed in [`TraceMeta::files`] with the SHA-256 of the bytes parsed
+/// ([`TraceMeta::sha256`]); `path` itself is opened once (see [`source`]).
 pub fn read(path: &Path, opts: &ReadOptions) -> InputResult<Trace> {
     let file = path.display().to_string();
+    let mut stream = source::Stream::open(path)?;
     let format = match opts.format {
         Some(f) => f,
-        None => detect(path, &read_head(path)?)?,
+        None => detect(path, stream.head()?)?,
     };
-    match format {
+    Ok(match format {
         Format::Csv => {
-            let (f, len) = open(path)?;
-            delimited::parse(
-                &file,
-                std::io::BufReader::with_capacity(1 << 16, f),
-                len,
-                opts,
-            )
+            let len = stream.len;
+            let t = delimited::parse(&file, &mut stream.reader, len, opts)?;
+            let sha = stream.finish()?;
+            with_files(t, vec![(path.to_path_buf(), sha)])
         }
-        Format::Pscad => pscad::read(path, opts),
-        Format::Comtrade => comtrade::read(path, &read_file(path)?, opts),
-        Format::Mcap => mcap::parse(&file, &read_file(path)?, opts),
-    }
-}
-
-/// Opens `path` read-only, with its length.
-pub fn open(path: &Path) -> InputResult<(std::fs::File, u64)> {
-    let err = |e: std::io::Error| {
-        InputError::new(
-            &path.display().to_string(),
-            None,
-            format!("cannot read: {e}"),
-            "check the path and permissions",
-        )
-    };
-    let f = std::fs::File::open(path).map_err(err)?;
-    let len = f.metadata().map_err(err)?.len();
-    Ok((f, len))
-}
-
-/// The first 4 KiB of `path` (for format detection).
-fn read_head(path: &Path) -> InputResult<Vec<u8>> {
-    use std::io::Read;
-    let (f, _) = open(path)?;
-    let mut head = Vec::with_capacity(4096);
-    f.take(4096).read_to_end(&mut head).map_err(|e| {
-        InputError::new(
-            &path.display().to_string(),
-            None,
-            format!("cannot read: {e}"),
-            "check the path and permissions",
-        )
-    })?;
-    Ok(head)
-}
-
-/// Reads a whole file, read-only, with an error naming it.
-pub fn read_file(path: &Path) -> InputResult<Vec<u8>> {
-    std::fs::read(path).map_err(|e| {
-        InputError::new(
-            &path.display().to_string(),
-            None,
-            format!("cannot read: {e}"),
-            "check the path and permissions",
-        )
+        Format::Pscad => pscad::read(path, stream, opts)?,
+        Format::Comtrade => comtrade::read(path, &stream.into_loaded()?, opts)?,
+        Format::Mcap => {
+            let main = stream.into_loaded()?;
+            let t = mcap::parse(&file, &main.bytes, opts)?;
+            with_files(t, vec![(path.to_path_buf(), main.sha256)])
+        }
     })
+}
+
+/// `trace` with `files` (path, SHA-256) as the files read.
+fn with_files(mut trace: Trace, files: Vec<(PathBuf, String)>) -> Trace {
+    (trace.meta.files, trace.meta.sha256) = files.into_iter().unzip();
+    trace
+}
+
+/// Reads a whole file, read-only, with an error naming it (see [`source::load`]).
+pub fn read_file(path: &Path) -> InputResult<Vec<u8>> {
+    Ok(source::load(path)?.bytes)
 }
 
 impl Trace {

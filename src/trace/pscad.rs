@@ -12,9 +12,9 @@
 //! saved as `.out`, a row with the wrong column count, or time columns that disagree between
 //! files are errors naming the file and line. `.psout` is closed binary: convert it first.
 
+use super::source::{load, Stream};
 use super::{
-    finish, read_file, sanitize, Channel, InputError, InputResult, Location, ReadOptions, Trace,
-    TraceMeta,
+    finish, sanitize, Channel, InputError, InputResult, Location, ReadOptions, Trace, TraceMeta,
 };
 use std::io::BufRead;
 use std::path::Path;
@@ -31,21 +31,21 @@ pub struct InfChannel {
 }
 
 /// Reads the set whose `.inf` is `path` (an `.out` path is mapped to its `.inf`); the `.out`
-/// files are streamed and only requested channels are kept.
-pub fn read(path: &Path, opts: &ReadOptions) -> InputResult<Trace> {
-    let inf_path = if path
+/// files are streamed and only requested channels are kept. `given` is `path` opened: it is
+/// read as the `.inf` when it is one, so a piped `.inf` is read once.
+pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace> {
+    let is_out = path
         .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("out"))
-    {
+        .is_some_and(|e| e.eq_ignore_ascii_case("out"));
+    let inf_path = if is_out {
         inf_for_out(path)
     } else {
         path.to_path_buf()
     };
     let inf_file = inf_path.display().to_string();
-    let inf_bytes = read_file(&inf_path).map_err(|e| {
-        if inf_path == path {
-            e
-        } else {
+    let inf = if is_out {
+        drop(given);
+        load(&inf_path).map_err(|e| {
             InputError::new(
                 &path.display().to_string(),
                 None,
@@ -56,14 +56,18 @@ pub fn read(path: &Path, opts: &ReadOptions) -> InputResult<Trace> {
                 ),
                 "point to the run's .inf; an .out without one may be a report, not channel data",
             )
-        }
-    })?;
+        })?
+    } else {
+        given.into_loaded()?
+    };
+    let inf_bytes = inf.bytes;
     let chans = parse_inf(&inf_file, &inf_bytes)?;
     super::check_keep(&inf_file, opts, chans.iter().map(|c| c.name.as_str()))?;
     let stem = inf_path.with_extension("");
     let mut time: Option<(String, Vec<f64>)> = None;
     let mut channels = Vec::new();
     let mut files = vec![inf_path.clone()];
+    let mut sha256 = vec![inf.sha256];
     for k in needed_files(&chans, opts) {
         let p = out_path(&stem, k);
         let single = stem.with_extension("out");
@@ -72,19 +76,14 @@ pub fn read(path: &Path, opts: &ReadOptions) -> InputResult<Trace> {
         } else {
             p
         };
-        let (f, len) = super::open(&p).map_err(|e| {
+        let mut out = Stream::open(&p).map_err(|e| {
             let names: Vec<String> = chans.iter().filter(|c| file_of(c.pgb) == k).take(10).map(|c| sanitize(&c.name)).collect();
             InputError::new(&e.file, None, format!("declared by {} but {}; it holds {}", sanitize(&inf_file), e.message, names.join(", ")), "copy the whole output set, or pass `map`/`keep` with channels from the files that are present")
         })?;
         let name = p.display().to_string();
-        let (t, mut chs) = read_out(
-            &name,
-            std::io::BufReader::with_capacity(1 << 16, f),
-            len,
-            k,
-            &chans,
-            opts,
-        )?;
+        let len = out.len;
+        let (t, mut chs) = read_out(&name, &mut out.reader, len, k, &chans, opts)?;
+        sha256.push(out.finish()?);
         merge_time(&mut time, &name, t)?;
         channels.append(&mut chs);
         files.push(p);
@@ -97,6 +96,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> InputResult<Trace> {
             files.len() - 1
         ),
         files,
+        sha256,
         ..TraceMeta::default()
     };
     finish(&inf_file, time_s, channels, meta, opts, |k| {

@@ -44,6 +44,7 @@ pub(super) fn meta(
     TraceMeta {
         revision,
         files: src.files.clone(),
+        sha256: src.sha256.clone(),
         sample_rates_hz,
         warnings,
     }

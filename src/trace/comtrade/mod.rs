@@ -49,6 +49,7 @@ mod meta;
 mod time;
 mod write;
 
+use super::source::Loaded;
 use super::{finish, Channel, InputError, InputResult, Location, ReadOptions, Trace};
 use cff::split_cff;
 use cfg::{kept_channels, line_error, parse_cfg, unique_names};
@@ -113,28 +114,31 @@ impl DatFormat {
 
 /// Reads a COMTRADE record from a file: `path` is a `.cfg` (the `.dat` beside it, same stem,
 /// `.dat` or `.DAT`, is read too), a `.cff`, or a `.dat` (then the `.cfg` beside it is read).
-/// `bytes` are the bytes of `path`.
-pub fn read(path: &Path, bytes: &[u8], opts: &ReadOptions) -> InputResult<Trace> {
+/// `main` is the content of `path`.
+pub fn read(path: &Path, main: &Loaded, opts: &ReadOptions) -> InputResult<Trace> {
+    let bytes = &main.bytes[..];
     if is_cff(path, bytes) {
         let mut trace = parse_cff(&path.display().to_string(), bytes, opts)?;
         trace.meta.files = vec![path.to_path_buf()];
+        trace.meta.sha256 = vec![main.sha256.clone()];
         return Ok(trace);
     }
     let given_dat = has_extension(path, "dat");
     let other_path = companion(path, if given_dat { "cfg" } else { "dat" })?;
-    let other = super::read_file(&other_path)?;
+    let other = super::source::load(&other_path)?;
     let ((cfg_path, cfg), (dat_path, dat)) = if given_dat {
-        ((other_path, &other[..]), (path.to_path_buf(), bytes))
+        ((other_path, &other), (path.to_path_buf(), main))
     } else {
-        ((path.to_path_buf(), bytes), (other_path, &other[..]))
+        ((path.to_path_buf(), main), (other_path, &other))
     };
     let src = Src {
         cfg: cfg_path.display().to_string(),
         dat: dat_path.display().to_string(),
         files: vec![cfg_path, dat_path],
+        sha256: vec![cfg.sha256.clone(), dat.sha256.clone()],
         cff: false,
     };
-    decode(&src, cfg, 1, dat, None, opts)
+    decode(&src, &cfg.bytes, 1, &dat.bytes, None, opts)
 }
 
 /// Reads a COMTRADE record from the bytes of its `.cfg` and `.dat`. `file` names the `.cfg`
@@ -145,6 +149,7 @@ pub fn parse(file: &str, cfg: &[u8], dat: &[u8], opts: &ReadOptions) -> InputRes
         cfg: file.to_string(),
         dat: dat_name.clone(),
         files: vec![PathBuf::from(file), PathBuf::from(dat_name)],
+        sha256: Vec::new(),
         cff: false,
     };
     decode(&src, cfg, 1, dat, None, opts)
@@ -159,6 +164,7 @@ pub fn parse_cff(file: &str, bytes: &[u8], opts: &ReadOptions) -> InputResult<Tr
         cfg: file.to_string(),
         dat: file.to_string(),
         files: vec![PathBuf::from(file)],
+        sha256: Vec::new(),
         cff: true,
     };
     let first_line = 1 + bytes
@@ -202,6 +208,8 @@ struct Src {
     cfg: String,
     dat: String,
     files: Vec<PathBuf>,
+    /// SHA-256 of each of `files` (empty for the byte-level entries).
+    sha256: Vec<String>,
     cff: bool,
 }
 
