@@ -290,7 +290,8 @@ fn inspect(
     let out = match (format, records.len()) {
         (Format::Json, 1) => table::record(&records[0], format)?,
         (Format::Json, _) => table::rows(&records, format)?,
-        _ => records
+        (Format::Csv, _) => table::rows(&channel_rows(&records), format)?,
+        (Format::Text, _) => records
             .iter()
             .map(|r| table::record(r, Format::Text))
             .collect::<gfmcheck::Result<Vec<_>>>()?
@@ -299,8 +300,30 @@ fn inspect(
     if failed.is_empty() {
         return Ok(out);
     }
-    print!("{out}");
+    crate::output::stdout(&out)?;
     bail!("{}", failed.join("\n"))
+}
+
+/// `inspect --format csv`: one row per channel of every file read (a file's channels differ
+/// in number, so a file per row would not share a header).
+fn channel_rows(records: &[Value]) -> Vec<Value> {
+    records
+        .iter()
+        .flat_map(|r| {
+            let channels = r["channels"].as_array().cloned().unwrap_or_default();
+            channels.into_iter().map(move |c| {
+                json!({
+                    "file": r["files"][0],
+                    "format": r["format"],
+                    "samples": r["samples"],
+                    "t_start_s": r["t_start_s"],
+                    "t_end_s": r["t_end_s"],
+                    "channel": c["name"],
+                    "unit": c["unit"],
+                })
+            })
+        })
+        .collect()
 }
 
 fn inspect_record(t: &gfmcheck::trace::Trace) -> Value {
@@ -372,14 +395,17 @@ pub fn check(a: &crate::cli::CheckArgs) -> Result<(String, u8)> {
             crate::output::refuse_input("-o", path, &read)?;
             write_file(path, &text)?;
             if path != Path::new("-") {
-                eprintln!("{summary}\ngfmcheck: report written to {}", path.display());
+                crate::output::note(&format!(
+                    "{summary}\ngfmcheck: report written to {}",
+                    path.display()
+                ));
             } else {
-                eprintln!("{summary}");
+                crate::output::note(&summary);
             }
             Ok((String::new(), code))
         }
         None => {
-            eprintln!("{summary}");
+            crate::output::note(&summary);
             Ok((text, code))
         }
     }

@@ -22,7 +22,7 @@ pub type Result<T> = std::result::Result<T, Error>;
 #[non_exhaustive]
 pub enum Error {
     /// A declared test condition is out of its physical range.
-    #[error("invalid test condition `{field}` = {value}: {reason}")]
+    #[error("invalid test condition `{field}` = {}: {reason}", num(*.value))]
     Conditions {
         /// Library name of the offending field (`TestConditions` / conditions-file key).
         field: &'static str,
@@ -35,7 +35,7 @@ pub enum Error {
     #[error("no steady state: {0}")]
     NoSteadyState(String),
     /// A bound, search or trace setting is out of range.
-    #[error("invalid setting `{field}` = {value}: {reason}")]
+    #[error("invalid setting `{field}` = {}: {reason}", num(*.value))]
     Settings {
         /// Library name of the offending setting (a `BoundSettings`, `MonoSettings` or
         /// `MappingSpec` field).
@@ -46,7 +46,7 @@ pub enum Error {
         reason: String,
     },
     /// An envelope parameter is out of range.
-    #[error("invalid envelope parameter `{param}` = {value}: {reason}")]
+    #[error("invalid envelope parameter `{param}` = {}: {reason}", num(*.value))]
     Envelope {
         /// Library name of the parameter (`EnvelopeParams` field, or `t_end_s`, `dt_s`, `p`).
         param: &'static str,
@@ -56,7 +56,7 @@ pub enum Error {
         reason: String,
     },
     /// Clarabel did not solve the Phase-2 optimal-control problem.
-    #[error("the Phase-2 OCP at I_max = {i_max_pu} pu was not solved: Clarabel status {status} after {iterations} iterations ({hint})")]
+    #[error("the Phase-2 OCP at I_max = {} pu was not solved: Clarabel status {status} after {iterations} iterations ({hint})", num(*.i_max_pu))]
     Solver {
         /// Current limit of the failed problem (pu); `inf` for the unconstrained problem.
         i_max_pu: f64,
@@ -175,6 +175,16 @@ impl std::error::Error for InputError {}
 
 /// Result of a reader or loader.
 pub type InputResult<T> = std::result::Result<T, InputError>;
+
+/// A number as a message shows it: the shortest text that reads back to the same `f64`,
+/// in exponent form outside [1e-4, 1e6) so that 1e308 is not 309 digits.
+pub fn num(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
 
 /// Control characters in names and paths are shown escaped, so a hostile file name cannot
 /// rewrite the terminal.

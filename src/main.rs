@@ -36,7 +36,7 @@ fn fail(e: &anyhow::Error) -> ExitCode {
         .to_string(),
         None => with_flags(&format!("{e:#}")),
     };
-    eprintln!("gfmcheck: error: {text}");
+    output::note(&format!("gfmcheck: error: {text}"));
     let solver = matches!(
         e.downcast_ref::<gfmcheck::Error>(),
         Some(gfmcheck::Error::Solver { .. })

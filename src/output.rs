@@ -1,10 +1,12 @@
 //! (Binary module.) Writing to standard output the way shell tools do: a reader that closes
 //! the pipe early (`gfmcheck … | head -1`) ends the program quietly with exit code 0, as
 //! ripgrep does; any other write error is an error. And never writing over an input: an
-//! output path that is (or links to) a file the run reads is refused.
+//! output path that is (or links to) a file the run reads is refused. Text for a terminal
+//! (every stderr line, and stdout when it is a terminal) has its control characters escaped,
+//! since it echoes file names, channel names and file content.
 
 use anyhow::{bail, Context, Result};
-use std::io::{ErrorKind, Write};
+use std::io::{ErrorKind, IsTerminal, Write};
 use std::path::Path;
 
 /// Refuses `out` (the `-o`/`--trajectory` target; `-` is standard output) when it is the same
@@ -49,9 +51,32 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
-/// Writes `body` to standard output and flushes it. A closed pipe exits the process with 0.
+/// `s` with every control character but newline and tab escaped (`\u{1b}`), so that text
+/// taken from an input cannot move the cursor, clear the screen or retitle the terminal.
+pub fn for_terminal(s: &str) -> String {
+    s.chars()
+        .flat_map(|c| match c {
+            '\n' | '\t' => vec![c],
+            c if c.is_control() => c.escape_unicode().collect(),
+            c => vec![c],
+        })
+        .collect()
+}
+
+/// Writes one message line (or several) to standard error, escaped for the terminal.
+pub fn note(message: &str) {
+    eprintln!("{}", for_terminal(message));
+}
+
+/// Writes `body` to standard output and flushes it, escaped when standard output is a
+/// terminal (a file or pipe gets the bytes as rendered). A closed pipe exits with 0.
 pub fn stdout(body: &str) -> Result<()> {
     let mut out = std::io::stdout().lock();
+    let body = if out.is_terminal() {
+        std::borrow::Cow::Owned(for_terminal(body))
+    } else {
+        std::borrow::Cow::Borrowed(body)
+    };
     match out.write_all(body.as_bytes()).and_then(|()| out.flush()) {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == ErrorKind::BrokenPipe => std::process::exit(0),

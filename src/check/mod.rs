@@ -105,23 +105,7 @@ impl CheckInput {
             None => Declaration::default(),
         };
         let r = Declaration::resolve([&file, &req.flags]);
-        // Trace settings with a physical range, refused here rather than read as "none".
-        if let Some(ms) = r.mapping.filter_ms {
-            if !(ms.is_finite() && (0.0..=100.0).contains(&ms)) {
-                return Err(Error::Settings {
-                    field: "filter_ms",
-                    value: ms,
-                    reason: "must be a filter time constant in [0, 100] ms (0: no filter; grid-code practice is about 1 ms)".into(),
-                });
-            }
-        }
-        if let Some(t) = r.mapping.jump_time_s.filter(|t| !t.is_finite()) {
-            return Err(Error::Settings {
-                field: "jump_time_s",
-                value: t,
-                reason: "must be a finite time on the trace's axis (s)".into(),
-            });
-        }
+        r.mapping.check_ranges()?;
         let i_max_pu = req
             .flags
             .test
@@ -139,6 +123,27 @@ impl CheckInput {
                 )
                 .at_key("test.i_max_pu")
             })?;
+        if !(i_max_pu.is_finite() && i_max_pu > 0.0 && i_max_pu <= mono::MAX_I_MAX_HI_PU) {
+            return Err(Error::Conditions {
+                field: "i_max_pu",
+                value: i_max_pu,
+                reason: format!(
+                    "the declared current limit must be a finite number in (0, {}] pu",
+                    mono::MAX_I_MAX_HI_PU
+                ),
+            });
+        }
+        req.mono.validate(r.bound.i_th_pu)?;
+        if req.mono.i_max_hi_pu < i_max_pu {
+            return Err(Error::Settings {
+                field: "i_max_hi_pu",
+                value: req.mono.i_max_hi_pu,
+                reason: format!(
+                    "must be at least the declared I_max = {i_max_pu} pu: the I_mono search \
+                     has to cover the declared limit to say whether it is enough"
+                ),
+            });
+        }
         let arg = req
             .rules
             .unwrap_or_else(|| crate::rules::DEFAULT_PACK.to_string());

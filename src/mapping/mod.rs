@@ -148,6 +148,50 @@ impl MappingSpec {
         }
     }
 
+    /// Checks every numeric setting against its range (NaN, ±inf and sign included), before
+    /// any file is read: the one place where the mapping's numbers are validated.
+    pub fn check_ranges(&self) -> crate::error::Result<()> {
+        let positive = |v: Option<f64>| v.is_none_or(|v| v.is_finite() && v > 0.0);
+        let checks: [(&'static str, Option<f64>, bool, &str); 4] = [
+            (
+                "filter_ms",
+                self.filter_ms,
+                self.filter_ms
+                    .is_none_or(|ms| ms.is_finite() && (0.0..=100.0).contains(&ms)),
+                "must be a filter time constant in [0, 100] ms (0: no filter; grid-code practice \
+                 is about 1 ms)",
+            ),
+            (
+                "jump_time_s",
+                self.jump_time_s,
+                self.jump_time_s.is_none_or(f64::is_finite),
+                "must be a finite time on the trace's axis (s)",
+            ),
+            (
+                "p_base_mw",
+                self.p_base_mw,
+                positive(self.p_base_mw),
+                "must be the plant's rated power, a finite number > 0 MW",
+            ),
+            (
+                "i_base_ka",
+                self.i_base_ka,
+                positive(self.i_base_ka),
+                "must be the rated current, a finite number > 0 kA",
+            ),
+        ];
+        for (field, value, ok, reason) in checks {
+            if let (Some(value), false) = (value, ok) {
+                return Err(crate::error::Error::Settings {
+                    field,
+                    value,
+                    reason: reason.into(),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Checks that every key is known.
     pub fn validate(&self, file: &str) -> InputResult<()> {
         const KEYS: &[&str] = &[
@@ -302,6 +346,21 @@ impl MappingSpec {
         } else {
             let name = self.chosen("i2", file, trace, &mut prov)?;
             let c = col(&name)?;
+            if let Some(k) = c.values.iter().position(|&v| v < 0.0) {
+                return Err(InputError::new(
+                    file,
+                    Some(crate::error::Location::Record(k + 1)),
+                    format!(
+                        "channel '{}' is mapped as the current magnitude |i2| but holds {} at \
+                         t = {} s: a magnitude is never negative",
+                        sanitize(&name),
+                        c.values[k],
+                        time_s[k]
+                    ),
+                    "map a magnitude channel as i2, or the components with i2_dq=ID,IQ or \
+                     i2_abc=IA,IB,IC",
+                ));
+            }
             Some((c.values.clone(), c.unit.clone(), self.i_values_peak))
         };
         let mut i2_pu = match current {

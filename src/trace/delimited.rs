@@ -138,6 +138,22 @@ pub fn parse(
     })
 }
 
+/// Longest line read (bytes, 16 MiB): a header of 200,000 columns fits; a longer line is
+/// refused rather than buffered, since a file without line breaks could be any size.
+pub const MAX_LINE_BYTES: u64 = 16 << 20;
+
+fn long_line(file: &str, line: usize) -> InputError {
+    InputError::new(
+        file,
+        Some(Location::Line(line)),
+        format!(
+            "line longer than {} MiB: a delimited trace has one sample per line",
+            MAX_LINE_BYTES >> 20
+        ),
+        "check that the file is delimited text with line breaks (or choose --input-format)",
+    )
+}
+
 /// The header lines, the first data line, the dialect, and the unread text after them.
 struct Head {
     /// Non-comment lines up to and including the first data row (1-based line numbers).
@@ -160,18 +176,24 @@ fn head_lines(file: &str, input: &mut impl BufRead) -> InputResult<Head> {
     let mut found = false;
     loop {
         buf.clear();
-        let got = input.read_until(b'\n', &mut buf).map_err(|e| {
-            InputError::new(
-                file,
-                Some(Location::Line(n + 1)),
-                format!("read error: {e}"),
-                "check the file",
-            )
-        })?;
+        let got = (&mut *input)
+            .take(MAX_LINE_BYTES + 1)
+            .read_until(b'\n', &mut buf)
+            .map_err(|e| {
+                InputError::new(
+                    file,
+                    Some(Location::Line(n + 1)),
+                    format!("read error: {e}"),
+                    "check the file",
+                )
+            })?;
         if got == 0 {
             break;
         }
         n += 1;
+        if buf.len() as u64 > MAX_LINE_BYTES {
+            return Err(long_line(file, n));
+        }
         let bytes = if n == 1 {
             buf.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&buf)
         } else {
@@ -184,6 +206,16 @@ fn head_lines(file: &str, input: &mut impl BufRead) -> InputResult<Head> {
             extra += 1;
         } else if !is_comment_or_blank(&l) {
             found = Dialect::any_numeric_row(&l);
+            if !found && l.chars().any(|c| c.is_control() && c != '\t') {
+                return Err(InputError::new(
+                    file,
+                    Some(Location::Line(n)),
+                    "control characters (NUL or other bytes below 0x20) in a row that is not \
+                     numbers, so it would be read as a header row: this is binary data or a \
+                     corrupted file, not a text header",
+                    "repair or re-export the file; a header row holds printable channel names",
+                ));
+            }
             if found {
                 rest.push_str(&text);
                 if !text.ends_with('\n') {

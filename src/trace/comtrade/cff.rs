@@ -140,12 +140,28 @@ fn binary_section<'a>(
     bytes: &'a [u8],
     start: usize,
 ) -> InputResult<&'a [u8]> {
-    let Some(n) = h.bytes.as_deref().and_then(|n| n.parse::<usize>().ok()) else {
+    let Some(count) = h.bytes.as_deref().map(str::trim).filter(|c| !c.is_empty()) else {
         return Err(line_error(
             file,
             line,
             "binary DAT section header has no byte count".to_string(),
             "the header must read e.g. '--- file type: DAT BINARY: 1234 ---'",
+        ));
+    };
+    let Ok(n) = count.parse::<usize>() else {
+        let shown = crate::error::sanitize(&count.chars().take(40).collect::<String>());
+        let why = if count.starts_with('-') {
+            "is negative"
+        } else if count.bytes().all(|b| b.is_ascii_digit()) {
+            "is larger than any file this machine can address"
+        } else {
+            "is not a whole number"
+        };
+        return Err(line_error(
+            file,
+            line,
+            format!("the binary DAT section's byte count '{shown}' {why}"),
+            "the count is the DAT section's size in bytes, e.g. '--- file type: DAT BINARY: 1234 ---'; re-export the .cff",
         ));
     };
     start
