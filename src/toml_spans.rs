@@ -11,7 +11,8 @@ use toml::Spanned;
 
 /// The spans of a parsed document, for placing errors.
 pub struct Spans<'a> {
-    text: &'a str,
+    /// Byte offset of every `\n` in the text, ascending (a line lookup is a binary search).
+    newlines: Vec<usize>,
     doc: Option<Spanned<DeTable<'a>>>,
 }
 
@@ -42,19 +43,19 @@ impl<'a> Spans<'a> {
     /// Parses `text` for its spans (a document that does not parse has none).
     pub fn parse(text: &'a str) -> Self {
         Self {
-            text,
+            newlines: text
+                .bytes()
+                .enumerate()
+                .filter(|&(_, b)| b == b'\n')
+                .map(|(i, _)| i)
+                .collect(),
             doc: DeTable::parse(text).ok(),
         }
     }
 
     /// 1-based line of a byte offset.
     pub fn line_at(&self, offset: usize) -> usize {
-        let end = offset.min(self.text.len());
-        self.text.as_bytes()[..end]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1
+        self.newlines.partition_point(|&n| n < offset) + 1
     }
 
     /// The line of the deepest entry of `path` that exists: the key's own line for a key, the

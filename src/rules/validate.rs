@@ -75,6 +75,7 @@ impl Validator<'_> {
                 "e.g. 50.0 or 60.0 (Hz)",
             ));
         }
+        let mut seen = std::collections::HashSet::new();
         for (i, s) in p.sources.iter().enumerate() {
             let line = self.spans.line(&format!("pack.sources[{i}]"));
             if s.id.trim().is_empty() {
@@ -85,7 +86,7 @@ impl Validator<'_> {
                     "",
                 ));
             }
-            if p.sources[..i].iter().any(|o| o.id == s.id) {
+            if !seen.insert(s.id.as_str()) {
                 return Err(self.err(
                     format!("pack.sources[{i}].id"),
                     line,
@@ -167,12 +168,13 @@ impl Validator<'_> {
     }
 
     pub(super) fn cases(&self, cases: &[Case]) -> Result<(), InputError> {
+        let mut seen = std::collections::HashSet::new();
         for (i, c) in cases.iter().enumerate() {
             let (key, line) = (
                 format!("cases[{i}]"),
                 self.spans.line(&format!("cases[{i}]")),
             );
-            if c.id.trim().is_empty() || cases[..i].iter().any(|o| o.id == c.id) {
+            if c.id.trim().is_empty() || !seen.insert(c.id.as_str()) {
                 return Err(self.err(
                     format!("{key}.id"),
                     line,
@@ -704,8 +706,9 @@ impl Validator<'_> {
     }
 
     pub(super) fn unique_ids(&self, doc: &PackFile) -> Result<(), InputError> {
+        let mut seen = std::collections::HashSet::with_capacity(doc.criteria.len());
         for (i, c) in doc.criteria.iter().enumerate() {
-            if doc.criteria[..i].iter().any(|o| o.id == c.id) {
+            if !seen.insert(c.id.as_str()) {
                 return Err(self.err(
                     format!("criteria[{i}].id"),
                     self.spans.line(&format!("criteria[{i}]")),
@@ -731,16 +734,16 @@ impl Validator<'_> {
                 "e.g. 0.15 for 'within 15 %'",
             ));
         }
+        let by_id: std::collections::HashMap<&str, &Criterion> =
+            doc.criteria.iter().map(|cr| (cr.id.as_str(), cr)).collect();
+        let mut listed: std::collections::HashSet<&str> = std::collections::HashSet::new();
         let lists = [
             ("data_inconsistent", &c.data_inconsistent),
             ("control_deficiency", &c.control_deficiency),
             ("insufficient_margin", &c.insufficient_margin),
         ];
-        for (k, (name, ids)) in lists.iter().enumerate() {
-            let twice = ids.iter().find(|id| {
-                lists[..k].iter().any(|(_, other)| other.contains(id))
-                    || ids.iter().filter(|x| x == id).count() > 1
-            });
+        for (name, ids) in lists {
+            let twice = ids.iter().find(|id| !listed.insert(id.as_str()));
             if let Some(id) = twice {
                 return Err(self.err(
                     format!("classification.{name}"),
@@ -750,9 +753,9 @@ impl Validator<'_> {
                 ));
             }
             let info = ids.iter().find(|id| {
-                doc.criteria
-                    .iter()
-                    .any(|cr| &cr.id == *id && cr.on_fail() == OnFail::Info)
+                by_id
+                    .get(id.as_str())
+                    .is_some_and(|cr| cr.on_fail() == OnFail::Info)
             });
             if let Some(id) = info {
                 return Err(self.err(
@@ -765,12 +768,11 @@ impl Validator<'_> {
                 ));
             }
             let bound = ids.iter().find(|id| {
-                doc.criteria.iter().any(|cr| {
-                    &cr.id == *id
-                        && matches!(
-                            cr.metric,
-                            Metric::OcpBoundConsistency | Metric::DipVsOcpBound
-                        )
+                by_id.get(id.as_str()).is_some_and(|cr| {
+                    matches!(
+                        cr.metric,
+                        Metric::OcpBoundConsistency | Metric::DipVsOcpBound
+                    )
                 })
             });
             if let Some(id) = bound {
@@ -781,10 +783,7 @@ impl Validator<'_> {
                     "remove it from the list: gfmcheck classifies the dip in current (equivalent current, docs/verdicts.md) and reports the criterion beside it",
                 ));
             }
-            if let Some(bad) = ids
-                .iter()
-                .find(|id| !doc.criteria.iter().any(|cr| &cr.id == *id))
-            {
+            if let Some(bad) = ids.iter().find(|id| !by_id.contains_key(id.as_str())) {
                 return Err(self.err(
                     format!("classification.{name}"),
                     line,

@@ -72,12 +72,12 @@ pub fn parse(
             .filter(|&(c, _)| c != time_col)
             .map(|(_, n)| n.as_str()),
     )?;
+    let keep = super::keep_set(opts);
     let keep_col = |c: usize| {
         c == time_col
-            || opts
-                .keep
+            || keep
                 .as_ref()
-                .is_none_or(|k| k.contains(&header.names[c]))
+                .is_none_or(|k| k.contains(header.names[c].as_str()))
     };
     let kept: Vec<usize> = (0..width).filter(|&c| keep_col(c)).collect();
     let rows_hint = (len_hint / (first_data.len() as u64 + 1).max(8)) as usize;
@@ -566,25 +566,26 @@ fn unit_of(name: &str) -> String {
 }
 
 fn has_duplicates(names: &[String]) -> bool {
-    names
-        .iter()
-        .enumerate()
-        .any(|(i, n)| names[..i].contains(n))
+    let mut seen = std::collections::HashSet::with_capacity(names.len());
+    !names.iter().all(|n| seen.insert(n.as_str()))
 }
 
 /// Makes names unique by appending ` #k` to repeats (k = column number), with a warning.
 fn dedupe(names: &mut [String], warnings: &mut Vec<String>) {
-    for i in 0..names.len() {
-        if names[..i].contains(&names[i]) || names[i].is_empty() {
-            let new = format!("{} #{}", names[i], i + 1);
+    let mut seen: std::collections::HashSet<String> =
+        std::collections::HashSet::with_capacity(names.len());
+    for (i, name) in names.iter_mut().enumerate() {
+        if name.is_empty() || seen.contains(name.as_str()) {
+            let new = format!("{name} #{}", i + 1);
             warnings.push(format!(
                 "column {} header '{}' is empty or repeated: named '{}'",
                 i + 1,
-                sanitize(&names[i]),
+                sanitize(name),
                 sanitize(&new)
             ));
-            names[i] = new;
+            *name = new;
         }
+        seen.insert(name.clone());
     }
 }
 

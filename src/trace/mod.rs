@@ -313,6 +313,16 @@ pub fn finish(
     })
 }
 
+/// The `keep` list as a set (for lookups in linear total time); `None` keeps every channel.
+pub type KeepSet<'a> = std::collections::HashSet<&'a str>;
+
+/// [`ReadOptions::keep`] as a [`KeepSet`].
+pub fn keep_set(opts: &ReadOptions) -> Option<KeepSet<'_>> {
+    opts.keep
+        .as_ref()
+        .map(|k| k.iter().map(String::as_str).collect())
+}
+
 /// Errors when `opts.keep` names a channel that is not among `available` (readers that skip
 /// unrequested channels call this before skipping them).
 pub fn check_keep<'a>(
@@ -320,8 +330,12 @@ pub fn check_keep<'a>(
     opts: &ReadOptions,
     available: impl Iterator<Item = &'a str> + Clone,
 ) -> InputResult<()> {
-    for name in opts.keep.iter().flatten() {
-        if !available.clone().any(|c| c == name) {
+    let Some(keep) = &opts.keep else {
+        return Ok(());
+    };
+    let present: std::collections::HashSet<&str> = available.clone().collect();
+    for name in keep {
+        if !present.contains(name.as_str()) {
             let found: Vec<String> = available.clone().take(30).map(sanitize).collect();
             return Err(InputError::new(
                 file,

@@ -14,7 +14,8 @@
 
 use super::source::{load, Stream};
 use super::{
-    finish, sanitize, Channel, InputError, InputResult, Location, ReadOptions, Trace, TraceMeta,
+    finish, sanitize, Channel, InputError, InputResult, KeepSet, Location, ReadOptions, Trace,
+    TraceMeta,
 };
 use std::io::BufRead;
 use std::path::Path;
@@ -68,6 +69,7 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
     let mut channels = Vec::new();
     let mut files = vec![inf_path.clone()];
     let mut sha256 = vec![inf.sha256];
+    let keep = super::keep_set(opts);
     for k in needed_files(&chans, opts) {
         let p = out_path(&stem, k);
         let single = stem.with_extension("out");
@@ -77,12 +79,12 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
             p
         };
         let mut out = Stream::open(&p).map_err(|e| {
-            let names: Vec<String> = chans.iter().filter(|c| file_of(c.pgb) == k).take(10).map(|c| sanitize(&c.name)).collect();
+            let names: Vec<String> = in_file(&chans, k).iter().map(|c| sanitize(&c.name)).collect();
             InputError::new(&e.file, None, format!("declared by {} but {}; it holds {}", sanitize(&inf_file), e.message, names.join(", ")), "copy the whole output set, or pass `map`/`keep` with channels from the files that are present")
         })?;
         let name = p.display().to_string();
         let len = out.len;
-        let (t, mut chs) = read_out(&name, &mut out.reader, len, k, &chans, opts)?;
+        let (t, mut chs) = read_out(&name, &mut out.reader, len, k, &chans, keep.as_ref())?;
         sha256.push(out.finish()?);
         merge_time(&mut time, &name, t)?;
         channels.append(&mut chs);
@@ -111,13 +113,13 @@ fn read_out(
     len: u64,
     k: usize,
     chans: &[InfChannel],
-    opts: &ReadOptions,
+    keep: Option<&KeepSet>,
 ) -> InputResult<(Vec<f64>, Vec<Channel>)> {
-    let in_file: Vec<&InfChannel> = chans.iter().filter(|c| file_of(c.pgb) == k).collect();
+    let in_file = in_file(chans, k);
     let cols = 1 + in_file.iter().map(|c| column_of(c.pgb)).max().unwrap_or(0);
     let wanted: Vec<&InfChannel> = in_file
-        .into_iter()
-        .filter(|c| opts.keep.as_ref().is_none_or(|keep| keep.contains(&c.name)))
+        .iter()
+        .filter(|c| keep.is_none_or(|k| k.contains(c.name.as_str())))
         .collect();
     let columns: Vec<usize> = wanted.iter().map(|c| column_of(c.pgb)).collect();
     let (t, values) = parse_out(name, input, len, cols, &columns)?;
@@ -131,6 +133,13 @@ fn read_out(
         })
         .collect();
     Ok((t, chs))
+}
+
+/// The channels of file `k`: a slice, since `chans` is sorted by PGB index ([`parse_inf`]).
+fn in_file(chans: &[InfChannel], k: usize) -> &[InfChannel] {
+    let a = chans.partition_point(|c| file_of(c.pgb) < k);
+    let b = chans.partition_point(|c| file_of(c.pgb) <= k);
+    &chans[a..b]
 }
 
 /// Column (1-based after time) of PGB `n` in its file.
@@ -183,9 +192,10 @@ fn out_path(stem: &Path, k: usize) -> std::path::PathBuf {
 }
 
 fn needed_files(chans: &[InfChannel], opts: &ReadOptions) -> Vec<usize> {
+    let keep = super::keep_set(opts);
     let mut ks: Vec<usize> = chans
         .iter()
-        .filter(|c| opts.keep.as_ref().is_none_or(|k| k.contains(&c.name)))
+        .filter(|c| keep.as_ref().is_none_or(|k| k.contains(c.name.as_str())))
         .map(|c| file_of(c.pgb))
         .collect();
     if ks.is_empty() {
@@ -200,6 +210,7 @@ fn needed_files(chans: &[InfChannel], opts: &ReadOptions) -> Vec<usize> {
 pub fn parse_inf(file: &str, bytes: &[u8]) -> InputResult<Vec<InfChannel>> {
     let text = String::from_utf8_lossy(bytes);
     let mut chans: Vec<InfChannel> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for (i, raw) in text.lines().enumerate() {
         let line = raw.trim();
         if line.is_empty() {
@@ -228,7 +239,7 @@ pub fn parse_inf(file: &str, bytes: &[u8]) -> InputResult<Vec<InfChannel>> {
                 "repair the .inf line",
             )
         })?;
-        if chans.iter().any(|c| c.pgb == pgb) {
+        if !seen.insert(pgb) {
             return Err(InputError::new(
                 file,
                 at,
@@ -264,13 +275,12 @@ pub fn parse_inf(file: &str, bytes: &[u8]) -> InputResult<Vec<InfChannel>> {
         ));
     }
     chans.sort_by_key(|c| c.pgb);
-    let names: Vec<String> = chans.iter().map(|c| c.name.clone()).collect();
-    for (i, c) in chans.iter_mut().enumerate() {
-        if names
-            .iter()
-            .enumerate()
-            .any(|(j, n)| j != i && *n == c.name)
-        {
+    let mut count: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    for c in &chans {
+        *count.entry(c.name.clone()).or_default() += 1;
+    }
+    for c in chans.iter_mut() {
+        if count[&c.name] > 1 {
             c.name = format!("{}#{}", c.name, c.pgb);
         }
     }
@@ -316,8 +326,9 @@ pub fn parse(
 ) -> InputResult<Trace> {
     let mut time = None;
     let mut channels = Vec::new();
+    let keep = super::keep_set(opts);
     for &(name, k, bytes) in outs {
-        let (t, mut chs) = read_out(name, bytes, bytes.len() as u64, k, chans, opts)?;
+        let (t, mut chs) = read_out(name, bytes, bytes.len() as u64, k, chans, keep.as_ref())?;
         merge_time(&mut time, name, t)?;
         channels.append(&mut chs);
     }
