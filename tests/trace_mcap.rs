@@ -1240,3 +1240,61 @@ proptest! {
         prop_assert!(parse("fuzz", &bytes[..cut], &time_field("t")).is_err());
     }
 }
+
+/// A decompression bomb: `chunks` zstd chunks, each of `per_chunk` JSON messages padded with
+/// `pad` spaces (valid JSON, compressing to almost nothing).
+fn bomb(chunks: u32, per_chunk: u32, pad: usize) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    {
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(u64::from(per_chunk) * (pad as u64 + 20)));
+        let mut w = options.create(Cursor::new(&mut bytes)).expect("writer");
+        let channel = w
+            .add_channel(0, "/bomb", "json", &BTreeMap::new())
+            .expect("channel");
+        let body = format!("{{\"t\": 0, \"p\": 1{}}}", " ".repeat(pad));
+        for k in 0..chunks * per_chunk {
+            let header = MessageHeader {
+                channel_id: channel,
+                sequence: k,
+                log_time: u64::from(k),
+                publish_time: 0,
+            };
+            w.write_to_known_channel(&header, body.as_bytes())
+                .expect("message");
+        }
+        w.finish().expect("finish");
+    }
+    bytes
+}
+
+/// A small file whose messages decompress beyond its allowance (100 × its size, at least
+/// 32 MiB) is refused with the reason and the byte reached, before its content is held.
+#[test]
+fn a_decompression_bomb_is_refused() {
+    let b = bomb(16, 40, 64 << 10); // 16 chunks of 40 × 64 KiB = 40 MiB decompressed
+    assert!(b.len() < 200_000, "the bomb is small: {} bytes", b.len());
+    let e = parse_err(&b, &ReadOptions::default());
+    assert!(
+        e.message.contains("decompression bomb") && e.message.contains("32 MiB"),
+        "{e}"
+    );
+    assert!(
+        matches!(e.location, Some(Location::Byte(n)) if n < b.len() as u64),
+        "{e}"
+    );
+    // The same content in a file large enough for its ratio reads (only the ratio is refused).
+    let fine = bomb(2, 4, 1 << 10);
+    let t = parse_ok(&fine, &ReadOptions::default());
+    assert_eq!(t.samples(), 8);
+}
+
+/// Writes the review's bomb (16 zstd chunks expanding to ~3.3 GB) to `$GFMCHECK_BOMB_OUT`,
+/// for the peak-RSS measurement in `scripts/rss.sh`.
+#[test]
+#[ignore = "writes a file for scripts/rss.sh"]
+fn write_review_bomb() {
+    let out = std::env::var("GFMCHECK_BOMB_OUT").expect("GFMCHECK_BOMB_OUT");
+    std::fs::write(out, bomb(16, 3200, 64 << 10)).unwrap();
+}

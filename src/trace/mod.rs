@@ -121,7 +121,8 @@ fn looks_textual(head: &[u8]) -> bool {
 }
 
 /// Reads a trace from `path` (for PSCAD the `.inf` or any of its `.out`; for COMTRADE the
-/// `.cfg` or `.cff`). Text formats are streamed, so only the kept channels stay in memory.
+/// `.cfg` or `.cff`). CSV, PSCAD and MCAP are streamed, so only the kept channels stay in
+/// memory.
 /// Every file read is listed in [`TraceMeta::files`] with the SHA-256 of the bytes parsed
 /// ([`TraceMeta::sha256`]); `path` itself is opened once (see [`source`]).
 pub fn read(path: &Path, opts: &ReadOptions) -> InputResult<Trace> {
@@ -141,9 +142,10 @@ pub fn read(path: &Path, opts: &ReadOptions) -> InputResult<Trace> {
         Format::Pscad => pscad::read(path, stream, opts)?,
         Format::Comtrade => comtrade::read(path, &stream.into_loaded()?, opts)?,
         Format::Mcap => {
-            let main = stream.into_loaded()?;
-            let t = mcap::parse(&file, &main.bytes, opts)?;
-            with_files(t, vec![(path.to_path_buf(), main.sha256)])
+            let len = stream.len;
+            let t = mcap::read(&file, &mut stream.reader, len, opts)?;
+            let sha = stream.finish()?;
+            with_files(t, vec![(path.to_path_buf(), sha)])
         }
     })
 }

@@ -1,7 +1,8 @@
-//! The MCAP container: the magic at byte 0, then every message read through the `mcap` crate's
-//! sans-IO reader with chunk, data-section and summary CRCs checked, the end magic required and
-//! records capped in length, grouped by channel (topic) in order of first appearance. A
-//! truncated or damaged file, or bytes after the end magic, is an error naming a byte offset.
+//! The MCAP container: the magic at byte 0, then every message streamed through the `mcap`
+//! crate's sans-IO reader (chunks decompressed record by record) with chunk, data-section and
+//! summary CRCs checked, the end magic required, records capped in length and the total
+//! decompressed size capped relative to the file's. A truncated or damaged file, bytes after
+//! the end magic, or a decompression bomb is an error naming a byte offset.
 //!
 //! It does not decode message payloads (that is `json` and `proto`) and ignores attachments and
 //! metadata records.
@@ -9,8 +10,7 @@
 use crate::trace::{sanitize, InputError, InputResult, Location};
 use mcap::sans_io::{LinearReaderOptions, MessageReadEvent, MessageReader};
 use mcap::{McapError, Message, MAGIC};
-use std::collections::HashMap;
-use std::sync::Arc;
+use std::io::Read;
 
 /// Largest record, or record inside a chunk, that is read (bytes): a damaged length cannot
 /// make the reader allocate more.
@@ -22,7 +22,7 @@ pub(super) fn check_magic(file: &str, bytes: &[u8]) -> InputResult<()> {
     if bytes.starts_with(MAGIC) {
         Ok(())
     } else if MAGIC.starts_with(bytes) {
-        Err(truncated(file, bytes.len()))
+        Err(truncated(file, bytes.len() as u64))
     } else {
         Err(InputError::new(
             file,
@@ -33,66 +33,117 @@ pub(super) fn check_magic(file: &str, bytes: &[u8]) -> InputResult<()> {
     }
 }
 
-fn truncated(file: &str, len: usize) -> InputError {
+fn truncated(file: &str, len: u64) -> InputError {
     InputError::new(
         file,
-        Some(Location::Byte(len as u64)),
+        Some(Location::Byte(len)),
         "the file ends before the MCAP end magic: it is truncated (cut inside a record or \
          before the footer)",
         "copy or export the file again; the recording was cut short",
     )
 }
 
-/// The messages of one MCAP channel, in file order.
-pub(super) struct Topic {
-    pub(super) channel: Arc<mcap::Channel<'static>>,
-    pub(super) messages: Vec<Message<'static>>,
-}
+/// Decompressed bytes a file may expand to: [`MAX_EXPANSION`] times its own size, and at
+/// least [`MIN_DECOMPRESSED_BYTES`]. Real recordings of numeric signals compress a few to a
+/// few tens of times; a file beyond the cap is a decompression bomb or damaged, and is
+/// refused before its content is held in memory.
+pub const MAX_EXPANSION: u64 = 100;
+/// The smallest decompression allowance (bytes, 32 MiB), for small files.
+pub const MIN_DECOMPRESSED_BYTES: u64 = 32 << 20;
 
-/// Reads every message, grouped by channel in order of first appearance.
-pub(super) fn read_topics(file: &str, bytes: &[u8]) -> InputResult<Vec<Topic>> {
+/// Bytes of a message record besides its data (opcode, length, channel id, sequence, times).
+const MESSAGE_OVERHEAD: u64 = 1 + 8 + 2 + 4 + 8 + 8;
+
+/// Streams every message of the MCAP file `input` (`len` bytes) to `on_message`, in file
+/// order, without keeping any: memory is one record at a time. Records are capped at the
+/// file's decompression allowance (and [`RECORD_LIMIT`]), and the message bytes in total.
+pub(super) fn for_each_message(
+    file: &str,
+    mut input: impl Read,
+    len: u64,
+    mut on_message: impl FnMut(Message<'static>) -> InputResult<()>,
+) -> InputResult<()> {
+    let mut head = Vec::with_capacity(MAGIC.len());
+    (&mut input)
+        .take(MAGIC.len() as u64)
+        .read_to_end(&mut head)
+        .map_err(|e| read_error(file, 0, &e))?;
+    check_magic(file, &head)?;
+    let allowance = len
+        .saturating_mul(MAX_EXPANSION)
+        .max(MIN_DECOMPRESSED_BYTES);
     let options = LinearReaderOptions::default()
         .with_validate_chunk_crcs(true)
         .with_validate_data_section_crc(true)
         .with_validate_summary_section_crc(true)
         .with_check_finishes_after_end_magic(true)
-        .with_record_length_limit(RECORD_LIMIT);
+        .with_record_length_limit(
+            RECORD_LIMIT.min(usize::try_from(allowance).unwrap_or(RECORD_LIMIT)),
+        );
     let mut reader = MessageReader::new_with_options(options);
-    let mut topics: Vec<Topic> = Vec::new();
-    let mut by_id: HashMap<u16, usize> = HashMap::new();
-    let mut rest = bytes;
+    let mut fed = &head[..];
+    let mut read = 0u64;
+    let mut expanded = 0u64;
     while let Some(event) = reader.next_event() {
-        let read = bytes.len() - rest.len();
-        match event.map_err(|e| container_error(file, bytes.len(), read, &e))? {
+        match event.map_err(|e| container_error(file, len, read, &e))? {
             MessageReadEvent::ReadRequest(want) => {
-                let n = want.min(rest.len());
-                reader.insert(n).copy_from_slice(&rest[..n]);
+                let buf = reader.insert(want);
+                let n = if fed.is_empty() {
+                    input.read(buf).map_err(|e| read_error(file, read, &e))?
+                } else {
+                    let n = want.min(fed.len());
+                    buf[..n].copy_from_slice(&fed[..n]);
+                    fed = &fed[n..];
+                    n
+                };
                 reader.notify_read(n);
-                rest = &rest[n..];
+                read += n as u64;
             }
             MessageReadEvent::Message(message) => {
-                let k = *by_id.entry(message.channel.id).or_insert_with(|| {
-                    topics.push(Topic {
-                        channel: message.channel.clone(),
-                        messages: Vec::new(),
-                    });
-                    topics.len() - 1
-                });
-                topics[k].messages.push(message);
+                expanded += message.data.len() as u64 + MESSAGE_OVERHEAD;
+                if expanded > allowance {
+                    return Err(bomb(file, len, read, allowance));
+                }
+                on_message(message)?;
             }
         }
     }
-    Ok(topics)
+    Ok(())
+}
+
+fn read_error(file: &str, at: u64, e: &std::io::Error) -> InputError {
+    InputError::new(
+        file,
+        Some(Location::Byte(at)),
+        format!("read error: {}", sanitize(&e.to_string())),
+        "check the file",
+    )
+}
+
+fn bomb(file: &str, len: u64, read: u64, allowance: u64) -> InputError {
+    InputError::new(
+        file,
+        Some(Location::Byte(read)),
+        format!(
+            "the messages decompress to more than {} MiB from a {len}-byte file (more than \
+             {MAX_EXPANSION} times its size, or {} MiB): a decompression bomb or a damaged \
+             chunk, refused before it fills memory",
+            allowance >> 20,
+            MIN_DECOMPRESSED_BYTES >> 20
+        ),
+        "if the recording is genuine, export the signals to CSV or re-record with less \
+         redundant messages",
+    )
 }
 
 /// An error of the container, with the byte offset the reader had reached (`read`).
-fn container_error(file: &str, len: usize, read: usize, e: &McapError) -> InputError {
-    let at = |offset: usize| Some(Location::Byte(offset as u64));
+fn container_error(file: &str, len: u64, read: u64, e: &McapError) -> InputError {
+    let at = |offset: u64| Some(Location::Byte(offset));
     match e {
         McapError::UnexpectedEof => truncated(file, len),
         McapError::BadMagic => InputError::new(
             file,
-            at(read.saturating_sub(MAGIC.len())),
+            at(read.saturating_sub(MAGIC.len() as u64)),
             "no MCAP end magic after the footer",
             HINT_DAMAGED,
         ),

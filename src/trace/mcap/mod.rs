@@ -64,11 +64,15 @@ mod time;
 mod write;
 
 use super::{finish, sanitize, InputError, InputResult, Location, ReadOptions, Trace};
-use container::{check_magic, read_topics, Topic};
+use container::for_each_message;
+pub use container::{MAX_EXPANSION, MIN_DECOMPRESSED_BYTES};
 use json::json_leaves;
 use prost_reflect::MessageDescriptor;
 use proto::{descriptor, proto_leaves};
-use table::decode;
+use std::collections::HashMap;
+use std::io::Read;
+use std::sync::Arc;
+use table::Table;
 use time::{merge, time_axes};
 use write::write_into;
 
@@ -82,11 +86,38 @@ const HINT_LAYOUT: &str = "every message on a topic must hold the same numeric f
      first message: one number each, or arrays of one common length";
 
 /// Reads the MCAP file `bytes` (named `file` in messages) into a [`Trace`] by the rules in
-/// the module documentation. This is the byte-level entry used by [`super::read`] and the
-/// fuzz target. It never panics: damaged or unsupported input gives a [`InputError`].
+/// the module documentation: the byte-level entry of the fuzz target and tests, over [`read`].
+/// It never panics: damaged or unsupported input gives a [`InputError`].
 pub fn parse(file: &str, bytes: &[u8], opts: &ReadOptions) -> InputResult<Trace> {
-    check_magic(file, bytes)?;
-    let topics = read_topics(file, bytes)?;
+    read(file, bytes, bytes.len() as u64, opts)
+}
+
+/// Reads an MCAP file of `len` bytes from `input`, decoding each message as it arrives
+/// (messages are never kept): memory is the decoded columns of the topics read, plus one
+/// record. Once a topic named by the options appears, topics that are not named are no
+/// longer decoded and their columns are dropped.
+pub fn read(file: &str, input: impl Read, len: u64, opts: &ReadOptions) -> InputResult<Trace> {
+    let names = selecting_names(opts);
+    let mut topics: Vec<TopicState> = Vec::new();
+    let mut by_id: HashMap<u16, usize> = HashMap::new();
+    let mut any_named = false;
+    for_each_message(file, input, len, |message| {
+        let k = match by_id.get(&message.channel.id) {
+            Some(&k) => k,
+            None => {
+                let topic = TopicState::new(file, message.channel.clone(), &names);
+                if topic.named && !any_named {
+                    any_named = true;
+                    topics.iter_mut().for_each(|t| t.table = None);
+                }
+                topics.push(topic);
+                by_id.insert(message.channel.id, topics.len() - 1);
+                topics.len() - 1
+            }
+        };
+        topics[k].take(file, &message, any_named);
+        Ok(())
+    })?;
     if topics.is_empty() {
         return Err(InputError::new(
             file,
@@ -95,28 +126,86 @@ pub fn parse(file: &str, bytes: &[u8], opts: &ReadOptions) -> InputResult<Trace>
             "the recording is empty: record or export the test again",
         ));
     }
-    let (chosen, named) = select(&topics, opts);
     let mut skipped = Vec::new();
     let mut tables = Vec::new();
-    for topic in chosen {
-        match decode(file, topic)? {
-            Some(table) => tables.push(table),
-            None if named => {
+    for topic in topics.into_iter().filter(|t| t.named || !any_named) {
+        match topic.decoder {
+            Err(e) => return Err(e),
+            Ok(None) if any_named => {
                 return Err(InputError::new(
                     file,
                     Some(Location::Channel(topic.channel.topic.clone())),
-                    unsupported(topic),
+                    unsupported(&topic.channel, topic.messages),
                     HINT_ENCODING,
                 ))
             }
-            None => skipped.push(Skip::new(Why::Encoding, unsupported(topic))),
+            Ok(None) => skipped.push(Skip::new(
+                Why::Encoding,
+                unsupported(&topic.channel, topic.messages),
+            )),
+            Ok(Some(_)) => match (topic.fault, topic.table) {
+                (Some(fault), _) => return Err(fault),
+                (None, Some(table)) => tables.push(table),
+                (None, None) => {}
+            },
         }
     }
-    let axes = time_axes(file, tables, opts, named, &mut skipped)?;
+    let axes = time_axes(file, tables, opts, any_named, &mut skipped)?;
     let (time_s, channels, meta) = merge(file, axes, &skipped)?;
     finish(file, time_s, channels, meta, opts, |k| {
         Location::Record(k + 1)
     })
+}
+
+/// One MCAP channel while the file is read: its decoder, its columns so far, and the first
+/// message that could not be decoded (an error only if the topic is read).
+struct TopicState {
+    channel: Arc<mcap::Channel<'static>>,
+    /// Whether the options name this topic.
+    named: bool,
+    decoder: InputResult<Option<Decoder>>,
+    table: Option<Table>,
+    fault: Option<InputError>,
+    messages: usize,
+}
+
+impl TopicState {
+    fn new(file: &str, channel: Arc<mcap::Channel<'static>>, names: &[&str]) -> Self {
+        let named = names.iter().any(|n| field_of(n, &channel.topic).is_some());
+        let decoder = Decoder::for_channel(file, &channel);
+        let table = match &decoder {
+            Ok(Some(d)) => Some(Table::new(&channel.topic, d.label())),
+            _ => None,
+        };
+        Self {
+            channel,
+            named,
+            decoder,
+            table,
+            fault: None,
+            messages: 0,
+        }
+    }
+
+    /// Decodes one message into the columns, unless the topic is set aside (another topic is
+    /// named, or an earlier message failed).
+    fn take(&mut self, file: &str, m: &mcap::Message, any_named: bool) {
+        self.messages += 1;
+        if any_named && !self.named {
+            return;
+        }
+        let (Ok(Some(decoder)), Some(table)) = (&self.decoder, self.table.as_mut()) else {
+            return;
+        };
+        if let Err(fault) = decoder
+            .leaves(&m.data)
+            .and_then(|leaves| table.push(leaves, m.log_time))
+        {
+            let at = fault.at(file, &self.channel.topic, self.messages - 1, m.log_time);
+            self.fault = Some(at);
+            self.table = None;
+        }
+    }
 }
 
 /// Writes `trace` as an MCAP file with JSON messages on `topic` (schema encoding
@@ -134,26 +223,14 @@ pub fn write_json(trace: &Trace, topic: &str, batched: bool) -> Vec<u8> {
     out
 }
 
-/// The topics to read, and whether the options named them: through channel names in `keep`
-/// or, without `keep`, a time field given as `/topic.field`. Nothing named means every topic.
-fn select<'a>(topics: &'a [Topic], opts: &ReadOptions) -> (Vec<&'a Topic>, bool) {
-    let names: Vec<&str> = match (&opts.keep, &opts.mcap_time_field) {
+/// The names that select topics: channel names in `keep` or, without `keep`, a time field
+/// given as `/topic.field`. A topic is named when one of them starts with it; when no topic
+/// is named, every topic is read.
+fn selecting_names(opts: &ReadOptions) -> Vec<&str> {
+    match (&opts.keep, &opts.mcap_time_field) {
         (Some(keep), _) => keep.iter().map(String::as_str).collect(),
         (None, Some(field)) => vec![field.as_str()],
         (None, None) => Vec::new(),
-    };
-    let named: Vec<&Topic> = topics
-        .iter()
-        .filter(|t| {
-            names
-                .iter()
-                .any(|n| field_of(n, &t.channel.topic).is_some())
-        })
-        .collect();
-    if named.is_empty() {
-        (topics.iter().collect(), false)
-    } else {
-        (named, true)
     }
 }
 
@@ -163,8 +240,7 @@ fn field_of<'a>(name: &'a str, topic: &str) -> Option<&'a str> {
 }
 
 /// Why a topic cannot be read: it names the topic, its message count and encodings.
-fn unsupported(topic: &Topic) -> String {
-    let ch = &topic.channel;
+fn unsupported(ch: &mcap::Channel, messages_read: usize) -> String {
     let schema = match ch.schema.as_deref() {
         Some(s) => format!(
             "schema '{}' (encoding '{}')",
@@ -176,7 +252,7 @@ fn unsupported(topic: &Topic) -> String {
     format!(
         "topic '{}' ({}): message encoding '{}' with {schema} is not supported",
         sanitize(&ch.topic),
-        messages(topic.messages.len()),
+        messages(messages_read),
         sanitize(&ch.message_encoding)
     )
 }
@@ -269,15 +345,6 @@ enum Num {
     Real(f64),
     /// A `google.protobuf.Timestamp` (ns since the epoch).
     Stamp(i128),
-}
-
-impl Num {
-    fn seconds(self) -> f64 {
-        match self {
-            Num::Real(x) => x,
-            Num::Stamp(ns) => ns as f64 / 1e9,
-        }
-    }
 }
 
 /// `prefix.key`, or `key` at the top.

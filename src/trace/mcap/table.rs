@@ -6,11 +6,10 @@
 //! It does not decode payloads (`json`, `proto`), merge topics (`time`) or check that time
 //! increases ([`crate::trace::finish`]).
 
-use super::container::Topic;
 use super::proto::TIMESTAMP;
-use super::time::{seconds_of, Axis};
-use super::{field_of, messages, Decoder, Fault, Leaf, LeafValue, Num, Skip, Why};
-use crate::trace::{sanitize, Channel, InputResult};
+use super::time::Axis;
+use super::{field_of, messages, Fault, Leaf, LeafValue, Num, Skip, Why};
+use crate::trace::{sanitize, Channel};
 use std::collections::HashMap;
 
 const LOG_TIME_NOTE: &str = "no time field given (--mcap-time-field): time is the messages' \
@@ -28,7 +27,7 @@ pub(super) struct Table {
     names: Vec<String>,
     /// Position of each name in `names`.
     index: HashMap<String, usize>,
-    columns: Vec<Vec<Num>>,
+    columns: Vec<Column>,
     /// `log_time` of each sample (ns).
     pub(super) log_time_ns: Vec<u64>,
     /// Fields of the first message that are not channels, with their kind.
@@ -36,23 +35,44 @@ pub(super) struct Table {
     messages: usize,
 }
 
-/// Decodes every message of `topic`; `None` when its encoding is not supported.
-pub(super) fn decode(file: &str, topic: &Topic) -> InputResult<Option<Table>> {
-    let Some(decoder) = Decoder::for_channel(file, &topic.channel)? else {
-        return Ok(None);
-    };
-    let mut table = Table::new(&topic.channel.topic, decoder.label());
-    for (k, m) in topic.messages.iter().enumerate() {
-        decoder
-            .leaves(&m.data)
-            .and_then(|leaves| table.push(leaves, m.log_time))
-            .map_err(|fault| fault.at(file, &topic.channel.topic, k, m.log_time))?;
+/// One numeric column, 8 bytes a sample: numbers as read; `Timestamp`s as seconds after the
+/// column's first stamp (`stamp0_ns`), which keeps their nanosecond resolution.
+#[derive(Clone, Default)]
+struct Column {
+    values: Vec<f64>,
+    stamp0_ns: Option<i128>,
+}
+
+impl Column {
+    fn push(&mut self, x: Num) {
+        match x {
+            Num::Real(v) => self.values.push(v),
+            Num::Stamp(ns) => {
+                let ns0 = *self.stamp0_ns.get_or_insert(ns);
+                self.values.push((ns - ns0) as f64 / 1e9);
+            }
+        }
     }
-    Ok(Some(table))
+
+    /// As a time axis: seconds (after the first stamp for `Timestamp`s), and whether stamped.
+    fn into_time(self) -> (Vec<f64>, bool) {
+        (self.values, self.stamp0_ns.is_some())
+    }
+
+    /// As a channel: seconds since the epoch for `Timestamp`s.
+    fn into_values(self) -> Vec<f64> {
+        match self.stamp0_ns {
+            None => self.values,
+            Some(ns0) => {
+                let s0 = ns0 as f64 / 1e9;
+                self.values.into_iter().map(|v| s0 + v).collect()
+            }
+        }
+    }
 }
 
 impl Table {
-    fn new(topic: &str, encoding: String) -> Self {
+    pub(super) fn new(topic: &str, encoding: String) -> Self {
         Self {
             topic: topic.to_string(),
             encoding,
@@ -67,7 +87,7 @@ impl Table {
     }
 
     /// Adds the samples of one message.
-    fn push(&mut self, leaves: Vec<Leaf>, log_time: u64) -> Result<(), Fault> {
+    pub(super) fn push(&mut self, leaves: Vec<Leaf>, log_time: u64) -> Result<(), Fault> {
         if self.messages == 0 {
             self.set_layout(&leaves)?;
         }
@@ -77,7 +97,7 @@ impl Table {
         for (column, value) in self.columns.iter_mut().zip(row) {
             match value {
                 LeafValue::Scalar(x) => column.push(x),
-                LeafValue::Array(v) => column.extend(v.into_iter().map(Num::Real)),
+                LeafValue::Array(v) => column.values.extend(v),
                 LeafValue::Other(_) => {}
             }
         }
@@ -110,7 +130,7 @@ impl Table {
                 self.names.push(leaf.name.clone());
             }
         }
-        self.columns = vec![Vec::new(); self.names.len()];
+        self.columns = vec![Column::default(); self.names.len()];
         Ok(())
     }
 
@@ -243,7 +263,7 @@ impl Table {
             .map(|(name, column)| Channel {
                 name: format!("{}.{}", self.topic, name),
                 unit: String::new(),
-                values: column.into_iter().map(Num::seconds).collect(),
+                values: column.into_values(),
             })
             .collect();
         Ok(Axis {
@@ -277,7 +297,7 @@ impl Table {
         };
         let i = self.time_column(field)?;
         let name = self.names.remove(i);
-        let (time_s, stamped) = seconds_of(&self.columns.remove(i));
+        let (time_s, stamped) = self.columns.remove(i).into_time();
         let note = stamped.then(|| {
             format!(
                 "time field '{}.{}' is a {TIMESTAMP}: time is s after the first message's stamp",

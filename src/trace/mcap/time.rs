@@ -7,25 +7,9 @@
 //! It does not interpolate, re-sort or align axes that differ: a trace has one time axis.
 
 use super::table::Table;
-use super::{Num, Skip, Why, HINT_TIME};
+use super::{Skip, Why, HINT_TIME};
 use crate::trace::{sanitize, Channel, InputError, InputResult, Location, ReadOptions, TraceMeta};
 use std::collections::HashSet;
-
-/// Seconds of a time column, and whether it held `Timestamp`s (then relative to the first).
-pub(super) fn seconds_of(column: &[Num]) -> (Vec<f64>, bool) {
-    let first = column.iter().find_map(|x| match x {
-        Num::Stamp(ns) => Some(*ns),
-        Num::Real(_) => None,
-    });
-    let seconds = column
-        .iter()
-        .map(|&x| match (x, first) {
-            (Num::Stamp(ns), Some(ns0)) => (ns - ns0) as f64 / 1e9,
-            (x, _) => x.seconds(),
-        })
-        .collect();
-    (seconds, first.is_some())
-}
 
 /// One topic's time axis and channels.
 pub(super) struct Axis {
