@@ -152,3 +152,79 @@ proptest! {
         let _ = delimited::parse_bytes("fuzz.csv", text.as_bytes(), &ReadOptions::default());
     }
 }
+
+/// A file of several blocks and batches (the body is parsed in 1 MiB blocks, four at a time):
+/// every value read, the line of an error in a late block exact, and blank and comment lines
+/// between blocks counted.
+#[test]
+fn large_files_are_read_across_blocks_with_exact_lines() {
+    let rows = 120_000; // ~6 MB: six blocks, two batches
+    let mut text = String::from("time,a,b\n");
+    for k in 0..rows {
+        if k == 50_000 {
+            text.push_str("# a comment\n\n");
+        }
+        text.push_str(&format!(
+            "{:e},{:.8e},{}\n",
+            k as f64 * 1e-4,
+            (k as f64).sin(),
+            k
+        ));
+    }
+    let t = parse(&text).unwrap();
+    assert_eq!(t.samples(), rows);
+    assert_eq!(t.channel("b").unwrap().values[rows - 1], (rows - 1) as f64);
+    let a = &t.channel("a").unwrap().values;
+    assert_eq!(
+        a[77_777],
+        format!("{:.8e}", 77_777f64.sin()).parse::<f64>().unwrap()
+    );
+    // Row k is on line k + 2, plus 2 after the comment and blank line.
+    let bad_row = 100_000;
+    let line = bad_row + 2 + 2;
+    let broken = text.replacen(
+        &format!("\n{:e},", bad_row as f64 * 1e-4),
+        &format!("\n{:e},x", bad_row as f64 * 1e-4),
+        1,
+    );
+    let e = parse(&broken).unwrap_err();
+    assert_eq!(e.location, Some(Location::Line(line)), "{e}");
+    assert!(e.message.contains("column 'a'"), "{e}");
+    let short = text.replacen(&format!("\n{:e},", bad_row as f64 * 1e-4), "\n1,", 1);
+    let e = parse(&short).unwrap_err();
+    assert_eq!(e.location, Some(Location::Line(line)), "{e}");
+    // A time step that goes back is reported on its own line, across the comment.
+    let back = text.replacen(&format!("\n{:e},", 90_000f64 * 1e-4), "\n0,", 1);
+    let e = parse(&back).unwrap_err();
+    assert_eq!(e.location, Some(Location::Line(90_000 + 4)), "{e}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Every number is read as the standard library's correctly rounded parser reads it, in
+    /// any notation the writers use (exponent forms, plain decimals, many digits, signs,
+    /// decimal commas with `;`).
+    #[test]
+    fn numbers_are_correctly_rounded(values in prop::collection::vec(any::<f64>().prop_filter("finite", |v| v.is_finite()), 1..40), digits in 0usize..20, comma in any::<bool>()) {
+        let forms = |v: f64, k: usize| match k % 4 {
+            0 => format!("{v:e}"),
+            1 => format!("{v:.digits$e}"),
+            2 => format!("{:.digits$}", v.clamp(-1e30, 1e30)),
+            _ => format!("{v:+}"),
+        };
+        let (sep, mut text) = if comma { (';', String::from("t;x\n")) } else { (',', String::from("t,x\n")) };
+        let mut expect = Vec::new();
+        for (k, &v) in values.iter().enumerate() {
+            let s = forms(v, k);
+            expect.push(s.parse::<f64>().unwrap());
+            let s = if comma { s.replace('.', ",") } else { s };
+            text.push_str(&format!("{k}{sep} {s} \n"));
+        }
+        let t = parse(&text).unwrap();
+        let got = &t.channel("x").unwrap().values;
+        for (g, e) in got.iter().zip(&expect) {
+            prop_assert_eq!(g.to_bits(), e.to_bits());
+        }
+    }
+}

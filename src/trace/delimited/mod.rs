@@ -12,7 +12,10 @@
 use super::{
     finish, sanitize, Channel, InputError, InputResult, Location, ReadOptions, Trace, TraceMeta,
 };
+use body::Body;
 use std::io::{BufRead, Read};
+
+mod body;
 
 /// Reads delimited text `bytes` from `file` (in-memory convenience over [`parse`]).
 pub fn parse_bytes(file: &str, bytes: &[u8], opts: &ReadOptions) -> InputResult<Trace> {
@@ -23,7 +26,7 @@ pub fn parse_bytes(file: &str, bytes: &[u8], opts: &ReadOptions) -> InputResult<
 /// `len_hint` is the input size in bytes, used to size the kept columns once.
 pub fn parse(
     file: &str,
-    mut input: impl BufRead,
+    mut input: impl BufRead + Send,
     len_hint: u64,
     opts: &ReadOptions,
 ) -> InputResult<Trace> {
@@ -142,7 +145,7 @@ pub fn parse(
 /// refused rather than buffered, since a file without line breaks could be any size.
 pub const MAX_LINE_BYTES: u64 = 16 << 20;
 
-fn long_line(file: &str, line: usize) -> InputError {
+pub(super) fn long_line(file: &str, line: usize) -> InputError {
     InputError::new(
         file,
         Some(Location::Line(line)),
@@ -248,91 +251,6 @@ fn head_lines(file: &str, input: &mut impl BufRead) -> InputResult<Head> {
     })
 }
 
-/// Line numbers of the data rows, stored as breakpoints: `(sample index, line)` where the
-/// one-line-per-sample progression restarts (after blank or comment lines).
-struct Lines(Vec<(usize, usize)>);
-
-impl Lines {
-    fn line_of(&self, k: usize) -> usize {
-        let i = self.0.partition_point(|&(s, _)| s <= k).saturating_sub(1);
-        self.0.get(i).map_or(0, |&(s, l)| l + (k - s))
-    }
-}
-
-/// The data rows of one file and how to read them.
-struct Body<'a> {
-    file: &'a str,
-    first_line: usize,
-    d: Dialect,
-    width: usize,
-    kept: &'a [usize],
-    header: &'a Header,
-}
-
-impl Body<'_> {
-    /// Parses the data rows with one streaming CSV reader, keeping only the `kept` columns.
-    fn read(&self, input: impl Read, rows_hint: usize) -> InputResult<(Vec<Vec<f64>>, Lines)> {
-        let (file, d, width) = (self.file, self.d, self.width);
-        let mut rdr = ::csv::ReaderBuilder::new()
-            .delimiter(d.sep)
-            .has_headers(false)
-            .flexible(true)
-            .comment(Some(b'#'))
-            .from_reader(input);
-        let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(rows_hint); self.kept.len()];
-        let mut lines = Lines(vec![(0, self.first_line)]);
-        let mut rec = ::csv::ByteRecord::new();
-        let mut k = 0usize;
-        loop {
-            match rdr.read_byte_record(&mut rec) {
-                Ok(false) => break,
-                Ok(true) => {}
-                Err(e) => {
-                    let line = lines.line_of(k);
-                    return Err(InputError::new(
-                        file,
-                        Some(Location::Line(line)),
-                        format!("unreadable row: {e}"),
-                        "check quoting in the file",
-                    ));
-                }
-            }
-            let line = rec.position().map_or(lines.line_of(k), |p| {
-                self.first_line + p.line() as usize - 1
-            });
-            if rec.len() == 1 && rec[0].iter().all(u8::is_ascii_whitespace) {
-                continue;
-            }
-            if line != lines.line_of(k) {
-                lines.0.push((k, line));
-            }
-            if rec.len() != width {
-                return Err(InputError::new(file, Some(Location::Line(line)), format!("{} fields where the first data row has {width}", rec.len()), "every row needs the same number of fields; the file may be truncated or mix separators"));
-            }
-            for (slot, &c) in cols.iter_mut().zip(self.kept) {
-                let v = d.number_bytes(&rec[c]).ok_or_else(|| {
-                    let cell = String::from_utf8_lossy(&rec[c]).trim().to_string();
-                    let what = if cell.is_empty() {
-                        "blank value".to_string()
-                    } else {
-                        format!("'{}' is not a number", sanitize(&cell))
-                    };
-                    InputError::new(
-                        file,
-                        Some(Location::Line(line)),
-                        format!("column '{}': {what}", sanitize(&self.header.names[c])),
-                        "fill or remove the row; numbers use '.' (or ',' with ';' separators)",
-                    )
-                })?;
-                slot.push(v);
-            }
-            k += 1;
-        }
-        cols.iter_mut().for_each(|c| c.shrink_to_fit());
-        Ok((cols, lines))
-    }
-}
-
 fn is_comment_or_blank(l: &str) -> bool {
     let t = l.trim();
     t.is_empty() || t.starts_with('#') || t.starts_with("//") || t.starts_with('%')
@@ -418,21 +336,26 @@ impl Dialect {
         }
     }
 
-    /// A number from raw field bytes.
+    /// A number from raw field bytes: surrounding ASCII whitespace ignored, a decimal comma
+    /// read as a point when the dialect has one. Correctly rounded (`fast-float2`, the
+    /// Eisel–Lemire algorithm with an exact fallback, like the standard library's parser).
     fn number_bytes(&self, field: &[u8]) -> Option<f64> {
-        self.number(std::str::from_utf8(field).ok()?)
-    }
-
-    fn number(&self, cell: &str) -> Option<f64> {
-        let t = cell.trim();
+        let t = field.trim_ascii();
         if t.is_empty() {
             return None;
         }
-        if self.decimal_comma && t.contains(',') {
-            t.replace(',', ".").parse().ok()
-        } else {
-            t.parse().ok()
+        if self.decimal_comma && t.contains(&b',') {
+            let point: Vec<u8> = t
+                .iter()
+                .map(|&b| if b == b',' { b'.' } else { b })
+                .collect();
+            return fast_float2::parse(&point).ok();
         }
+        fast_float2::parse(t).ok()
+    }
+
+    fn number(&self, cell: &str) -> Option<f64> {
+        self.number_bytes(cell.as_bytes())
     }
 }
 
