@@ -670,3 +670,32 @@ fn non_uniform_time_is_written_as_timestamps() {
         close("v", back.channels[0].values[2], 3.0, tol);
     }
 }
+
+/// Real-world tolerance: rate lines whose endsamp does not grow are read as per-rate sample
+/// counts (cumulative 20, 40), with a warning; a zero count is refused. A revision year that
+/// C37.111 never had (2001) is read with the 1999/2013 rules, with a warning.
+#[test]
+fn non_growing_endsamp_is_read_as_counts_with_a_warning() {
+    let cfg = ascii_cfg()
+        .replace("\n1\n1200,40\n", "\n2\n1200,20\n600,20\n")
+        .replace("IED123,2013", "IED123,2001");
+    let dat = bytes("dparrini-python-comtrade/sample_ascii.dat");
+    let t = parse_ascii(&cfg, &dat).unwrap();
+    assert_eq!(t.samples(), 40);
+    assert!(
+        has_warning(&t, "read as sample counts per rate (last samples 20, 40)"),
+        "{:?}",
+        t.meta.warnings
+    );
+    assert!(
+        has_warning(&t, "revision year '2001'"),
+        "{:?}",
+        t.meta.warnings
+    );
+    // 20 samples at 1200 Hz, then 20 at 600 Hz.
+    let dt = |k: usize| t.time_s[k + 1] - t.time_s[k];
+    assert!((dt(5) - 1.0 / 1200.0).abs() < 1e-9 && (dt(30) - 1.0 / 600.0).abs() < 1e-9);
+    let zero = ascii_cfg().replace("\n1\n1200,40\n", "\n2\n1200,40\n600,0\n");
+    let e = parse_ascii(&zero, &dat).unwrap_err();
+    assert!(e.message.contains("neither grow"), "{e}");
+}

@@ -66,7 +66,7 @@ pub(super) fn parse_cfg(file: &str, text: &str, first_line: usize) -> InputResul
         lines.next(|| format!("digital channel line {k} of {nd}"))?;
     }
     lines.next(|| "the line-frequency line (lf)".into())?;
-    let (rates, samples) = rates(&mut lines)?;
+    let (rates, samples) = rates(&mut lines, &mut warnings)?;
     let (_, start) = lines.next(|| "the first-sample time stamp".into())?;
     let (_, trigger) = lines.next(|| "the trigger time stamp".into())?;
     let (no, line) = lines.next(|| "the file-type line (ft)".into())?;
@@ -205,7 +205,7 @@ fn side(f: &[&str]) -> Side {
 }
 
 /// `nrates`, then its `samp,endsamp` lines (one `0,endsamp` line when `nrates = 0`).
-fn rates(lines: &mut Lines<'_>) -> InputResult<(Vec<Rate>, u64)> {
+fn rates(lines: &mut Lines<'_>, warnings: &mut Vec<String>) -> InputResult<(Vec<Rate>, u64)> {
     let file = lines.file;
     let (no, line) = lines.next(|| "the number of sample rates (nrates)".into())?;
     let nrates = clean(line).parse::<u64>().map_err(|_| {
@@ -223,20 +223,53 @@ fn rates(lines: &mut Lines<'_>) -> InputResult<(Vec<Rate>, u64)> {
     let mut rates: Vec<Rate> = Vec::new();
     for i in 1..=nrates {
         let (no, line) = lines.next(|| format!("sample-rate line {i} of {nrates}"))?;
-        let rate = rate_line(file, no, line)?;
-        let last = rates.last().map_or(0, |r| r.end);
-        if rate.end <= last {
-            return Err(line_error(
-                file,
-                no,
-                format!("endsamp {} does not exceed the previous {last}", rate.end),
-                "endsamp is the number of the last sample at this rate (cumulative); fix it",
-            ));
-        }
-        rates.push(rate);
+        rates.push(rate_line(file, no, line)?);
+    }
+    if rates.windows(2).any(|w| w[1].end <= w[0].end) {
+        rates = counts_as_cumulative(file, &rates, warnings)?;
     }
     let samples = rates.last().map_or(0, |r| r.end);
     Ok((rates, samples))
+}
+
+/// Rate lines whose `endsamp` does not grow: some writers put the number of samples at each
+/// rate there instead of the cumulative last sample number. That reading is taken (with a
+/// warning) when every count is positive; otherwise the lines are refused.
+fn counts_as_cumulative(
+    file: &str,
+    rates: &[Rate],
+    warnings: &mut Vec<String>,
+) -> InputResult<Vec<Rate>> {
+    let listed: Vec<String> = rates.iter().map(|r| r.end.to_string()).collect();
+    if rates.iter().any(|r| r.end == 0) {
+        return Err(InputError::new(
+            file,
+            None,
+            format!(
+                "the endsamp values ({}) neither grow (cumulative, as C37.111 asks) nor are all \
+                 positive sample counts",
+                listed.join(", ")
+            ),
+            "endsamp is the number of the last sample at each rate (cumulative); fix the rate \
+             lines",
+        ));
+    }
+    let mut end = 0u64;
+    let out: Vec<Rate> = rates
+        .iter()
+        .map(|r| {
+            end = end.saturating_add(r.end);
+            Rate { samp: r.samp, end }
+        })
+        .collect();
+    let cumulative: Vec<String> = out.iter().map(|r| r.end.to_string()).collect();
+    warnings.push(format!(
+        "the endsamp values ({}) do not grow, as C37.111's cumulative sample numbers must: read \
+         as sample counts per rate (last samples {}); check the time axis",
+        listed.join(", "),
+        cumulative.join(", ")
+    ));
+    Ok(out)
 }
 
 fn rate_line(file: &str, no: usize, line: &str) -> InputResult<Rate> {
