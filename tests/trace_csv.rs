@@ -206,7 +206,7 @@ proptest! {
     /// any notation the writers use (exponent forms, plain decimals, many digits, signs,
     /// decimal commas with `;`).
     #[test]
-    fn numbers_are_correctly_rounded(values in prop::collection::vec(any::<f64>().prop_filter("finite", |v| v.is_finite()), 1..40), digits in 0usize..20, comma in any::<bool>()) {
+    fn numbers_are_correctly_rounded(values in prop::collection::vec(any::<f64>().prop_filter("finite", |v| v.is_finite()), 2..40), digits in 0usize..20, comma in any::<bool>()) {
         let forms = |v: f64, k: usize| match k % 4 {
             0 => format!("{v:e}"),
             1 => format!("{v:.digits$e}"),

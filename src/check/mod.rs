@@ -400,8 +400,9 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
     Ok(report)
 }
 
-/// Stage 1: read the trace and map it; the jump instant is required.
-fn read_and_map(input: &CheckInput) -> Result<(trace::Trace, MappingSpec, Measured, f64)> {
+/// Stage 1: read the trace and map it; the jump instant is required. Only the trace's
+/// metadata is kept beyond this: its columns are dropped once measured.
+fn read_and_map(input: &CheckInput) -> Result<(trace::TraceMeta, MappingSpec, Measured, f64)> {
     let file = input.trace_path.display().to_string();
     let tr = trace::read(&input.trace_path, &input.read)?;
     let overrides = input.pack.measurement_overrides(input.conditions.f_nom_hz);
@@ -418,12 +419,12 @@ fn read_and_map(input: &CheckInput) -> Result<(trace::Trace, MappingSpec, Measur
             "declare `jump_time_s` ([test] jump_time_s), or map an angle channel (`map` angle=COL)",
         )
     })?;
-    Ok((tr, mapping, measured, t0))
+    Ok((tr.meta, mapping, measured, t0))
 }
 
 /// The inputs and their SHA-256 (of the bytes that were parsed), for traceability.
-fn hashes(input: &CheckInput, tr: &trace::Trace) -> Vec<(String, String)> {
-    let files = tr.meta.files.iter().zip(&tr.meta.sha256);
+fn hashes(input: &CheckInput, meta: &trace::TraceMeta) -> Vec<(String, String)> {
+    let files = meta.files.iter().zip(&meta.sha256);
     files
         .chain(input.conditions_file.iter().map(|(p, h)| (p, h)))
         .map(|(p, h)| (p.display().to_string(), h.clone()))
@@ -512,11 +513,10 @@ fn case_check(input: &CheckInput) -> crate::rules::CaseCheck {
 /// Trace warnings, then the mismatches of the declared test against the pack's cases.
 fn trace_warnings(
     input: &CheckInput,
-    tr: &trace::Trace,
+    meta: &trace::TraceMeta,
     cases: &crate::rules::CaseCheck,
 ) -> Vec<String> {
-    tr.meta
-        .warnings
+    meta.warnings
         .iter()
         .cloned()
         .chain(

@@ -13,6 +13,7 @@
 use super::cfg::{clean, finite};
 use super::{Cfg, DatFormat, Decoded, Src};
 use crate::trace::{sanitize, InputError, InputResult, Location};
+use rayon::prelude::*;
 
 pub(super) fn decode_ascii(
     src: &Src,
@@ -233,17 +234,57 @@ pub(super) fn decode_binary(
 }
 
 /// Decodes the kept channels; `raw` returns NaN for a missing-value code (and FLOAT32 NaN
-/// stays NaN), which is reported as the 0-based record and the index in `cols`. The data is
-/// walked in blocks that stay in cache, channel by channel within a block, so each output
-/// column is written sequentially.
+/// stays NaN), which is reported as the 0-based record and the index in `cols` (the first in
+/// file order, blocks before channels). The channels are split into one group per thread
+/// (rayon); each group walks the data in blocks that stay in cache, channel by channel within
+/// a block, so each output column is written sequentially.
 fn columns<const W: usize>(
     body: &[u8],
     rec: usize,
     cols: &[Col],
-    raw: impl Fn([u8; W]) -> f64,
-) -> Result<Vec<Vec<f64>>, (usize, usize)> {
-    const BLOCK_BYTES: usize = 1 << 16;
-    let per_block = (BLOCK_BYTES / rec).max(1);
+    raw: impl Fn([u8; W]) -> f64 + Sync,
+) -> Decode {
+    let per_block = (DECODE_BLOCK_BYTES / rec).max(1);
+    let threads = rayon::current_num_threads().max(1);
+    let group = cols.len().div_ceil(threads).max(1);
+    let groups: Vec<Decode> = cols
+        .par_chunks(group)
+        .enumerate()
+        .map(|(g, part)| {
+            decode_group(body, rec, per_block, part, &raw).map_err(|(k, j)| (k, g * group + j))
+        })
+        .collect();
+    let mut out = Vec::with_capacity(cols.len());
+    let mut first: Option<(usize, usize)> = None;
+    for result in groups {
+        match result {
+            Ok(part) => out.extend(part),
+            Err((k, j)) => {
+                let key = |(k, j): (usize, usize)| (k / per_block, j);
+                if first.is_none_or(|f| key((k, j)) < key(f)) {
+                    first = Some((k, j));
+                }
+            }
+        }
+    }
+    first.map_or(Ok(out), Err)
+}
+
+/// Decoded columns, or the first missing value as `(record, column index)`.
+type Decode = Result<Vec<Vec<f64>>, (usize, usize)>;
+
+/// Bytes of records decoded at a time by one thread (stays in its L2 cache).
+const DECODE_BLOCK_BYTES: usize = 1 << 16;
+
+/// The columns `cols` of every record, block by block; the first missing value as
+/// `(record, index in cols)`.
+fn decode_group<const W: usize>(
+    body: &[u8],
+    rec: usize,
+    per_block: usize,
+    cols: &[Col],
+    raw: &impl Fn([u8; W]) -> f64,
+) -> Decode {
     let n = body.len() / rec;
     let mut out: Vec<Vec<f64>> = cols.iter().map(|_| Vec::with_capacity(n)).collect();
     for (b, block) in body.chunks(per_block * rec).enumerate() {
@@ -253,13 +294,10 @@ fn columns<const W: usize>(
                 let x = r
                     .get(c.off..c.off + W)
                     .and_then(|b| <[u8; W]>::try_from(b).ok())
-                    .map_or(f64::NAN, &raw);
+                    .map_or(f64::NAN, raw);
                 (c.a * x + c.b) * c.ratio
             }));
-            if let Some(i) = col
-                .get(start..)
-                .and_then(|s| s.iter().position(|v| v.is_nan()))
-            {
+            if let Some(i) = col[start..].iter().position(|v| v.is_nan()) {
                 return Err((b * per_block + i, j));
             }
         }

@@ -132,7 +132,7 @@ impl Body<'_> {
             )
         };
         while batch.blocks.len() < BATCH_BLOCKS {
-            let mut block = Vec::with_capacity(BLOCK_BYTES as usize + 4096);
+            let mut block = Vec::new();
             (&mut *input)
                 .take(BLOCK_BYTES)
                 .read_to_end(&mut block)
@@ -164,7 +164,7 @@ impl Body<'_> {
     /// Parses the lines of one block.
     fn parse_block(&self, b: &[u8]) -> Block {
         let mut block = Block {
-            cols: vec![Vec::with_capacity(b.len() / (8 * self.width).max(1)); self.kept.len()],
+            cols: vec![Vec::with_capacity(b.len() / (16 * self.width).max(1)); self.kept.len()],
             rows: 0,
             lines: 0,
             breaks: Vec::new(),
