@@ -284,7 +284,10 @@ fn inspect(
     for f in files {
         match gfmcheck::trace::read(f, opts) {
             Ok(t) => records.push(inspect_record(&t)),
-            Err(e) => failed.push(e.to_string()),
+            Err(e) => match mcap_listing(f, &e) {
+                Some(listing) => records.push(listing),
+                None => failed.push(e.to_string()),
+            },
         }
     }
     let out = match (format, records.len()) {
@@ -302,6 +305,26 @@ fn inspect(
     }
     crate::output::stdout(&out)?;
     bail!("{}", failed.join("\n"))
+}
+
+/// An MCAP file whose channels cannot be read is still listed: its topics, encodings and
+/// message counts, with the reason (`None` when the file is no readable MCAP container).
+fn mcap_listing(path: &std::path::Path, why: &gfmcheck::InputError) -> Option<Value> {
+    let mut stream = gfmcheck::trace::source::Stream::open(path).ok()?;
+    let len = stream.len;
+    let file = path.display().to_string();
+    let topics = gfmcheck::trace::mcap::topics(&file, &mut stream.reader, len).ok()?;
+    (!topics.is_empty()).then(|| {
+        json!({
+            "format": "mcap",
+            "revision": "MCAP (no readable channel)",
+            "files": [file],
+            "samples": 0,
+            "channels": [],
+            "topics": topics,
+            "warnings": [format!("no channel read: {why}")],
+        })
+    })
 }
 
 /// `inspect --format csv`: one row per channel of every file read (a file's channels differ

@@ -377,3 +377,30 @@ fn trace_settings_out_of_range_are_refused() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// An MCAP file with no decodable topic is listed by `inspect` (topics, encodings, message
+/// counts and the reason), exit 0, instead of failing (issue 9).
+#[test]
+fn inspect_lists_the_topics_of_an_undecodable_mcap() {
+    let v = json(&[
+        "inspect",
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/fixtures/external/ros2-rosbag2/cdr_test/cdr_test_0.mcap"
+        ),
+        "--format",
+        "json",
+    ]);
+    assert_eq!(v["samples"], 0);
+    let topics = v["topics"].as_array().expect("topics listed");
+    assert_eq!(topics.len(), 2, "{v}");
+    assert_eq!(topics[0]["topic"], "/test_topic");
+    assert_eq!(topics[0]["message_encoding"], "cdr");
+    assert_eq!(topics[0]["schema_encoding"], "ros2msg");
+    assert_eq!(topics[0]["messages"], 3);
+    assert_eq!(topics[0]["decodable"], false);
+    assert!(
+        v["warnings"][0].as_str().unwrap().contains("not supported"),
+        "{v}"
+    );
+}

@@ -157,6 +157,47 @@ pub fn read(file: &str, input: impl Read, len: u64, opts: &ReadOptions) -> Input
     })
 }
 
+/// One topic as recorded, for a listing of a file whose channels cannot be read (`inspect`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TopicSummary {
+    /// The topic name.
+    pub topic: String,
+    /// The message encoding (`json`, `protobuf`, `cdr`, …).
+    pub message_encoding: String,
+    /// The schema's name, when the channel has a schema.
+    pub schema: Option<String>,
+    /// The schema's encoding (`jsonschema`, `protobuf`, `ros2msg`, …).
+    pub schema_encoding: Option<String>,
+    /// Messages on the topic.
+    pub messages: usize,
+    /// Whether gfmcheck decodes this encoding (json, protobuf).
+    pub decodable: bool,
+}
+
+/// The topics of the MCAP file `input` (`len` bytes) with their encodings and message
+/// counts, without decoding any message (the container is checked as by [`read`]).
+pub fn topics(file: &str, input: impl Read, len: u64) -> InputResult<Vec<TopicSummary>> {
+    let mut out: Vec<TopicSummary> = Vec::new();
+    let mut by_id: HashMap<u16, usize> = HashMap::new();
+    for_each_message(file, input, len, |m| {
+        let k = *by_id.entry(m.channel.id).or_insert_with(|| {
+            let ch = &m.channel;
+            out.push(TopicSummary {
+                topic: sanitize(&ch.topic),
+                message_encoding: sanitize(&ch.message_encoding),
+                schema: ch.schema.as_ref().map(|s| sanitize(&s.name)),
+                schema_encoding: ch.schema.as_ref().map(|s| sanitize(&s.encoding)),
+                messages: 0,
+                decodable: matches!(Decoder::for_channel(file, ch), Ok(Some(_))),
+            });
+            out.len() - 1
+        });
+        out[k].messages += 1;
+        Ok(())
+    })?;
+    Ok(out)
+}
+
 /// One MCAP channel while the file is read: its decoder, its columns so far, and the first
 /// message that could not be decoded (an error only if the topic is read).
 struct TopicState {
