@@ -200,7 +200,7 @@ fn large_files_are_read_across_blocks_with_exact_lines() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
     /// Every number is read as the standard library's correctly rounded parser reads it, in
     /// any notation the writers use (exponent forms, plain decimals, many digits, signs,
@@ -219,7 +219,12 @@ proptest! {
             let s = forms(v, k);
             expect.push(s.parse::<f64>().unwrap());
             let s = if comma { s.replace('.', ",") } else { s };
-            text.push_str(&format!("{k}{sep} {s} \n"));
+            // Padded fields take the general parser, bare ones the fused fast path.
+            if k % 2 == 0 {
+                text.push_str(&format!("{k}{sep} {s} \n"));
+            } else {
+                text.push_str(&format!("{k}{sep}{s}\n"));
+            }
         }
         let t = parse(&text).unwrap();
         let got = &t.channel("x").unwrap().values;

@@ -213,17 +213,36 @@ impl Body<'_> {
         slot: &[Option<usize>],
         cols: &mut [Vec<f64>],
     ) -> Result<(), (String, &'static str)> {
+        let (sep, fast) = (self.d.sep, !self.d.decimal_comma);
         let mut start = 0;
         let mut n = 0;
         loop {
-            let end = memchr::memchr(self.d.sep, &l[start..]).map_or(l.len(), |i| start + i);
-            if let Some(Some(i)) = slot.get(n) {
-                let v = self
-                    .d
-                    .number_bytes(&l[start..end])
-                    .ok_or_else(|| self.not_a_number(&l[start..end], self.kept[*i]))?;
-                cols[*i].push(v);
-            }
+            let slot = slot.get(n).copied().flatten();
+            // Fused scan and parse: a number running up to the separator (or the line end)
+            // needs no separate search; anything else takes the general path.
+            let quick = match (slot, fast) {
+                (Some(_), true) => super::number::prefix(&l[start..])
+                    .map(|(v, len)| (v, start + len))
+                    .filter(|&(_, end)| end == l.len() || l[end] == sep),
+                _ => None,
+            };
+            let end = match (quick, slot) {
+                (Some((v, end)), Some(i)) => {
+                    cols[i].push(v);
+                    end
+                }
+                (_, slot) => {
+                    let end = memchr::memchr(sep, &l[start..]).map_or(l.len(), |i| start + i);
+                    if let Some(i) = slot {
+                        let v = self
+                            .d
+                            .number_bytes(&l[start..end])
+                            .ok_or_else(|| self.not_a_number(&l[start..end], self.kept[i]))?;
+                        cols[i].push(v);
+                    }
+                    end
+                }
+            };
             n += 1;
             if end == l.len() {
                 break;
