@@ -10,7 +10,7 @@
 
 use super::{sanitize, Dialect, Header, InputError, InputResult, Location, MAX_LINE_BYTES};
 use rayon::prelude::*;
-use std::io::{BufRead, BufReader, Read};
+use std::io::{BufRead, Read};
 
 /// Bytes per block (whole lines are added to reach a line end).
 const BLOCK_BYTES: u64 = 1 << 20;
@@ -38,6 +38,8 @@ pub(super) struct Body<'a> {
     /// Columns kept, ascending.
     pub(super) kept: &'a [usize],
     pub(super) header: &'a Header,
+    /// Size of the input in bytes (or an estimate): sizes the block buffers.
+    pub(super) len_hint: u64,
 }
 
 /// Blocks read together, and whether a too-long line follows them.
@@ -64,10 +66,9 @@ impl Body<'_> {
     /// Parses every data row of `input`, keeping the `kept` columns.
     pub(super) fn read(
         &self,
-        input: impl Read + Send,
+        mut input: impl BufRead + Send,
         rows_hint: usize,
     ) -> InputResult<(Vec<Vec<f64>>, Lines)> {
-        let mut input = BufReader::with_capacity(1 << 16, input);
         let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(rows_hint); self.kept.len()];
         let mut lines = Lines(Vec::new());
         let (mut line, mut samples) = (self.first_line, 0);
@@ -132,11 +133,16 @@ impl Body<'_> {
             )
         };
         while batch.blocks.len() < BATCH_BLOCKS {
-            let mut block = Vec::new();
-            (&mut *input)
-                .take(BLOCK_BYTES)
-                .read_to_end(&mut block)
-                .map_err(read_err)?;
+            let mut block = Vec::with_capacity(self.block_capacity());
+            while (block.len() as u64) < BLOCK_BYTES {
+                let buf = input.fill_buf().map_err(read_err)?;
+                if buf.is_empty() {
+                    break;
+                }
+                let n = buf.len().min(BLOCK_BYTES as usize - block.len());
+                block.extend_from_slice(&buf[..n]);
+                input.consume(n);
+            }
             if block.is_empty() {
                 break;
             }
@@ -159,6 +165,12 @@ impl Body<'_> {
             }
         }
         Ok(batch)
+    }
+
+    /// Bytes to reserve for a block: a whole block for a large input, the input for a small
+    /// one (a block grows past it only to complete its last line).
+    fn block_capacity(&self) -> usize {
+        usize::try_from(self.len_hint.min(BLOCK_BYTES)).unwrap_or(0) + 256
     }
 
     /// Parses the lines of one block.

@@ -93,6 +93,7 @@ pub fn parse(
         width,
         kept: &kept,
         header: &header,
+        len_hint,
     };
     let (mut cols, lines) = body.read(body_input, rows_hint + rows_hint / 20 + 16)?;
     let time_pos = kept.iter().position(|&c| c == time_col).unwrap_or(0);

@@ -14,6 +14,42 @@ const POW10: [f64; 23] = [
     1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
 
+/// Reads the decimal digits at `s[*i..]` into `mant` (wrapping: the caller rejects more than
+/// 19 digits), eight at a time where it can (SWAR), and returns how many there were.
+fn digits_at(s: &[u8], i: &mut usize, mant: &mut u64) -> u32 {
+    let start = *i;
+    while let Some(chunk) = s.get(*i..*i + 8) {
+        let v = u64::from_le_bytes(chunk.try_into().unwrap_or([0; 8]));
+        if !eight_digits(v) {
+            break;
+        }
+        *mant = mant.wrapping_mul(100_000_000).wrapping_add(eight_value(v));
+        *i += 8;
+    }
+    while let Some(&b) = s.get(*i).filter(|b| b.is_ascii_digit()) {
+        *mant = mant.wrapping_mul(10).wrapping_add(u64::from(b - b'0'));
+        *i += 1;
+    }
+    (*i - start) as u32
+}
+
+/// Whether the eight bytes of `v` (little-endian) are all ASCII digits.
+fn eight_digits(v: u64) -> bool {
+    let a = v.wrapping_add(0x4646_4646_4646_4646);
+    let b = v.wrapping_sub(0x3030_3030_3030_3030);
+    (a | b) & 0x8080_8080_8080_8080 == 0
+}
+
+/// The value of eight ASCII digits (first digit in the lowest byte).
+fn eight_value(v: u64) -> u64 {
+    const MASK: u64 = 0x0000_00FF_0000_00FF;
+    const MUL1: u64 = 100 + (1_000_000 << 32);
+    const MUL2: u64 = 1 + (10_000 << 32);
+    let v = v.wrapping_sub(0x3030_3030_3030_3030);
+    let v = v.wrapping_mul(10).wrapping_add(v >> 8);
+    (((v & MASK).wrapping_mul(MUL1)).wrapping_add(((v >> 16) & MASK).wrapping_mul(MUL2))) >> 32
+}
+
 /// The number at the start of `s` and the bytes it spans, when the fast path applies.
 pub(super) fn prefix(s: &[u8]) -> Option<(f64, usize)> {
     let mut i = 0;
@@ -32,21 +68,15 @@ pub(super) fn prefix(s: &[u8]) -> Option<(f64, usize)> {
     let mut digits = 0u32;
     let mut exp: i32 = 0;
     let int_start = i;
-    while let Some(&b) = s.get(i).filter(|b| b.is_ascii_digit()) {
-        mant = mant.wrapping_mul(10).wrapping_add(u64::from(b - b'0'));
-        digits += 1;
-        i += 1;
-    }
+    let n = digits_at(s, &mut i, &mut mant);
+    digits += n;
     let mut any = i > int_start;
     if s.get(i) == Some(&b'.') {
         i += 1;
         let frac_start = i;
-        while let Some(&b) = s.get(i).filter(|b| b.is_ascii_digit()) {
-            mant = mant.wrapping_mul(10).wrapping_add(u64::from(b - b'0'));
-            digits += 1;
-            exp -= 1;
-            i += 1;
-        }
+        let n = digits_at(s, &mut i, &mut mant);
+        digits += n;
+        exp -= n as i32;
         any |= i > frac_start;
     }
     if !any || digits > 19 {
@@ -89,4 +119,37 @@ pub(super) fn prefix(s: &[u8]) -> Option<(f64, usize)> {
         mant as f64 * POW10[exp as usize]
     };
     Some((if neg { -v } else { v }, i))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The SWAR digit test and value against the byte-by-byte definition.
+    #[test]
+    fn eight_digit_blocks() {
+        for text in ["12345678", "00000000", "99999999", "10000001"] {
+            let v = u64::from_le_bytes(text.as_bytes().try_into().unwrap());
+            assert!(eight_digits(v), "{text}");
+            assert_eq!(eight_value(v), text.parse::<u64>().unwrap(), "{text}");
+        }
+        for text in [
+            "1234567a", "/2345678", ":2345678", "1234 678", "-1234567", "1.345678",
+        ] {
+            let v = u64::from_le_bytes(text.as_bytes().try_into().unwrap());
+            assert!(!eight_digits(v), "{text}");
+        }
+        for bytes in [
+            *b"\xff2345678",
+            *b"1234567\xba",
+            *b"\x80\x9a345678",
+            *b"12\x00\x005678",
+        ] {
+            assert!(!eight_digits(u64::from_le_bytes(bytes)), "{bytes:?}");
+        }
+        let mut i = 0;
+        let mut m = 0;
+        assert_eq!(digits_at(b"1234567890123e5", &mut i, &mut m), 13);
+        assert_eq!((i, m), (13, 1_234_567_890_123));
+    }
 }
