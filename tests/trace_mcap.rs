@@ -1298,3 +1298,12 @@ fn write_review_bomb() {
     let out = std::env::var("GFMCHECK_BOMB_OUT").expect("GFMCHECK_BOMB_OUT");
     std::fs::write(out, bomb(16, 3200, 64 << 10)).unwrap();
 }
+
+/// Inputs the fuzzer found (fixtures/fuzz/mcap/, see its README): each is a located error.
+#[test]
+fn fuzz_found_inputs_are_errors() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/fuzz/mcap/oom-4519b029.mcap");
+    let e = parse_err(&std::fs::read(path).unwrap(), &ReadOptions::default());
+    assert_eq!(e.location, Some(Location::Byte(158)), "{e}");
+    assert!(e.message.contains("damaged MCAP data"), "{e}");
+}

@@ -15,6 +15,7 @@
 pub mod comtrade;
 pub mod delimited;
 pub mod mcap;
+mod number;
 pub mod pscad;
 pub mod source;
 

@@ -420,6 +420,9 @@ pub fn parse_out(
 
 /// Fortran-formatted number: also `1.0D+03` and the exponent-letter-less `0.123-104`.
 fn fortran_f64(tok: &str) -> Option<f64> {
+    if let Some((v, _)) = super::number::prefix(tok.as_bytes()).filter(|&(_, n)| n == tok.len()) {
+        return Some(v);
+    }
     if let Ok(v) = tok.parse::<f64>() {
         return Some(v);
     }

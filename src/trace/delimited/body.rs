@@ -72,14 +72,24 @@ impl Body<'_> {
         let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(rows_hint); self.kept.len()];
         let mut lines = Lines(Vec::new());
         let (mut line, mut samples) = (self.first_line, 0);
-        let mut batch = self.read_batch(&mut input)?;
+        // Buffers are reused from batch to batch (fresh memory costs a page fault per page).
+        let mut spare_bytes: Vec<Vec<u8>> = Vec::new();
+        let mut spare_cols: Vec<Vec<Vec<f64>>> = Vec::new();
+        let mut batch = self.read_batch(&mut input, &mut spare_bytes)?;
         while !batch.blocks.is_empty() || batch.long_line {
+            let sets: Vec<Vec<Vec<f64>>> = (0..batch.blocks.len())
+                .map(|_| {
+                    spare_cols
+                        .pop()
+                        .unwrap_or_else(|| vec![Vec::new(); self.kept.len()])
+                })
+                .collect();
             let (parsed, next) = if batch.blocks.len() < BATCH_BLOCKS {
-                (self.parse_all(&batch.blocks), Ok(Batch::default()))
+                (self.parse_all(&batch.blocks, sets), Ok(Batch::default()))
             } else {
                 rayon::join(
-                    || self.parse_all(&batch.blocks),
-                    || self.read_batch(&mut input),
+                    || self.parse_all(&batch.blocks, sets),
+                    || self.read_batch(&mut input, &mut spare_bytes),
                 )
             };
             for block in parsed {
@@ -94,12 +104,19 @@ impl Body<'_> {
                 lines
                     .0
                     .extend(block.breaks.iter().map(|&(s, l)| (samples + s, line + l)));
-                for (col, part) in cols.iter_mut().zip(block.cols) {
-                    col.extend_from_slice(&part);
+                let mut set = block.cols;
+                for (col, part) in cols.iter_mut().zip(set.iter_mut()) {
+                    col.extend_from_slice(part);
+                    part.clear();
                 }
+                spare_cols.push(set);
                 line += block.lines;
                 samples += block.rows;
             }
+            spare_bytes.extend(batch.blocks.into_iter().map(|mut b| {
+                b.clear();
+                b
+            }));
             if batch.long_line {
                 return Err(super::long_line(self.file, line));
             }
@@ -112,17 +129,24 @@ impl Body<'_> {
         Ok((cols, lines))
     }
 
-    fn parse_all(&self, blocks: &[Vec<u8>]) -> Vec<Block> {
+    /// Parses `blocks`, each into one set of (empty) column buffers from `sets`.
+    fn parse_all(&self, blocks: &[Vec<u8>], sets: Vec<Vec<Vec<f64>>>) -> Vec<Block> {
         if blocks.len() == 1 {
-            vec![self.parse_block(&blocks[0])]
+            sets.into_iter()
+                .map(|cols| self.parse_block(&blocks[0], cols))
+                .collect()
         } else {
-            blocks.par_iter().map(|b| self.parse_block(b)).collect()
+            blocks
+                .par_iter()
+                .zip(sets)
+                .map(|(b, cols)| self.parse_block(b, cols))
+                .collect()
         }
     }
 
     /// Up to [`BATCH_BLOCKS`] blocks of whole lines; none at the end of the input. A line
     /// longer than [`MAX_LINE_BYTES`] ends the batch (the blocks before it are returned).
-    fn read_batch(&self, input: &mut impl BufRead) -> InputResult<Batch> {
+    fn read_batch(&self, input: &mut impl BufRead, spare: &mut Vec<Vec<u8>>) -> InputResult<Batch> {
         let mut batch = Batch::default();
         let read_err = |e: std::io::Error| {
             InputError::new(
@@ -133,7 +157,9 @@ impl Body<'_> {
             )
         };
         while batch.blocks.len() < BATCH_BLOCKS {
-            let mut block = Vec::with_capacity(self.block_capacity());
+            let mut block = spare
+                .pop()
+                .unwrap_or_else(|| Vec::with_capacity(self.block_capacity()));
             while (block.len() as u64) < BLOCK_BYTES {
                 let buf = input.fill_buf().map_err(read_err)?;
                 if buf.is_empty() {
@@ -173,10 +199,12 @@ impl Body<'_> {
         usize::try_from(self.len_hint.min(BLOCK_BYTES)).unwrap_or(0) + 256
     }
 
-    /// Parses the lines of one block.
-    fn parse_block(&self, b: &[u8]) -> Block {
+    /// Parses the lines of one block into `cols` (one empty buffer per kept column).
+    fn parse_block(&self, b: &[u8], mut cols: Vec<Vec<f64>>) -> Block {
+        let rows = b.len() / (16 * self.width).max(1);
+        cols.iter_mut().for_each(|c| c.reserve(rows));
         let mut block = Block {
-            cols: vec![Vec::with_capacity(b.len() / (16 * self.width).max(1)); self.kept.len()],
+            cols,
             rows: 0,
             lines: 0,
             breaks: Vec::new(),
@@ -233,7 +261,7 @@ impl Body<'_> {
             // Fused scan and parse: a number running up to the separator (or the line end)
             // needs no separate search; anything else takes the general path.
             let quick = match (slot, fast) {
-                (Some(_), true) => super::number::prefix(&l[start..])
+                (Some(_), true) => crate::trace::number::prefix(&l[start..])
                     .map(|(v, len)| (v, start + len))
                     .filter(|&(_, end)| end == l.len() || l[end] == sep),
                 _ => None,

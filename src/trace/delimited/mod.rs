@@ -16,7 +16,6 @@ use body::Body;
 use std::io::{BufRead, Read};
 
 mod body;
-mod number;
 
 /// Reads delimited text `bytes` from `file` (in-memory convenience over [`parse`]).
 pub fn parse_bytes(file: &str, bytes: &[u8], opts: &ReadOptions) -> InputResult<Trace> {
@@ -340,14 +339,14 @@ impl Dialect {
 
     /// A number from raw field bytes: surrounding ASCII whitespace ignored, a decimal comma
     /// read as a point when the dialect has one. Correctly rounded: Clinger's exact fast path
-    /// ([`number::prefix`]) or `fast-float2` (Eisel–Lemire with an exact fallback, like the
+    /// ([`super::number::prefix`]) or `fast-float2` (Eisel–Lemire with an exact fallback, like the
     /// standard library's parser).
     fn number_bytes(&self, field: &[u8]) -> Option<f64> {
         let t = field.trim_ascii();
         if t.is_empty() {
             return None;
         }
-        if let Some((v, _)) = number::prefix(t).filter(|&(_, n)| n == t.len()) {
+        if let Some((v, _)) = super::number::prefix(t).filter(|&(_, n)| n == t.len()) {
             return Some(v);
         }
         if self.decimal_comma && t.contains(&b',') {

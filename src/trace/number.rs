@@ -1,4 +1,5 @@
-//! Decimal numbers as EMT tools write them (`-1.23456789e-01`, `0.5`, `12`), parsed exactly.
+//! Decimal numbers as EMT tools write them (`-1.23456789e-01`, `0.5`, `12`,
+//! `0.41500000000000E-02`), parsed exactly: the fast path of the CSV and PSCAD readers.
 //!
 //! [`prefix`] reads a number at the start of a field by Clinger's fast path: when the decimal
 //! significand has at most 19 digits and is at most 2⁵³, and the decimal exponent is within
@@ -51,7 +52,7 @@ fn eight_value(v: u64) -> u64 {
 }
 
 /// The number at the start of `s` and the bytes it spans, when the fast path applies.
-pub(super) fn prefix(s: &[u8]) -> Option<(f64, usize)> {
+pub(crate) fn prefix(s: &[u8]) -> Option<(f64, usize)> {
     let mut i = 0;
     let neg = match s.first() {
         Some(b'-') => {
