@@ -111,6 +111,36 @@ fn item1_piped_trace_is_read_whole_and_hashed_truly() {
         "hash of the piped bytes in {text}"
     );
     assert!(!text.contains("e3b0c44298fc1c149afbf4c8996fb924"), "{text}");
+
+    // A rule pack from a FIFO is read once and reported by its path, not as a built-in.
+    let pack = tmp("pack.fifo");
+    let w = fifo(
+        &pack,
+        std::fs::read(root().join("rules/two-tier.toml")).unwrap(),
+    );
+    let o = run(&[
+        "check",
+        &demo("compliant.csv"),
+        "--conditions",
+        &demo("compliant.toml"),
+        "--rules",
+        pack.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    w.join().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        v["traceability"]["pack_source"],
+        pack.to_str().unwrap(),
+        "{v}"
+    );
 }
 
 /// Item 3: a window tail that leaves no Phase-2 window is refused, not a `compliant` verdict.

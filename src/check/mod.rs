@@ -148,7 +148,7 @@ impl CheckInput {
             .rules
             .unwrap_or_else(|| crate::rules::DEFAULT_PACK.to_string());
         let pack = RulePack::resolve(&arg)?;
-        let pack_source = if Path::new(&arg).is_file() {
+        let pack_source = if Path::new(&arg).exists() {
             arg
         } else {
             format!("builtin:{}", pack.id())
