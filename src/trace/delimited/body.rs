@@ -274,11 +274,7 @@ impl Body<'_> {
                 (_, slot) => {
                     let end = memchr::memchr(sep, &l[start..]).map_or(l.len(), |i| start + i);
                     if let Some(i) = slot {
-                        let v = self
-                            .d
-                            .number_bytes(&l[start..end])
-                            .ok_or_else(|| self.not_a_number(&l[start..end], self.kept[i]))?;
-                        cols[i].push(v);
+                        cols[i].push(self.number_in(&l[start..end], self.kept[i])?);
                     }
                     end
                 }
@@ -318,11 +314,7 @@ impl Body<'_> {
         self.check_width(rec.len())?;
         for (c, field) in rec.iter().enumerate() {
             if let Some(Some(i)) = slot.get(c) {
-                let v = self
-                    .d
-                    .number_bytes(field)
-                    .ok_or_else(|| self.not_a_number(field, c))?;
-                cols[*i].push(v);
+                cols[*i].push(self.number_in(field, c)?);
             }
         }
         Ok(())
@@ -336,6 +328,13 @@ impl Body<'_> {
             format!("{n} fields where the first data row has {}", self.width),
             "every row needs the same number of fields; the file may be truncated or mix separators",
         ))
+    }
+
+    /// The number in `field` of column `c` (general path), or the error naming the column.
+    fn number_in(&self, field: &[u8], c: usize) -> Result<f64, (String, &'static str)> {
+        self.d
+            .number_bytes(field)
+            .ok_or_else(|| self.not_a_number(field, c))
     }
 
     fn not_a_number(&self, field: &[u8], c: usize) -> (String, &'static str) {
