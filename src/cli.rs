@@ -91,6 +91,17 @@ pub enum Command {
     /// (insufficient_margin, control_deficiency, data_inconsistent, or any criterion failed);
     /// 2 bad input or usage; 3 inconclusive.
     Check(Box<CheckArgs>),
+    /// Audit a whole test campaign: every test through `check` in parallel, each distinct OCP
+    /// solved once, a rerun skipping unchanged tests; writes per-test reports,
+    /// results.jsonl, results.csv, summary.md and summary.html under -o DIR (docs/audit.md).
+    ///
+    /// CAMPAIGN is a folder (CAMPAIGN/<plant>/<test>/ holding one trace and conditions.toml,
+    /// optional CAMPAIGN/<plant>/conditions.toml of shared defaults; or a folder holding
+    /// campaign.toml or campaign.csv), a manifest (.toml) or a case sheet (.csv).
+    ///
+    /// Exit codes: 2 a test's input could not be used (or bad usage), else 1 a test has a
+    /// finding, else 3 a test is inconclusive or unsolved, else 0.
+    Audit(Box<AuditArgs>),
     /// Rule packs: list the built-in ones, show one, validate files.
     Rules {
         /// What to do.
@@ -103,6 +114,20 @@ pub enum Command {
         /// Folder for the reports (created).
         #[arg(long, default_value = "gfmcheck-demo")]
         out: PathBuf,
+        /// Instead, write a synthetic campaign for `gfmcheck audit` into --out: folders
+        /// <plant>/<test>/ of synthetic traces (CSV, PSCAD, COMTRADE, MCAP in turn) of every
+        /// class, with their conditions.toml.
+        #[arg(long)]
+        campaign: bool,
+        /// Tests in the synthetic campaign.
+        #[arg(long, default_value_t = 24, requires = "campaign", value_name = "N")]
+        tests: usize,
+        /// Distinct condition sets (Δθ × P_pre × SCR) the tests are spread over (≤ 48).
+        #[arg(long, default_value_t = 6, requires = "campaign", value_name = "N")]
+        condition_sets: usize,
+        /// Plants the tests are spread over.
+        #[arg(long, default_value_t = 2, requires = "campaign", value_name = "N")]
+        plants: usize,
     },
     /// RTE DyCoV-style GFM phase-jump envelope (band of acceptable P_PCC) as CSV.
     Envelope(EnvelopeArgs),
@@ -344,6 +369,39 @@ pub struct Common {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
+}
+
+/// `gfmcheck audit` flags.
+#[derive(Debug, Args)]
+pub struct AuditArgs {
+    /// The campaign: a folder, a manifest (.toml) or a case sheet (.csv).
+    #[arg(value_name = "CAMPAIGN", required_unless_present = "merge")]
+    pub campaign: Option<PathBuf>,
+    /// Output folder (created; a rerun into it skips the tests whose inputs are unchanged).
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    pub output: PathBuf,
+    /// Per-test report formats, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "html,json")]
+    pub format: Vec<gfmcheck::report::ReportFormat>,
+    /// Rule pack of the tests that name none: a path or a built-in id [default: two-tier].
+    #[arg(long, value_name = "PACK")]
+    pub rules: Option<String>,
+    /// Check only shard K of N (K from 1 to N), a deterministic subset: for a cluster's job
+    /// array (`--shard $SLURM_ARRAY_TASK_ID/N` with `--array=1-N`).
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// Check every test again, even those whose inputs are unchanged.
+    #[arg(long)]
+    pub force: bool,
+    /// Combine the -o folders of shard runs into -o DIR (no test is checked).
+    #[arg(long, num_args = 1.., value_name = "DIR", conflicts_with_all = ["campaign", "shard", "force"])]
+    pub merge: Vec<PathBuf>,
+    /// Worker threads [default: every core].
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// I_mono search flags.
+    #[command(flatten)]
+    pub search: SearchArgs,
 }
 
 /// I_mono search flags.

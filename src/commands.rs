@@ -15,7 +15,30 @@ use std::path::Path;
 pub fn run(cmd: &Command) -> Result<(String, u8)> {
     match cmd {
         Command::Check(a) => check(a),
-        Command::Demo { out } => demo(out),
+        Command::Audit(a) => crate::audit_cmd::run(a),
+        Command::Demo {
+            out,
+            campaign: true,
+            tests,
+            condition_sets,
+            plants,
+        } => {
+            let size = gfmcheck::synth::campaign::CampaignSize {
+                tests: *tests,
+                condition_sets: *condition_sets,
+                plants: *plants,
+            };
+            let n = gfmcheck::synth::campaign::write(out, size)?;
+            Ok((
+                format!(
+                    "gfmcheck demo: synthetic campaign of {n} tests written to {}
+",
+                    out.display()
+                ),
+                0,
+            ))
+        }
+        Command::Demo { out, .. } => demo(out),
         other => run_simple(other).map(|s| (s, 0)),
     }
 }
@@ -87,7 +110,9 @@ fn run_simple(cmd: &Command) -> Result<String> {
             inspect(files, &opts, *format)
         }
         Command::Rules { command } => rules_cmd(command),
-        Command::Check(_) | Command::Demo { .. } => unreachable!("dispatched by run"),
+        Command::Check(_) | Command::Audit(_) | Command::Demo { .. } => {
+            unreachable!("dispatched by run")
+        }
         Command::Envelope(a) => {
             let env = gfmcheck::envelope::compute(&a.params(), a.t_end_s, a.dt_s, a.compat)?;
             if a.format == Format::Csv {
@@ -395,6 +420,8 @@ pub fn check(a: &crate::cli::CheckArgs) -> Result<(String, u8)> {
         trace_path: a.trace.clone(),
         conditions_path: a.conditions_file.clone(),
         flags,
+        defaults_paths: Vec::new(),
+        inline: Vec::new(),
         rules: a.rules.clone(),
         mono: a.search.resolve(),
     })?;

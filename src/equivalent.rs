@@ -22,7 +22,7 @@
 //! current a *voltage-source* inverter would need to dip as the trace does, not a bound on
 //! every controller. This module classifies nothing.
 
-use crate::bound::{trajectory::Sample, Bound, BoundSettings};
+use crate::bound::{cache::BoundCache, trajectory::Sample, Bound, BoundSettings};
 use crate::error::Result;
 use crate::mono::{self, Mono, MonoSettings, MonoStatus};
 use crate::plant::Plant;
@@ -133,7 +133,9 @@ pub struct DipCurve<'a> {
     plant: &'a Plant,
     settings: &'a BoundSettings,
     reading: Reading,
-    cache: Mutex<Vec<(f64, Arc<Bound>)>>,
+    /// Solved points: the limit, the bound and its `p_min_seen` (computed once).
+    cache: Mutex<Vec<(f64, Arc<Bound>, f64)>>,
+    store: Option<&'a BoundCache>,
 }
 
 impl<'a> DipCurve<'a> {
@@ -144,27 +146,44 @@ impl<'a> DipCurve<'a> {
             settings,
             reading,
             cache: Mutex::new(Vec::new()),
+            store: None,
+        }
+    }
+
+    /// The same curve, its solves served by (and added to) a store shared with other curves
+    /// (a campaign's checks); the results are the same bits.
+    pub fn sharing(self, store: &'a BoundCache) -> Self {
+        Self {
+            store: Some(store),
+            ..self
         }
     }
 
     /// The bound at `i_max_pu` (solved once).
     pub fn solve(&self, i_max_pu: f64) -> Result<Arc<Bound>> {
-        let hit = |c: &Vec<(f64, Arc<Bound>)>| {
+        let hit = |c: &Vec<(f64, Arc<Bound>, f64)>| {
             c.iter()
-                .find(|(i, _)| i.to_bits() == i_max_pu.to_bits())
-                .map(|(_, b)| b.clone())
+                .find(|(i, _, _)| i.to_bits() == i_max_pu.to_bits())
+                .map(|(_, b, _)| b.clone())
         };
         if let Some(b) = self.cache.lock().ok().as_deref().and_then(hit) {
             return Ok(b);
         }
-        let b = mono::solve_direct(self.plant, self.settings, i_max_pu)?;
+        let direct = || mono::solve_direct(self.plant, self.settings, i_max_pu);
+        let b = match self.store {
+            Some(store) => {
+                store.get_or_solve(&self.plant.conditions, self.settings, i_max_pu, direct)?
+            }
+            None => direct()?,
+        };
+        let seen = self.compute_p_min_seen(&b);
         // Two searches running side by side may have solved the same limit: keep one, so that
         // the cached points (and the report's curve) do not depend on thread timing.
         if let Ok(mut c) = self.cache.lock() {
             if let Some(first) = hit(&c) {
                 return Ok(first);
             }
-            c.push((i_max_pu, b.clone()));
+            c.push((i_max_pu, b.clone(), seen));
         }
         Ok(b)
     }
@@ -186,10 +205,10 @@ impl<'a> DipCurve<'a> {
             .lock()
             .map(|c| {
                 c.iter()
-                    .map(|(i, b)| CurvePoint {
+                    .map(|(i, b, seen)| CurvePoint {
                         i_max_pu: *i,
                         p_min_ph2_pu: b.p_min_ph2_pu,
-                        dip_seen_pu: self.dip_seen(b),
+                        dip_seen_pu: (b.p_pre_pu - seen).max(0.0),
                     })
                     .collect()
             })
@@ -202,6 +221,15 @@ impl<'a> DipCurve<'a> {
     /// the trace's filter, at the trace's sample instants in the window (the window's own
     /// fine samples when the trace has none there).
     pub fn p_min_seen(&self, b: &Bound) -> f64 {
+        let known = self.cache.lock().ok().and_then(|c| {
+            c.iter()
+                .find(|(_, x, _)| std::ptr::eq(&**x, b))
+                .map(|(_, _, seen)| *seen)
+        });
+        known.unwrap_or_else(|| self.compute_p_min_seen(b))
+    }
+
+    fn compute_p_min_seen(&self, b: &Bound) -> f64 {
         let filtered = self.reading.filter_ms.is_some_and(|m| m > 0.0);
         if !filtered && self.reading.sample_t_s.is_empty() {
             return b.p_min_ph2_pu;

@@ -34,6 +34,7 @@
 //! `d` on the infinite-bus voltage, generator sign convention.
 #![deny(missing_docs)]
 
+pub mod audit;
 pub mod bound;
 pub mod check;
 pub mod conditions;

@@ -1,6 +1,7 @@
 //! `gfmcheck` binary: parse flags, run the library, print, map errors to exit codes. Library
 //! errors name library fields (`v_max_pu`); here they are shown with the flag that sets them.
 
+mod audit_cmd;
 mod cli;
 mod commands;
 mod output;

@@ -37,10 +37,14 @@ pub fn held_above(
 pub fn low_pass(time_s: &[f64], x: &mut [f64], tau_s: f64) {
     let Some(&first) = x.first() else { return };
     let (mut y, mut x_prev) = (first, first);
+    // exp(−h/τ) for the last step length: a uniform axis needs it once (same bits).
+    let (mut h_prev, mut e) = (f64::NAN, f64::NAN);
     for k in 1..x.len() {
         let h = time_s[k] - time_s[k - 1];
         let slope = (x[k] - x_prev) / h;
-        let e = (-h / tau_s).exp();
+        if h.to_bits() != h_prev.to_bits() {
+            (h_prev, e) = (h, (-h / tau_s).exp());
+        }
         let y_new = x[k] - tau_s * slope + (y - x_prev + tau_s * slope) * e;
         x_prev = x[k];
         y = y_new;
@@ -68,4 +72,35 @@ pub fn excursion(time_s: &[f64], p: &[f64], p_pre: f64, t0: f64, end_s: f64, dir
         .map(|(_, &v)| dir * (v - p_pre))
         .fold(0.0, f64::min)
         .abs()
+}
+
+/// Min/max decimation: for each of `columns` columns of `x` (ms), the smallest and the
+/// largest finite sample, in time order, as `(t_ms, y)`. Samples outside `x` and non-finite ones are dropped.
+pub fn decimate(t_s: &[f64], y: &[f64], x: (f64, f64), columns: usize) -> Vec<(f64, f64)> {
+    let columns = columns.max(1);
+    let mut cols: Vec<Option<[(usize, f64, f64); 2]>> = vec![None; columns];
+    let width = x.1 - x.0;
+    for (k, (&t, &v)) in t_s.iter().zip(y).enumerate() {
+        let t_ms = t * 1e3;
+        if !(t_ms.is_finite() && v.is_finite()) || t_ms < x.0 || t_ms > x.1 {
+            continue;
+        }
+        let c = (((t_ms - x.0) / width * columns as f64) as usize).min(columns - 1);
+        let slot = cols[c].get_or_insert([(k, t_ms, v), (k, t_ms, v)]);
+        if v < slot[0].2 {
+            slot[0] = (k, t_ms, v);
+        }
+        if v > slot[1].2 {
+            slot[1] = (k, t_ms, v);
+        }
+    }
+    let mut out = Vec::with_capacity(2 * columns);
+    for [lo, hi] in cols.into_iter().flatten() {
+        let (a, b) = if lo.0 <= hi.0 { (lo, hi) } else { (hi, lo) };
+        out.push((a.1, a.2));
+        if b.0 != a.0 {
+            out.push((b.1, b.2));
+        }
+    }
+    out
 }

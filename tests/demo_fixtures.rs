@@ -179,10 +179,10 @@ fn each_demo_case_gets_its_class() {
             i_max_pu: c.i_max_pu,
             pack: RulePack::resolve(&pack_arg).unwrap(),
             pack_source: pack_arg,
-            conditions_file: Some((
+            conditions_files: vec![(
                 cond_path.clone(),
                 gfmcheck::trace::source::load(&cond_path).unwrap().sha256,
-            )),
+            )],
             unit: Default::default(),
             measurement_point: None,
         };

@@ -216,6 +216,7 @@ fn report() -> CheckReport {
             items: vec![],
         },
         series: Some(series(600)),
+        timings: Default::default(),
     }
 }
 

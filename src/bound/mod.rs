@@ -11,6 +11,7 @@
 //! the only caller), [`trajectory`] (reconstruction and windows). This module does not search
 //! over I_max (see [`crate::mono`]).
 
+pub mod cache;
 pub mod formulation;
 pub mod mesh;
 pub mod settings;
@@ -24,7 +25,7 @@ use crate::ideal::IdealResponse;
 use crate::plant::Plant;
 use formulation::{i2_index, vc_index, Phase2Problem};
 use nalgebra::Matrix2;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 pub use settings::{BoundSettings, RefOrigin, WindowStart};
 pub use solve::SolveStatus;
 use trajectory::Sample;
@@ -44,7 +45,7 @@ pub enum BoundOutcome {
 }
 
 /// How well the returned solution satisfies the discretised problem (pu; 0 is exact).
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct Residuals {
     /// max_k |i2_{k+1} − Φ i2_k − Γ (vc_k − vg)|.
     pub dynamics_pu: f64,
@@ -55,7 +56,7 @@ pub struct Residuals {
 }
 
 /// The solved Phase-2 bound at one current limit.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Bound {
     /// Current limit (pu); `None` for the unconstrained problem.
     pub i_max_pu: Option<f64>,

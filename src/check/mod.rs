@@ -13,7 +13,7 @@ mod robustness;
 pub use consistency::{Consistency, CrossCheck, CrossOutcome};
 pub use outcome::*;
 
-use crate::bound::{self, solve::SolveStatus, BoundSettings};
+use crate::bound::{self, cache::BoundCache, solve::SolveStatus, BoundSettings};
 use crate::conditions::{PqReference, TestConditions};
 use crate::declaration::Declaration;
 use crate::dip::{proposition1, Dip};
@@ -57,9 +57,9 @@ pub struct CheckInput {
     pub pack: RulePack,
     /// Where the pack came from (path or `builtin:<id>`).
     pub pack_source: String,
-    /// Conditions file, when one was given, with the SHA-256 of the bytes that were parsed
-    /// (for traceability).
-    pub conditions_file: Option<(PathBuf, String)>,
+    /// The conditions files read, in the order applied, each with the SHA-256 of the bytes
+    /// that were parsed (for traceability).
+    pub conditions_files: Vec<(PathBuf, String)>,
     /// The unit's envelope parameters (flags over the file).
     pub unit: crate::declaration::UnitSection,
     /// Where the trace was measured, when declared (flags over the file).
@@ -72,9 +72,15 @@ pub struct CheckInput {
 pub struct CheckRequest {
     /// The trace file.
     pub trace_path: PathBuf,
+    /// Shared conditions files (a plant's defaults), applied in order before
+    /// `conditions_path`.
+    pub defaults_paths: Vec<PathBuf>,
     /// The conditions file, if any.
     pub conditions_path: Option<PathBuf>,
-    /// Settings given as flags: they override the file.
+    /// Declarations written inline (a campaign manifest's group and test tables), applied in
+    /// order after the files and before the flags.
+    pub inline: Vec<Declaration>,
+    /// Settings given as flags: they override the files and the inline declarations.
     pub flags: Declaration,
     /// Rule pack: a path, else a built-in id; `None` is [`crate::rules::DEFAULT_PACK`].
     pub rules: Option<String>,
@@ -86,43 +92,31 @@ impl CheckInput {
     /// Resolves a request: defaults, then the conditions file, then the flags; loads the pack.
     /// Errors: an unreadable or invalid conditions file or pack, or no declared I_max.
     pub fn resolve(req: CheckRequest) -> Result<CheckInput> {
-        let mut conditions_file = None;
-        let file = match &req.conditions_path {
-            Some(p) => {
-                let name = p.display().to_string();
-                let loaded = trace::source::load(p)?;
-                conditions_file = Some((p.clone(), loaded.sha256));
-                let text = String::from_utf8(loaded.bytes).map_err(|e| {
-                    InputError::new(
-                        &name,
-                        Some(Location::Byte(e.utf8_error().valid_up_to() as u64)),
-                        "not UTF-8 text",
-                        "a conditions file is TOML text in UTF-8",
-                    )
-                })?;
-                Declaration::parse(&name, &text)?
-            }
-            None => Declaration::default(),
-        };
-        let r = Declaration::resolve([&file, &req.flags]);
+        let mut conditions_files = Vec::new();
+        let mut layers = Vec::new();
+        for p in req.defaults_paths.iter().chain(&req.conditions_path) {
+            let (decl, sha256) = load_conditions(p)?;
+            conditions_files.push((p.clone(), sha256));
+            layers.push(decl);
+        }
+        layers.extend(req.inline.iter().cloned());
+        layers.push(req.flags.clone());
+        let r = Declaration::resolve(&layers);
         r.mapping.check_ranges()?;
-        let i_max_pu = req
-            .flags
-            .test
-            .i_max_pu
-            .or(file.test.i_max_pu)
-            .ok_or_else(|| {
-                InputError::new(
-                    req.conditions_path
-                        .as_ref()
-                        .map_or("(no conditions file)".into(), |p| p.display().to_string())
-                        .as_str(),
-                    None,
-                    "no declared I_max",
-                    "declare it: `i_max_pu` (in the conditions file: [test] i_max_pu)",
-                )
-                .at_key("test.i_max_pu")
-            })?;
+        // The last layer that declares a value wins, as in `Declaration::resolve`.
+        let last = |f: &dyn Fn(&Declaration) -> Option<f64>| layers.iter().rev().find_map(f);
+        let i_max_pu = last(&|d| d.test.i_max_pu).ok_or_else(|| {
+            InputError::new(
+                req.conditions_path
+                    .as_ref()
+                    .map_or("(no conditions file)".into(), |p| p.display().to_string())
+                    .as_str(),
+                None,
+                "no declared I_max",
+                "declare it: `i_max_pu` (in the conditions file: [test] i_max_pu)",
+            )
+            .at_key("test.i_max_pu")
+        })?;
         if !(i_max_pu.is_finite() && i_max_pu > 0.0 && i_max_pu <= mono::MAX_I_MAX_HI_PU) {
             return Err(Error::Conditions {
                 field: "i_max_pu",
@@ -163,15 +157,29 @@ impl CheckInput {
             i_max_pu,
             pack,
             pack_source,
-            conditions_file,
-            unit: req.flags.unit.or(file.unit),
-            measurement_point: req
-                .flags
-                .test
-                .measurement_point
-                .or(file.test.measurement_point),
+            conditions_files,
+            unit: layers.iter().rev().fold(
+                Default::default(),
+                |u: crate::declaration::UnitSection, d| u.or(d.unit),
+            ),
+            measurement_point: layers.iter().rev().find_map(|d| d.test.measurement_point),
         })
     }
+}
+
+/// Reads and parses one conditions file; returns it with the SHA-256 of its bytes.
+fn load_conditions(p: &Path) -> Result<(Declaration, String)> {
+    let name = p.display().to_string();
+    let loaded = trace::source::load(p)?;
+    let text = String::from_utf8(loaded.bytes).map_err(|e| {
+        InputError::new(
+            &name,
+            Some(Location::Byte(e.utf8_error().valid_up_to() as u64)),
+            "not UTF-8 text",
+            "a conditions file is TOML text in UTF-8",
+        )
+    })?;
+    Ok((Declaration::parse(&name, &text)?, loaded.sha256))
 }
 
 /// Longest stretch after the jump over which the trace is compared with the frozen-voltage
@@ -180,7 +188,16 @@ const PHASE1_MAX_S: f64 = 1e-3;
 
 /// Runs one check.
 pub fn run(input: &CheckInput) -> Result<CheckReport> {
+    run_sharing(input, &BoundCache::new())
+}
+
+/// Runs one check with its OCP solves served by (and added to) `store`, shared with other
+/// checks (a campaign): the report is the same as [`run`]'s, bit for bit.
+pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport> {
+    let start = std::time::Instant::now();
     let (tr, mapping, measured, t0) = read_and_map(input)?;
+    let read_s = start.elapsed().as_secs_f64();
+    let bound_start = std::time::Instant::now();
     let inputs = hashes(input, &tr);
     let declared = Plant::new(&input.conditions)?;
     let (conditions, operating_point) = operating_point(input, &measured, t0);
@@ -192,7 +209,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         filter_ms: mapping.filter_ms.filter(|&m| m > 0.0),
         sample_t_s: measured.time_s.iter().map(|t| t - t0).collect(),
     };
-    let curve = DipCurve::new(&plant, &s, reading.clone());
+    let curve = DipCurve::new(&plant, &s, reading.clone()).sharing(store);
     let (opt, bound_error) = match optimum(
         &curve,
         &plant,
@@ -205,6 +222,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         Err(e @ Error::Solver { .. }) => (None, Some(e.to_string())),
         Err(e) => return Err(e),
     };
+    let mut bound_s = bound_start.elapsed().as_secs_f64();
     let window = opt.as_ref().map_or(
         (0.5 / conditions.f_nom_hz, s.horizon() - s.window_tail_s),
         |o| o.summary.window_s,
@@ -287,6 +305,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         case_check: cases,
         dip_curve: curve.points(),
         series: None,
+        timings: StageTimes::default(),
     };
     let m = match m {
         Ok(m) => m,
@@ -294,6 +313,11 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
             let verdict = classify_unmeasured(&report.consistency, &e.to_string());
             report.class = verdict.class;
             report.reasons = verdict.reasons;
+            report.timings = StageTimes {
+                read_s,
+                bound_s,
+                classify_s: start.elapsed().as_secs_f64() - read_s - bound_s,
+            };
             return Ok(report);
         }
     };
@@ -305,6 +329,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         (&plant, opt.as_ref()),
         geometric_predicted,
     );
+    let equivalent_start = std::time::Instant::now();
     let (equivalent, bound_error) = match opt.as_ref().filter(|o| o.limiting()) {
         Some(o) => match curve.equivalent(
             m.dip_window_pu,
@@ -319,6 +344,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         },
         None => (None, bound_error),
     };
+    bound_s += equivalent_start.elapsed().as_secs_f64();
     let dir = direction(conditions.dtheta_rad);
     let geometric_measured = excursion(
         &measured.time_s,
@@ -363,6 +389,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         &criteria,
         bound_error.as_deref(),
     );
+    let robustness_start = std::time::Instant::now();
     report.robustness = robustness(&Study {
         input,
         conditions: &conditions,
@@ -374,7 +401,9 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         t0,
         reading: &reading,
         measured_op: measured.q_poi_pu.is_some(),
+        store,
     });
+    bound_s += robustness_start.elapsed().as_secs_f64();
     report.margin_pu = evidence.i_mono_used().map(|i| i - input.i_max_pu);
     report.i_max_equivalent_pu = evidence
         .equivalent
@@ -397,6 +426,11 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
         reading.filter_ms,
     ));
     report.measurements = Some(m);
+    report.timings = StageTimes {
+        read_s,
+        bound_s,
+        classify_s: start.elapsed().as_secs_f64() - read_s - bound_s,
+    };
     Ok(report)
 }
 
@@ -426,7 +460,7 @@ fn read_and_map(input: &CheckInput) -> Result<(trace::TraceMeta, MappingSpec, Me
 fn hashes(input: &CheckInput, meta: &trace::TraceMeta) -> Vec<(String, String)> {
     let files = meta.files.iter().zip(&meta.sha256);
     files
-        .chain(input.conditions_file.iter().map(|(p, h)| (p, h)))
+        .chain(input.conditions_files.iter().map(|(p, h)| (p, h)))
         .map(|(p, h)| (p.display().to_string(), h.clone()))
         .collect()
 }

@@ -141,6 +141,17 @@ pub struct Series {
     pub bound_i2_pu: Vec<f64>,
 }
 
+/// Wall time of a check's stages (s); never serialised (a report does not depend on it).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// Reading and mapping the trace.
+    pub read_s: f64,
+    /// The optimum, the I_mono searches, the equivalent current and the robustness study.
+    pub bound_s: f64,
+    /// Everything else: measurements, cross-checks, criteria, classification.
+    pub classify_s: f64,
+}
+
 /// The result of one check: the JSON report is this struct.
 #[derive(Debug, Clone, Serialize)]
 pub struct CheckReport {
@@ -210,6 +221,9 @@ pub struct CheckReport {
     /// Plot series.
     #[serde(skip)]
     pub series: Option<Series>,
+    /// How long the stages took (not part of the report).
+    #[serde(skip)]
+    pub timings: StageTimes,
 }
 
 impl Default for Robustness {

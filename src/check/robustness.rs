@@ -24,6 +24,8 @@ pub(super) struct Study<'a> {
     pub(super) reading: &'a Reading,
     /// The operating point was measured (Q mapped): no P/Q reference to vary.
     pub(super) measured_op: bool,
+    /// The solves shared with other checks.
+    pub(super) store: &'a BoundCache,
 }
 
 /// Recomputes the optimum with SCR ±10 % and each open convention flipped (in parallel), and
@@ -74,7 +76,7 @@ fn variation(st: &Study, kind: VariationKind) -> Variation {
             ..s.clone()
         }
         .validate()?;
-        let curve = DipCurve::new(&plant, &s, st.reading.clone());
+        let curve = DipCurve::new(&plant, &s, st.reading.clone()).sharing(st.store);
         // Warm-started near the declared case's I_mono on a 0.02 pu grid (doubling), to a
         // STUDY_TOL_PU bracket: the band and the class need no more, and the study stays within
         // its time budget.

@@ -22,6 +22,7 @@
 
 mod fmt;
 mod plot;
+pub mod summary;
 mod view;
 
 pub use fmt::flatten_value;
@@ -98,8 +99,8 @@ fn environment() -> Result<Environment<'static>> {
         .build();
     env.set_syntax(syntax.map_err(render_err)?);
     env.set_auto_escape_callback(|name| match name {
-        HTML_NAME => AutoEscape::Html,
-        MD_NAME => AutoEscape::Custom(MARKDOWN.into()),
+        n if n.ends_with(".html.j2") => AutoEscape::Html,
+        n if n.ends_with(".md.j2") => AutoEscape::Custom(MARKDOWN.into()),
         _ => AutoEscape::None,
     });
     env.set_formatter(|out, state, value| match state.auto_escape() {

@@ -159,35 +159,12 @@ pub(super) fn x_range_ms(r: &CheckReport) -> (f64, f64) {
     (-20.0, end_ms + (0.25 * end_ms).max(10.0))
 }
 
-/// Min/max decimation: for each of [`COLUMNS`] columns of `x` (ms), the smallest and the
-/// largest finite sample, in time order. Samples outside `x` and non-finite ones are dropped.
+/// [`crate::series::decimate`] to [`COLUMNS`] columns, values clamped to [`Y_CLAMP`].
 pub(super) fn decimate(t_s: &[f64], y: &[f64], x: (f64, f64)) -> Vec<(f64, f64)> {
-    let mut cols: Vec<Option<[(usize, f64, f64); 2]>> = vec![None; COLUMNS];
-    let width = x.1 - x.0;
-    for (k, (&t, &v)) in t_s.iter().zip(y).enumerate() {
-        let t_ms = t * 1e3;
-        if !(t_ms.is_finite() && v.is_finite()) || t_ms < x.0 || t_ms > x.1 {
-            continue;
-        }
-        let v = v.clamp(-Y_CLAMP, Y_CLAMP);
-        let c = (((t_ms - x.0) / width * COLUMNS as f64) as usize).min(COLUMNS - 1);
-        let slot = cols[c].get_or_insert([(k, t_ms, v), (k, t_ms, v)]);
-        if v < slot[0].2 {
-            slot[0] = (k, t_ms, v);
-        }
-        if v > slot[1].2 {
-            slot[1] = (k, t_ms, v);
-        }
-    }
-    let mut out = Vec::with_capacity(2 * COLUMNS);
-    for [lo, hi] in cols.into_iter().flatten() {
-        let (a, b) = if lo.0 <= hi.0 { (lo, hi) } else { (hi, lo) };
-        out.push((a.1, a.2));
-        if b.0 != a.0 {
-            out.push((b.1, b.2));
-        }
-    }
-    out
+    crate::series::decimate(t_s, y, x, COLUMNS)
+        .into_iter()
+        .map(|(t, v)| (t, v.clamp(-Y_CLAMP, Y_CLAMP)))
+        .collect()
 }
 
 /// One plot: measured solid, bound dashed, horizontal levels, shaded windows.

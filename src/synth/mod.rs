@@ -147,3 +147,5 @@ pub fn trace(
         },
     })
 }
+
+pub mod campaign;
