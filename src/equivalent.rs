@@ -88,6 +88,19 @@ pub struct Reading {
     pub sample_t_s: Vec<f64>,
 }
 
+impl Reading {
+    /// SHA-256 of the filter and the sample instants (their bits).
+    fn fingerprint(&self) -> [u8; 32] {
+        use sha2::{Digest, Sha256};
+        let mut bytes = Vec::with_capacity(8 * (1 + self.sample_t_s.len()));
+        bytes.extend(self.filter_ms.map_or(u64::MAX, f64::to_bits).to_le_bytes());
+        for t in &self.sample_t_s {
+            bytes.extend(t.to_bits().to_le_bytes());
+        }
+        Sha256::digest(&bytes).into()
+    }
+}
+
 /// Status of the equivalent-current inversion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -136,6 +149,8 @@ pub struct DipCurve<'a> {
     /// Solved points: the limit, the bound and its `p_min_seen` (computed once).
     cache: Mutex<Vec<(f64, Arc<Bound>, f64)>>,
     store: Option<&'a BoundCache>,
+    /// SHA-256 of the reading (filter and sample instants), to share readings in a store.
+    fingerprint: [u8; 32],
 }
 
 impl<'a> DipCurve<'a> {
@@ -144,6 +159,7 @@ impl<'a> DipCurve<'a> {
         Self {
             plant,
             settings,
+            fingerprint: reading.fingerprint(),
             reading,
             cache: Mutex::new(Vec::new()),
             store: None,
@@ -176,7 +192,14 @@ impl<'a> DipCurve<'a> {
             }
             None => direct()?,
         };
-        let seen = self.compute_p_min_seen(&b);
+        let seen = match self.store {
+            Some(store) => store.reading_or(
+                (&self.plant.conditions, self.settings, i_max_pu),
+                self.fingerprint,
+                || self.compute_p_min_seen(&b),
+            ),
+            None => self.compute_p_min_seen(&b),
+        };
         // Two searches running side by side may have solved the same limit: keep one, so that
         // the cached points (and the report's curve) do not depend on thread timing.
         if let Ok(mut c) = self.cache.lock() {

@@ -94,16 +94,26 @@ pub fn load(path: &Path) -> Result<Campaign, InputError> {
     let is_toml = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
-    let tests = if is_toml {
-        manifest_tests(&root, &name, &text)?
-    } else {
-        sheet_tests(&root, &name, &text)?
-    };
     Ok(Campaign {
+        tests: parse(&root, &name, &text, is_toml)?,
         root,
         source: path.to_path_buf(),
-        tests,
     })
+}
+
+/// The tests a manifest (`is_toml`) or a case sheet named `name` describes, paths resolved
+/// against `root`.
+pub fn parse(
+    root: &Path,
+    name: &str,
+    text: &str,
+    is_toml: bool,
+) -> Result<Vec<TestSpec>, InputError> {
+    if is_toml {
+        manifest_tests(root, name, text)
+    } else {
+        sheet_tests(root, name, text)
+    }
 }
 
 /// A group's conditions and map as layers: file paths and inline TOML texts.

@@ -118,46 +118,72 @@ pub fn run(
     let store = BoundCache::on_disk(&opts.out_dir.join("cache").join("bounds"));
     let done = AtomicUsize::new(0);
     let total = tests.len();
-    let rendered = std::sync::Mutex::new(0.0f64);
-    let outcomes: Vec<(Row, Option<StageTimes>)> = tests
+    let default_pack = opts.rules.as_deref();
+    let report = |t: &TestSpec, outcome: &str| {
+        progress(Progress {
+            done: done.fetch_add(1, Ordering::Relaxed) + 1,
+            total,
+            test_id: &t.id,
+            outcome,
+        })
+    };
+    // Rows whose inputs are unchanged are kept (hashing only).
+    let kept: Vec<Option<Row>> = tests
         .par_iter()
         .map(|t| {
-            let default_pack = opts.rules.as_deref();
-            let kept = previous
+            let row = previous
                 .get(&t.id)
-                .filter(|row| results::unchanged(row, t, default_pack, opts));
-            let (row, times) = match kept {
-                Some(row) => (row.clone(), None),
-                None => {
-                    let (row, times, render_s) = check_one(t, opts, &store);
-                    if let Ok(mut r) = rendered.lock() {
-                        *r += render_s;
-                    }
-                    (row, Some(times))
-                }
-            };
-            let outcome = match (&times, row.class()) {
-                (None, _) => "unchanged",
-                (Some(_), Some(c)) => c,
-                (Some(_), None) => "error",
-            };
-            progress(Progress {
-                done: done.fetch_add(1, Ordering::Relaxed) + 1,
-                total,
-                test_id: &t.id,
-                outcome,
-            });
-            (row, times)
+                .filter(|row| results::unchanged(row, t, default_pack, opts))
+                .cloned();
+            if row.is_some() {
+                report(t, "unchanged");
+            }
+            row
         })
         .collect();
+    let todo: Vec<usize> = (0..tests.len()).filter(|&k| kept[k].is_none()).collect();
+    let inputs: Vec<Result<CheckInput>> = todo
+        .par_iter()
+        .map(|&k| resolve(tests[k], default_pack, &opts.mono))
+        .collect();
+    // The first test of each set of conditions runs first, the sets side by side: it solves
+    // the searches every test of its set shares, while the other threads solve other sets'
+    // (the rest would otherwise wait for those solves). Then the rest, in parallel.
+    let (lead, rest) = waves(&inputs);
+    let mut checked: Vec<Option<(Row, StageTimes, f64)>> = vec![None; todo.len()];
+    for wave in [lead, rest] {
+        let out: Vec<(usize, (Row, StageTimes, f64))> = wave
+            .par_iter()
+            .map(|&j| {
+                let t = tests[todo[j]];
+                let r = check_one(t, &inputs[j], opts, &store);
+                report(t, r.0.class().unwrap_or("error"));
+                (j, r)
+            })
+            .collect();
+        for (j, r) in out {
+            checked[j] = Some(r);
+        }
+    }
+    let mut checked = checked.into_iter().flatten();
+    let outcomes: Vec<(Row, Option<(StageTimes, f64)>)> = kept
+        .into_iter()
+        .map(|k| match k {
+            Some(row) => Some((row, None)),
+            None => checked.next().map(|(row, t, r)| (row, Some((t, r)))),
+        })
+        .collect::<Option<_>>()
+        .unwrap_or_default();
     let mut stats = AuditStats {
         tests: total,
         ..AuditStats::default()
     };
     let mut rows = Vec::with_capacity(outcomes.len());
+    let mut rendered = 0.0;
     for (row, times) in outcomes {
         match times {
-            Some(t) => {
+            Some((t, render_s)) => {
+                rendered += render_s;
                 stats.checked += 1;
                 stats.times.read_s += t.read_s;
                 stats.times.bound_s += t.bound_s;
@@ -170,7 +196,7 @@ pub fn run(
     }
     let render_start = Instant::now();
     results::write_all(&opts.out_dir, &rows)?;
-    stats.render_s = rendered.into_inner().unwrap_or(0.0) + render_start.elapsed().as_secs_f64();
+    stats.render_s = rendered + render_start.elapsed().as_secs_f64();
     stats.cache = store.stats();
     stats.wall_s = start.elapsed().as_secs_f64();
     Ok(AuditOutcome {
@@ -214,24 +240,48 @@ fn check_shard(k: usize, n: usize) -> Result<()> {
 }
 
 /// Checks one test and renders its reports: the row, the stage times and the render time.
-fn check_one(t: &TestSpec, opts: &AuditOptions, store: &BoundCache) -> (Row, StageTimes, f64) {
+fn check_one(
+    t: &TestSpec,
+    input: &Result<CheckInput>,
+    opts: &AuditOptions,
+    store: &BoundCache,
+) -> (Row, StageTimes, f64) {
     let pack = opts.rules.as_deref();
     let failed = |input: Option<&CheckInput>, e: &Error| {
         let row = results::error_row(t, pack, input, &RowError::from_error(e));
         (row, StageTimes::default(), 0.0)
     };
-    let input = match resolve(t, pack, &opts.mono) {
+    let input = match input {
         Ok(i) => i,
-        Err(e) => return failed(None, &e),
+        Err(e) => return failed(None, e),
     };
-    match check::run_sharing(&input, store) {
+    match check::run_sharing(input, store) {
         Ok(r) => {
             let render = Instant::now();
-            let row = results::checked_row(t, pack, opts, &input, &r);
+            let row = results::checked_row(t, pack, opts, input, &r);
             (row, r.timings, render.elapsed().as_secs_f64())
         }
-        Err(e) => failed(Some(&input), &e),
+        Err(e) => failed(Some(input), &e),
     }
+}
+
+/// Indices of `inputs` in two waves: the first test of each set of conditions and
+/// conventions (what determines its OCPs), then every other one.
+fn waves(inputs: &[Result<CheckInput>]) -> (Vec<usize>, Vec<usize>) {
+    let mut seen = std::collections::HashSet::new();
+    let (mut lead, mut rest) = (Vec::new(), Vec::new());
+    for (j, i) in inputs.iter().enumerate() {
+        let key = i.as_ref().ok().map(|i| {
+            serde_json::to_string(&(&i.conditions, &i.bound, i.i_max_pu.to_bits()))
+                .unwrap_or_default()
+        });
+        if key.is_some_and(|k| seen.insert(k)) {
+            lead.push(j);
+        } else {
+            rest.push(j);
+        }
+    }
+    (lead, rest)
 }
 
 /// An error as a row records it: its kind and its message.

@@ -16,7 +16,7 @@ use super::{Bound, BoundSettings};
 use crate::conditions::TestConditions;
 use crate::error::Result;
 use sha2::{Digest, Sha256};
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -29,10 +29,29 @@ const SAMPLE_BYTES: usize = 5 * 8 + 1;
 
 type Slot = Arc<Mutex<Option<Arc<Bound>>>>;
 
+/// Memory the store keeps bounds in (bytes, estimated from their trajectories); beyond it the
+/// oldest are dropped from memory (they stay on disk, or are solved again: same bits).
+pub const MEMORY_BYTES: usize = 256 << 20;
+
+/// Readings of a bound kept ([`BoundCache::reading_or`]); beyond it the memo starts afresh.
+const MAX_READINGS: usize = 1 << 20;
+
+/// The slots and, oldest first, the bounds held in memory with their estimated size.
+#[derive(Debug, Default)]
+struct Slots {
+    map: HashMap<String, Slot>,
+    held: VecDeque<(String, usize)>,
+    bytes: usize,
+}
+
 /// Solved bounds by key; see the module documentation.
 #[derive(Debug, Default)]
 pub struct BoundCache {
-    slots: Mutex<HashMap<String, Slot>>,
+    slots: Mutex<Slots>,
+    /// A number read off a bound the same way by several checks (the optimum's P_min as a
+    /// trace with one filter and one set of sample instants shows it), by bound key and
+    /// reading fingerprint.
+    readings: Mutex<HashMap<(String, [u8; 32]), f64>>,
     dir: Option<PathBuf>,
     stats: Counters,
 }
@@ -91,7 +110,7 @@ impl BoundCache {
         let key = key(conditions, settings, i_max_pu);
         let slot = {
             let mut slots = self.slots.lock().unwrap_or_else(|e| e.into_inner());
-            slots.entry(key.clone()).or_default().clone()
+            slots.map.entry(key.clone()).or_default().clone()
         };
         let mut held = slot.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(b) = held.as_ref() {
@@ -103,6 +122,7 @@ impl BoundCache {
             self.stats.disk.fetch_add(1, Ordering::Relaxed);
             let b = Arc::new(b);
             *held = Some(b.clone());
+            self.account(key, &b);
             return Ok(b);
         }
         let b = solve()?;
@@ -112,7 +132,45 @@ impl BoundCache {
             let _ = write_entry(p, &b);
         }
         *held = Some(b.clone());
+        self.account(key, &b);
         Ok(b)
+    }
+
+    /// What `read()` gives for the bound of `conditions`, `settings`, `i_max_pu` read the way
+    /// `fingerprint` names (a hash of everything `read` depends on besides the bound):
+    /// computed once per campaign.
+    pub fn reading_or(
+        &self,
+        (conditions, settings, i_max_pu): (&TestConditions, &BoundSettings, f64),
+        fingerprint: [u8; 32],
+        read: impl FnOnce() -> f64,
+    ) -> f64 {
+        let k = (key(conditions, settings, i_max_pu), fingerprint);
+        let known = self.readings.lock().ok().and_then(|m| m.get(&k).copied());
+        known.unwrap_or_else(|| {
+            let v = read();
+            if let Ok(mut m) = self.readings.lock() {
+                if m.len() >= MAX_READINGS {
+                    m.clear();
+                }
+                m.insert(k, v);
+            }
+            v
+        })
+    }
+
+    /// Counts a bound just stored in memory; drops the oldest beyond [`MEMORY_BYTES`].
+    fn account(&self, key: String, b: &Bound) {
+        let size = 512 + b.trajectory.len() * std::mem::size_of::<Sample>();
+        let mut slots = self.slots.lock().unwrap_or_else(|e| e.into_inner());
+        slots.held.push_back((key, size));
+        slots.bytes += size;
+        while slots.bytes > MEMORY_BYTES && slots.held.len() > 1 {
+            if let Some((old, n)) = slots.held.pop_front() {
+                slots.map.remove(&old);
+                slots.bytes -= n;
+            }
+        }
     }
 }
 

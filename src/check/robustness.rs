@@ -79,11 +79,17 @@ fn variation(st: &Study, kind: VariationKind) -> Variation {
         let curve = DipCurve::new(&plant, &s, st.reading.clone()).sharing(st.store);
         // Warm-started near the declared case's I_mono on a 0.02 pu grid (doubling), to a
         // STUDY_TOL_PU bracket: the band and the class need no more, and the study stays within
-        // its time budget.
+        // its time budget. Without the declared case's I_mono there is nothing to start near:
+        // the search climbs from I_th on the declared case's own grid (a 0.02 pu climb to the
+        // ceiling took ~280 solves per variation at −60°, SCR 10).
+        let start_pu = st.base.i_mono_used();
         let ms = MonoSettings {
-            grid_step_pu: st.input.mono.grid_step_pu.min(0.02),
+            grid_step_pu: match start_pu {
+                Some(_) => st.input.mono.grid_step_pu.min(0.02),
+                None => st.input.mono.grid_step_pu,
+            },
             tol_pu: st.input.mono.tol_pu.max(STUDY_TOL_PU),
-            start_pu: st.base.i_mono_used(),
+            start_pu,
             ..st.input.mono.clone()
         };
         let o = optimum(
