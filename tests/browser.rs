@@ -79,30 +79,34 @@ fn html_report_renders_its_plots_in_chromium() {
         dom.matches("<polyline").count() >= 6,
         "measured and bound curves in the time plots, both curves against I_max"
     );
-    let png_path = dir.join("shot.png");
+    let (buf, samples) = screenshot(&bin, &dir.join("p2"), &dir.join("shot.png"), &url);
+    let px = &buf[..];
+    let first = &px[..3];
+    let differing = px.chunks(samples).filter(|p| &p[..3] != first).count();
+    assert!(
+        differing > px.len() / samples / 50,
+        "screenshot is (nearly) blank: {differing} non-background pixels"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A headless screenshot of `url` written to `png`, decoded: its pixels and the samples per
+/// pixel.
+fn screenshot(bin: &Path, profile: &Path, png: &Path, url: &str) -> (Vec<u8>, usize) {
     headless(
-        &bin,
-        &dir.join("p2"),
-        &[&format!("--screenshot={}", png_path.display())],
-        &url,
+        bin,
+        profile,
+        &[&format!("--screenshot={}", png.display())],
+        url,
     );
     let decoder = png::Decoder::new(std::io::BufReader::new(
-        std::fs::File::open(&png_path).expect("screenshot written"),
+        std::fs::File::open(png).expect("screenshot written"),
     ));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
-    let px = &buf[..info.buffer_size()];
-    let first = &px[..3];
-    let differing = px
-        .chunks(info.color_type.samples())
-        .filter(|p| &p[..3] != first)
-        .count();
-    assert!(
-        differing > px.len() / info.color_type.samples() / 50,
-        "screenshot is (nearly) blank: {differing} non-background pixels"
-    );
-    std::fs::remove_dir_all(&dir).unwrap();
+    buf.truncate(info.buffer_size());
+    (buf, info.color_type.samples())
 }
 
 /// Pixels of exactly `rgb` in an RGB(A) screenshot.
@@ -202,21 +206,8 @@ fn audit_summary_shows_counts_table_and_overlays_in_chromium() {
         );
     }
 
-    let png_path = dir.join("summary.png");
-    headless(
-        &bin,
-        &dir.join("p2"),
-        &[&format!("--screenshot={}", png_path.display())],
-        &url,
-    );
-    let decoder = png::Decoder::new(std::io::BufReader::new(
-        std::fs::File::open(&png_path).expect("screenshot written"),
-    ));
-    let mut reader = decoder.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).unwrap();
-    let samples = info.color_type.samples();
-    let px = &buf[..info.buffer_size()];
+    let (buf, samples) = screenshot(&bin, &dir.join("p2"), &dir.join("summary.png"), &url);
+    let px = &buf[..];
     // The badge colours of the summary's CSS: each class present is painted (a badge is
     // hundreds of pixels; a missing style or an empty page paints none).
     let colours = [

@@ -244,7 +244,8 @@ fn file_name(p: &Path) -> String {
         .unwrap_or_default()
 }
 
-fn subfolders(dir: &Path) -> Result<Vec<PathBuf>, InputError> {
+/// The entries of `dir` that `keep` accepts, sorted.
+fn entries(dir: &Path, keep: fn(&Path) -> bool) -> Result<Vec<PathBuf>, InputError> {
     let mut out: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| {
             InputError::new(
@@ -255,28 +256,20 @@ fn subfolders(dir: &Path) -> Result<Vec<PathBuf>, InputError> {
             )
         })?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_dir())
+        .filter(|p| keep(p))
         .collect();
     out.sort();
     Ok(out)
 }
 
+fn subfolders(dir: &Path) -> Result<Vec<PathBuf>, InputError> {
+    entries(dir, Path::is_dir)
+}
+
 /// The one trace in a test folder: files with a trace extension, a multi-file trace counted
 /// once (its `.inf` or `.cfg`).
 fn pick_trace(dir: &Path) -> Result<PathBuf, InputError> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| {
-            InputError::new(
-                &dir.display().to_string(),
-                None,
-                format!("cannot list the folder: {e}"),
-                "check the folder's permissions",
-            )
-        })?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_file())
-        .collect();
-    files.sort();
+    let files = entries(dir, Path::is_file)?;
     let ext = |p: &Path| {
         p.extension()
             .and_then(|e| e.to_str())

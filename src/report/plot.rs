@@ -167,6 +167,48 @@ pub(super) fn decimate(t_s: &[f64], y: &[f64], x: (f64, f64)) -> Vec<(f64, f64)>
         .collect()
 }
 
+/// A chart's frame: caption, axes with their labels (three significant digits), grid.
+pub(super) struct Frame<'a> {
+    pub(super) title: &'a str,
+    pub(super) x_desc: &'a str,
+    pub(super) y_desc: &'a str,
+    /// Colour of the fine grid lines.
+    pub(super) grid: RGBColor,
+}
+
+/// The chart type of every plot (f64 axes).
+pub(super) type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+impl Frame<'_> {
+    /// Draws the frame on `area` over `x` × `y` and returns the chart to draw into.
+    pub(super) fn chart<'b, DB: DrawingBackend>(
+        &self,
+        area: &'b DrawingArea<DB, Shift>,
+        x: (f64, f64),
+        y: (f64, f64),
+    ) -> std::result::Result<Chart<'b, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+        let mut chart = ChartBuilder::on(area)
+            .caption(self.title, ("sans-serif", 15))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+        chart
+            .configure_mesh()
+            .x_desc(self.x_desc)
+            .y_desc(self.y_desc)
+            .x_label_formatter(&|v| sig(*v, 3))
+            .y_label_formatter(&|v| sig(*v, 3))
+            .light_line_style(self.grid)
+            .draw()?;
+        Ok(chart)
+    }
+}
+
 /// One plot: measured solid, bound dashed, horizontal levels, shaded windows.
 pub(super) struct Figure<'a> {
     title: &'static str,
@@ -225,20 +267,13 @@ impl Figure<'_> {
     ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
         let y = self.y_range();
         root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(self.title, ("sans-serif", 15))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
-        chart
-            .configure_mesh()
-            .x_desc(self.x_desc)
-            .y_desc(self.y_desc)
-            .x_label_formatter(&|v| sig(*v, 3))
-            .y_label_formatter(&|v| sig(*v, 3))
-            .light_line_style(WHITE)
-            .draw()?;
+        let frame = Frame {
+            title: self.title,
+            x_desc: self.x_desc,
+            y_desc: self.y_desc,
+            grid: WHITE,
+        };
+        let mut chart = frame.chart(root, x, y)?;
         for w in self.windows {
             let (a, b) = (w.from_ms.max(x.0), w.to_ms.min(x.1));
             if a < b {

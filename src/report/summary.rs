@@ -156,21 +156,13 @@ fn draw_overlay<DB: DrawingBackend>(
 ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     root.fill(&WHITE)?;
     let (plot, legend) = root.split_horizontally(PLOT_W - LEGEND_W);
-    let mut chart = ChartBuilder::on(&plot)
-        .caption("P_poi of every test of the plant", ("sans-serif", 15))
-        .margin(10)
-        .x_label_area_size(40)
-        .y_label_area_size(64)
-        .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
-    chart
-        .configure_mesh()
-        .x_desc("time after the jump (ms)")
-        .y_desc("P_poi (pu)")
-        .x_label_formatter(&|v| crate::numfmt::sig(*v, 3))
-        .y_label_formatter(&|v| crate::numfmt::sig(*v, 3))
-        .light_line_style(RGBColor(238, 238, 238))
-        .bold_line_style(RGBColor(200, 200, 200))
-        .draw()?;
+    let frame = Frame {
+        title: "P_poi of every test of the plant",
+        x_desc: "time after the jump (ms)",
+        y_desc: "P_poi (pu)",
+        grid: RGBColor(235, 235, 235),
+    };
+    let mut chart = frame.chart(&plot, x, y)?;
     // Worst last, so that a finding is drawn over the compliant tests.
     for l in drawn.iter().rev() {
         let c = class_color(&l.class);
