@@ -19,5 +19,5 @@ for run in cold "force (disk cache)" "rerun (unchanged)"; do
   echo "== $run"
   start=$(date +%s.%N)
   CI=true "$bin" audit "$work/campaign" -o "$work/out" --format json "${flags[@]}" 2>&1 >/dev/null | tail -2 | head -1 || true
-  echo "wall $(echo "$(date +%s.%N) - $start" | bc) s"
+  awk -v a="$start" -v b="$(date +%s.%N)" 'BEGIN { printf "wall %.2f s\n", b - a }'
 done

@@ -26,6 +26,10 @@ pub fn run(a: &AuditArgs) -> Result<(String, u8)> {
         let Some(path) = &a.campaign else {
             bail!("name the campaign (a folder, a manifest .toml or a case sheet .csv), or --merge DIR…");
         };
+        let mono = a.search.resolve();
+        // The ranges of the search flags, before any test (each test also checks the ceiling
+        // against its own I_th and declared I_max).
+        mono.validate(gfmcheck::bound::BoundSettings::default().i_th_pu)?;
         let campaign = Campaign::load(path, Some(&a.output))?;
         let opts = AuditOptions {
             out_dir: a.output.clone(),
@@ -33,7 +37,7 @@ pub fn run(a: &AuditArgs) -> Result<(String, u8)> {
             rules: a.rules.clone(),
             shard: a.shard.as_deref().map(parse_shard).transpose()?,
             force: a.force,
-            mono: a.search.resolve(),
+            mono,
         };
         let total = match opts.shard {
             Some((k, n)) if k >= 1 && k <= n => campaign.shard(k, n).len(),

@@ -170,6 +170,12 @@ fn case_sheet_and_manifest_describe_the_same_tests() {
     )
     .unwrap();
     let dirs = Campaign::load(&root, None).unwrap();
+    // The outputs may go into a subfolder of the campaign (skipped), never into its root.
+    let e = Campaign::load(&root, Some(&root)).unwrap_err().to_string();
+    assert!(e.contains("output folder is the campaign folder"), "{e}");
+    std::fs::create_dir_all(root.join("audit-out/tests/x")).unwrap();
+    let with_out = Campaign::load(&root, Some(&root.join("audit-out"))).unwrap();
+    assert_eq!(with_out.tests.len(), dirs.tests.len());
     let t = &dirs.tests[0];
     let rel = t.trace.strip_prefix(&root).unwrap().display().to_string();
     std::fs::write(

@@ -191,6 +191,14 @@ const TRACE_EXTENSIONS: &[&str] = &["inf", "cfg", "cff", "mcap", "csv", "txt", "
 /// `exclude` are skipped.
 fn from_folders(root: &Path, exclude: Option<&Path>) -> Result<Campaign, InputError> {
     let exclude = exclude.and_then(|e| e.canonicalize().ok());
+    if exclude.is_some() && exclude == root.canonicalize().ok() {
+        return Err(InputError::new(
+            &root.display().to_string(),
+            None,
+            "the output folder is the campaign folder: its reports would be read as plants",
+            "write the outputs elsewhere, or into a subfolder of the campaign (-o CAMPAIGN/audit)",
+        ));
+    }
     let skip = |p: &Path| {
         let hidden = p
             .file_name()
