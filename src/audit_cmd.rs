@@ -65,19 +65,8 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 }
 
 fn counts(o: &AuditOutcome) -> String {
-    let mut classes: Vec<(&str, usize)> = Vec::new();
-    for c in gfmcheck::audit::summary::SEVERITY {
-        let n = o
-            .rows
-            .iter()
-            .filter(|r| r.class().unwrap_or("error") == *c)
-            .count();
-        if n > 0 {
-            classes.push((c, n));
-        }
-    }
     let mut out = format!("{} tests\n", o.rows.len());
-    for (c, n) in classes {
+    for (c, n) in gfmcheck::audit::summary::counts(&o.rows) {
         out.push_str(&format!("{n:>6}  {c}\n"));
     }
     out

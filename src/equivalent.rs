@@ -22,7 +22,8 @@
 //! current a *voltage-source* inverter would need to dip as the trace does, not a bound on
 //! every controller. This module classifies nothing.
 
-use crate::bound::{cache::BoundCache, trajectory::Sample, Bound, BoundSettings};
+use crate::bound::cache::{self, BoundCache};
+use crate::bound::{trajectory::Sample, Bound, BoundSettings};
 use crate::error::Result;
 use crate::mono::{self, Mono, MonoSettings, MonoStatus};
 use crate::plant::Plant;
@@ -186,19 +187,18 @@ impl<'a> DipCurve<'a> {
             return Ok(b);
         }
         let direct = || mono::solve_direct(self.plant, self.settings, i_max_pu);
-        let b = match self.store {
+        let (b, seen) = match self.store {
             Some(store) => {
-                store.get_or_solve(&self.plant.conditions, self.settings, i_max_pu, direct)?
+                let key = cache::key(&self.plant.conditions, self.settings, i_max_pu);
+                let b = store.get_or_solve(&key, direct)?;
+                let seen = store.reading_or(&key, self.fingerprint, || self.compute_p_min_seen(&b));
+                (b, seen)
             }
-            None => direct()?,
-        };
-        let seen = match self.store {
-            Some(store) => store.reading_or(
-                (&self.plant.conditions, self.settings, i_max_pu),
-                self.fingerprint,
-                || self.compute_p_min_seen(&b),
-            ),
-            None => self.compute_p_min_seen(&b),
+            None => {
+                let b = direct()?;
+                let seen = self.compute_p_min_seen(&b);
+                (b, seen)
+            }
         };
         // Two searches running side by side may have solved the same limit: keep one, so that
         // the cached points (and the report's curve) do not depend on thread timing.

@@ -215,6 +215,39 @@ fn overlay(r: &CheckReport) -> Value {
     })
 }
 
+/// What a row's `audit` object says beyond the test's description.
+struct Meta<'a> {
+    status: &'static str,
+    exit_code: u8,
+    error: Value,
+    input: Option<&'a CheckInput>,
+    inputs: Vec<(String, String)>,
+    reports: Value,
+    overlay: Value,
+}
+
+impl Meta<'_> {
+    /// The `audit` object (docs/audit.md), with the key that decides whether a rerun keeps it.
+    fn into_value(self, t: &TestSpec, default_pack: Option<&str>) -> Value {
+        let (pack, pack_sha) = pack_identity(t, default_pack);
+        let key = input_key(t, &pack_sha, &self.inputs);
+        json!({
+            "plant": t.plant,
+            "status": self.status,
+            "exit_code": self.exit_code,
+            "error": self.error,
+            "declared_at": t.declared_at,
+            "trace": t.trace,
+            "conditions": declared(self.input),
+            "pack": {"arg": pack, "sha256": pack_sha},
+            "inputs": self.inputs,
+            "input_key": key,
+            "reports": self.reports,
+            "overlay": self.overlay,
+        })
+    }
+}
+
 /// The row of a checked test; renders and writes its reports (a write failure makes it an
 /// error row).
 pub fn checked_row(
@@ -246,24 +279,16 @@ pub fn checked_row(
         row.extend(m);
     }
     let inputs = r.traceability.inputs.clone();
-    let (pack, pack_sha) = pack_identity(t, default_pack);
-    row.insert(
-        "audit".into(),
-        json!({
-            "plant": t.plant,
-            "status": "checked",
-            "exit_code": r.exit_code(),
-            "error": null,
-            "declared_at": t.declared_at,
-            "trace": t.trace,
-            "conditions": declared(Some(input)),
-            "pack": {"arg": pack, "sha256": pack_sha},
-            "inputs": inputs,
-            "input_key": input_key(t, &pack_sha, &inputs),
-            "reports": reports,
-            "overlay": overlay(r),
-        }),
-    );
+    let meta = Meta {
+        status: "checked",
+        exit_code: r.exit_code(),
+        error: Value::Null,
+        input: Some(input),
+        inputs,
+        reports: Value::Object(reports),
+        overlay: overlay(r),
+    };
+    row.insert("audit".into(), meta.into_value(t, default_pack));
     Row(row)
 }
 
@@ -279,29 +304,20 @@ pub fn error_row(
         .filter(|p| p.is_file())
         .map(|p| (p.display().to_string(), file_sha(p)))
         .collect();
-    let (pack, pack_sha) = pack_identity(t, default_pack);
-    let code = if e.kind == "solver" { 3 } else { 2 };
     let mut row = Map::new();
     row.insert("test_id".into(), Value::String(t.id.clone()));
     row.insert("class".into(), Value::Null);
     row.insert("reasons".into(), json!([e.message]));
-    row.insert(
-        "audit".into(),
-        json!({
-            "plant": t.plant,
-            "status": "error",
-            "exit_code": code,
-            "error": {"kind": e.kind, "message": e.message},
-            "declared_at": t.declared_at,
-            "trace": t.trace,
-            "conditions": declared(input),
-            "pack": {"arg": pack, "sha256": pack_sha},
-            "inputs": inputs,
-            "input_key": input_key(t, &pack_sha, &inputs),
-            "reports": {},
-            "overlay": null,
-        }),
-    );
+    let meta = Meta {
+        status: "error",
+        exit_code: if e.kind == "solver" { 3 } else { 2 },
+        error: json!({"kind": e.kind, "message": e.message}),
+        input,
+        inputs,
+        reports: json!({}),
+        overlay: Value::Null,
+    };
+    row.insert("audit".into(), meta.into_value(t, default_pack));
     Row(row)
 }
 

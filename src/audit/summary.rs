@@ -141,21 +141,28 @@ fn cmp_opt(a: Option<f64>, b: Option<f64>) -> std::cmp::Ordering {
     }
 }
 
+/// `(class, count)` of `rows` in [`SEVERITY`] order (`error` for an error row), classes with
+/// no test omitted.
+pub fn counts(rows: &[Row]) -> Vec<(String, usize)> {
+    SEVERITY
+        .iter()
+        .map(|s| {
+            let n = rows
+                .iter()
+                .filter(|r| r.class().unwrap_or("error") == *s)
+                .count();
+            (s.to_string(), n)
+        })
+        .filter(|(_, n)| *n > 0)
+        .collect()
+}
+
 impl Summary {
     /// The summary of `rows`.
     pub fn new(rows: &[Row]) -> Summary {
         let mut lines: Vec<Line> = rows.iter().map(line).collect();
         lines.sort_by(|a, b| a.severity.cmp(&b.severity).then_with(|| a.id.cmp(&b.id)));
-        let counts = SEVERITY
-            .iter()
-            .map(|s| {
-                (
-                    s.to_string(),
-                    lines.iter().filter(|l| l.class == *s).count(),
-                )
-            })
-            .filter(|(_, n)| *n > 0)
-            .collect();
+        let counts = counts(rows);
         let mut names: Vec<String> = lines.iter().map(|l| l.plant.clone()).collect();
         names.sort();
         names.dedup();

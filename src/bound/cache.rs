@@ -98,16 +98,14 @@ impl BoundCache {
         }
     }
 
-    /// The bound for `conditions` under `settings` at `i_max_pu`: from memory, else from
-    /// disk, else `solve()` (stored when it succeeds).
+    /// The bound of `key` ([`key`]): from memory, else from disk, else `solve()` (stored
+    /// when it succeeds).
     pub fn get_or_solve(
         &self,
-        conditions: &TestConditions,
-        settings: &BoundSettings,
-        i_max_pu: f64,
+        key: &str,
         solve: impl FnOnce() -> Result<Arc<Bound>>,
     ) -> Result<Arc<Bound>> {
-        let key = key(conditions, settings, i_max_pu);
+        let key = key.to_string();
         let slot = {
             let mut slots = self.slots.lock().unwrap_or_else(|e| e.into_inner());
             slots.map.entry(key.clone()).or_default().clone()
@@ -136,16 +134,10 @@ impl BoundCache {
         Ok(b)
     }
 
-    /// What `read()` gives for the bound of `conditions`, `settings`, `i_max_pu` read the way
-    /// `fingerprint` names (a hash of everything `read` depends on besides the bound):
-    /// computed once per campaign.
-    pub fn reading_or(
-        &self,
-        (conditions, settings, i_max_pu): (&TestConditions, &BoundSettings, f64),
-        fingerprint: [u8; 32],
-        read: impl FnOnce() -> f64,
-    ) -> f64 {
-        let k = (key(conditions, settings, i_max_pu), fingerprint);
+    /// What `read()` gives for the bound of `key` read the way `fingerprint` names (a hash of
+    /// everything `read` depends on besides the bound): computed once per campaign.
+    pub fn reading_or(&self, key: &str, fingerprint: [u8; 32], read: impl FnOnce() -> f64) -> f64 {
+        let k = (key.to_string(), fingerprint);
         let known = self.readings.lock().ok().and_then(|m| m.get(&k).copied());
         known.unwrap_or_else(|| {
             let v = read();
@@ -176,7 +168,7 @@ impl BoundCache {
 
 /// SHA-256 (hex) of the version, the conditions, the settings (their JSON, every number
 /// printed round-trip exactly) and the bits of `i_max_pu`.
-fn key(conditions: &TestConditions, settings: &BoundSettings, i_max_pu: f64) -> String {
+pub fn key(conditions: &TestConditions, settings: &BoundSettings, i_max_pu: f64) -> String {
     let mut h = Sha256::new();
     h.update(env!("CARGO_PKG_VERSION").as_bytes());
     h.update(b"\0");
@@ -262,15 +254,15 @@ mod tests {
         let s = BoundSettings::default();
         let first = BoundCache::on_disk(&dir);
         let a = first
-            .get_or_solve(&c, &s, 1.3, || solve(&c, &s, 1.3))
+            .get_or_solve(&key(&c, &s, 1.3), || solve(&c, &s, 1.3))
             .unwrap();
         let again = first
-            .get_or_solve(&c, &s, 1.3, || panic!("solved twice"))
+            .get_or_solve(&key(&c, &s, 1.3), || panic!("solved twice"))
             .unwrap();
         assert!(Arc::ptr_eq(&a, &again));
         let second = BoundCache::on_disk(&dir);
         let b = second
-            .get_or_solve(&c, &s, 1.3, || panic!("not read from disk"))
+            .get_or_solve(&key(&c, &s, 1.3), || panic!("not read from disk"))
             .unwrap();
         assert_eq!(
             serde_json::to_string(&*a).unwrap(),
