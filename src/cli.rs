@@ -13,11 +13,24 @@ use gfmcheck::declaration::{
 use gfmcheck::mono::MonoSettings;
 use std::path::PathBuf;
 
-const EXIT_CODES: &str = "Exit codes: 0 success (check: compliant, or physical_limitation with no \
-failed criterion); 1 check found something (insufficient_margin, control_deficiency, \
+const EXIT_CODES: &str = "Exit codes: 0 success (check: no finding against the unit, i.e. \
+compliant, or physical_limitation, whose only misses are the Proposition-1 geometric dip); 1 check found something (insufficient_margin, control_deficiency, \
 data_inconsistent, or a failed criterion); 2 bad input or usage (the message names the file or \
 flag, the place and the fix); 3 the optimisation was not solved, or a check is inconclusive (no \
 number is reported).";
+
+/// Help heading of the input, pack and report flags.
+const IO: &str = "Input and output";
+
+/// Examples of `gfmcheck check --help`.
+const CHECK_EXAMPLES: &str = "Examples:
+  gfmcheck check trace.csv --conditions test.toml --format html -o report.html
+  gfmcheck check run.inf --i-max 1.3 --dtheta -25 --scr 3 --xr 6 --p-pre 1 --rules ercot-ags-esr
+  gfmcheck check rec.cfg --conditions test.toml --keep PIBR1_2 --map i2=Ia_kA --i-unit ka
+  gfmcheck check trace.csv --conditions test.toml --format json | jq .class
+
+Channel mapping: docs/mapping.md; conditions files: docs/conditions.md; measurements:
+docs/measurements.md; classes and exit codes: docs/verdicts.md.";
 
 /// Audits grid-forming inverter phase-jump tests against the physical current-limit bound.
 #[derive(Debug, Parser)]
@@ -87,9 +100,12 @@ pub enum Command {
     /// Check one vendor trace: measurements, the bound at the declared I_max, I_mono, the rule
     /// pack's criteria and the verdict class, rendered as Markdown, HTML or JSON.
     ///
-    /// Exit codes: 0 compliant, or physical_limitation with no failed criterion; 1 a finding
-    /// (insufficient_margin, control_deficiency, data_inconsistent, or any criterion failed);
+    /// Exit codes: 0 no finding against the unit (compliant, or physical_limitation: its only
+    /// misses are the Proposition-1 geometric dip, physics, not control); 1 a finding
+    /// (insufficient_margin, control_deficiency, data_inconsistent, or a compliant class with a
+    /// failed criterion);
     /// 2 bad input or usage; 3 inconclusive.
+    #[command(after_help = CHECK_EXAMPLES)]
     Check(Box<CheckArgs>),
     /// Audit a whole test campaign: every test through `check` in parallel, each distinct OCP
     /// solved once, a rerun skipping unchanged tests; writes per-test reports,
@@ -131,6 +147,16 @@ pub enum Command {
     },
     /// RTE DyCoV-style GFM phase-jump envelope (band of acceptable P_PCC) as CSV.
     Envelope(EnvelopeArgs),
+    /// Shell completions on standard output, e.g. `gfmcheck completions bash >
+    /// ~/.local/share/bash-completion/completions/gfmcheck`.
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: Shell,
+    },
+    /// The manual page (roff) on standard output, e.g. `gfmcheck man > gfmcheck.1 && man
+    /// ./gfmcheck.1`.
+    Man,
     /// I_mono (or P_min^ph2 with --i-max-list) over a grid of cases; default: the paper's sweep.
     Sweep {
         /// Shared flags.
@@ -164,6 +190,14 @@ pub enum Command {
     },
 }
 
+/// The shells `gfmcheck completions` writes for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Shell {
+    Bash,
+    Zsh,
+    Fish,
+}
+
 /// `gfmcheck rules …`.
 #[derive(Debug, Subcommand)]
 pub enum RulesCommand {
@@ -193,27 +227,36 @@ pub struct CheckArgs {
     #[arg(value_name = "TRACE")]
     pub trace: PathBuf,
     /// Conditions file (TOML, schema gfmcheck.conditions/1; see docs/conditions.md).
-    #[arg(long = "conditions", value_name = "FILE")]
+    #[arg(long = "conditions", value_name = "FILE", help_heading = IO)]
     pub conditions_file: Option<PathBuf>,
     /// Rule pack: a built-in id (two-tier, ercot-ags-esr, aemo-gfm, miso-bpm015-h,
     /// miso-bpm015-i, neso-gfm, entsoe-tg-gfc, rte-dycov-1c548a69, rte-dycov-b7576cb0) or a
     /// path [default: two-tier]
-    #[arg(long, value_name = "PACK")]
+    #[arg(long, value_name = "PACK", help_heading = IO)]
     pub rules: Option<String>,
     /// Report format.
-    #[arg(long, value_enum, default_value_t = gfmcheck::report::ReportFormat::Md)]
+    #[arg(long, value_enum, default_value_t = gfmcheck::report::ReportFormat::Md, help_heading = IO)]
     pub format: gfmcheck::report::ReportFormat,
     /// Write the report here instead of standard output.
-    #[arg(short = 'o', long, value_name = "FILE")]
+    #[arg(short = 'o', long, value_name = "FILE", help_heading = IO)]
     pub output: Option<PathBuf>,
     /// Declared terminal current capability I_max (pu).
-    #[arg(long = "i-max", value_name = "PU")]
+    #[arg(long = "i-max", value_name = "PU", help_heading = "Test conditions")]
     pub i_max_pu: Option<f64>,
     /// Jump instant in trace time (s).
-    #[arg(long = "jump-time", value_name = "S", allow_hyphen_values = true)]
+    #[arg(
+        long = "jump-time",
+        value_name = "S",
+        allow_hyphen_values = true,
+        help_heading = "Test conditions"
+    )]
     pub jump_time_s: Option<f64>,
     /// Channel mapping KEY=EXPR (repeatable): p_poi, p_abc, p_dq, i2, i2_dq, i2_abc, time, angle.
-    #[arg(long = "map", value_name = "KEY=EXPR")]
+    #[arg(
+        long = "map",
+        value_name = "KEY=EXPR",
+        help_heading = "Measurement: trace reading and channel mapping"
+    )]
     pub map: Vec<String>,
     /// Trace reading and mapping.
     #[command(flatten)]
@@ -406,6 +449,7 @@ pub struct AuditArgs {
 
 /// I_mono search flags.
 #[derive(Debug, Args)]
+#[command(next_help_heading = "Advanced solver settings")]
 pub struct SearchArgs {
     /// Spacing of the first-crossing grid over I_max (pu) [default: 0.1]
     #[arg(long = "mono-grid", value_name = "PU")]

@@ -110,6 +110,8 @@ fn run_simple(cmd: &Command) -> Result<String> {
             inspect(files, &opts, *format)
         }
         Command::Rules { command } => rules_cmd(command),
+        Command::Completions { shell } => completions(*shell),
+        Command::Man => man_page(),
         Command::Check(_) | Command::Audit(_) | Command::Demo { .. } => {
             unreachable!("dispatched by run")
         }
@@ -393,6 +395,56 @@ fn inspect_record(t: &gfmcheck::trace::Trace) -> Value {
 /// `gfmcheck check`: the library resolves file, then flags, then defaults; returns the
 /// rendered report and the exit code.
 pub fn check(a: &crate::cli::CheckArgs) -> Result<(String, u8)> {
+    let report = run_check(a)?;
+    let text = gfmcheck::report::render(&report, a.format)?;
+    let code = report.exit_code();
+    let summary = verdict_line(&report, &a.trace);
+    match &a.output {
+        Some(path) => {
+            write_report(&report, path, &text)?;
+            if path != Path::new("-") {
+                crate::output::note(&format!(
+                    "{summary}\ngfmcheck: report written to {}",
+                    path.display()
+                ));
+            } else {
+                crate::output::note(&summary);
+            }
+            Ok((String::new(), code))
+        }
+        None => {
+            crate::output::note(&summary);
+            Ok((text, code))
+        }
+    }
+}
+
+/// `gfmcheck: <class> (<trace>): <first reason>`.
+fn verdict_line(report: &gfmcheck::check::CheckReport, trace: &Path) -> String {
+    format!(
+        "gfmcheck: {} ({}): {}",
+        report.class.as_str(),
+        trace.display(),
+        report.reasons.first().map(String::as_str).unwrap_or("")
+    )
+}
+
+/// Writes a rendered report to `path`, never over a file the check read (the trace's
+/// companion files included).
+fn write_report(report: &gfmcheck::check::CheckReport, path: &Path, text: &str) -> Result<()> {
+    let read: Vec<&str> = report
+        .traceability
+        .inputs
+        .iter()
+        .map(|(p, _)| p.as_str())
+        .collect();
+    crate::output::refuse_input("-o", path, &read)?;
+    write_file(path, text)
+}
+
+/// Resolves the declaration of `check` (defaults, file, flags) and runs it; an `-o` naming a
+/// declared input is refused before anything is read.
+fn run_check(a: &crate::cli::CheckArgs) -> Result<gfmcheck::check::CheckReport> {
     let mut flags = a.settings.declaration();
     flags.trace = a.trace_settings.clone();
     flags.unit = a.unit;
@@ -425,40 +477,29 @@ pub fn check(a: &crate::cli::CheckArgs) -> Result<(String, u8)> {
         rules: a.rules.clone(),
         mono: a.search.resolve(),
     })?;
-    let report = gfmcheck::check::run(&input)?;
-    let text = gfmcheck::report::render(&report, a.format)?;
-    let code = report.exit_code();
-    let summary = format!(
-        "gfmcheck: {} ({}): {}",
-        report.class.as_str(),
-        a.trace.display(),
-        report.reasons.first().map(String::as_str).unwrap_or("")
-    );
-    match &a.output {
-        Some(path) => {
-            let read: Vec<&str> = report
-                .traceability
-                .inputs
-                .iter()
-                .map(|(p, _)| p.as_str())
-                .collect();
-            crate::output::refuse_input("-o", path, &read)?;
-            write_file(path, &text)?;
-            if path != Path::new("-") {
-                crate::output::note(&format!(
-                    "{summary}\ngfmcheck: report written to {}",
-                    path.display()
-                ));
-            } else {
-                crate::output::note(&summary);
-            }
-            Ok((String::new(), code))
-        }
-        None => {
-            crate::output::note(&summary);
-            Ok((text, code))
-        }
-    }
+    Ok(gfmcheck::check::run(&input)?)
+}
+
+/// `gfmcheck completions SHELL`: the completion script, generated from the parser.
+fn completions(shell: crate::cli::Shell) -> Result<String> {
+    use clap_complete::Shell as S;
+    let shell = match shell {
+        crate::cli::Shell::Bash => S::Bash,
+        crate::cli::Shell::Zsh => S::Zsh,
+        crate::cli::Shell::Fish => S::Fish,
+    };
+    let mut cmd = <crate::cli::Cli as clap::CommandFactory>::command();
+    let mut out = Vec::new();
+    clap_complete::generate(shell, &mut cmd, "gfmcheck", &mut out);
+    Ok(String::from_utf8(out)?)
+}
+
+/// `gfmcheck man`: the manual page (roff), generated from the parser.
+fn man_page() -> Result<String> {
+    let cmd = <crate::cli::Cli as clap::CommandFactory>::command();
+    let mut out = Vec::new();
+    clap_mangen::Man::new(cmd).render(&mut out)?;
+    Ok(String::from_utf8(out)?)
 }
 
 /// `gfmcheck rules list|show|validate`.
@@ -607,38 +648,32 @@ pub fn demo(out: &Path) -> Result<(String, u8)> {
         } else {
             pack.to_string()
         };
-        let mut classes = Vec::new();
-        for format in [
-            gfmcheck::report::ReportFormat::Md,
-            gfmcheck::report::ReportFormat::Html,
-            gfmcheck::report::ReportFormat::Json,
+        let html = out.join(format!("{name}.html"));
+        let args = [
+            "gfmcheck",
+            "check",
+            &trace.display().to_string(),
+            "--conditions",
+            &cond.display().to_string(),
+            "--rules",
+            &pack,
+        ];
+        let parsed = <crate::cli::Cli as clap::Parser>::try_parse_from(args)?;
+        let crate::cli::Command::Check(a) = parsed.command else {
+            bail!("internal: demo arguments did not parse as check")
+        };
+        let report = run_check(&a)?;
+        for (format, ext) in [
+            (gfmcheck::report::ReportFormat::Md, "md"),
+            (gfmcheck::report::ReportFormat::Html, "html"),
+            (gfmcheck::report::ReportFormat::Json, "json"),
         ] {
-            let ext = match format {
-                gfmcheck::report::ReportFormat::Md => "md",
-                gfmcheck::report::ReportFormat::Html => "html",
-                gfmcheck::report::ReportFormat::Json => "json",
-            };
-            let args = [
-                "gfmcheck",
-                "check",
-                &trace.display().to_string(),
-                "--conditions",
-                &cond.display().to_string(),
-                "--rules",
-                &pack,
-                "--format",
-                ext,
-                "-o",
-                &out.join(format!("{name}.{ext}")).display().to_string(),
-            ];
-            let parsed = <crate::cli::Cli as clap::Parser>::try_parse_from(args)?;
-            let crate::cli::Command::Check(a) = parsed.command else {
-                bail!("internal: demo arguments did not parse as check")
-            };
-            let (_, code) = check(&a)?;
-            classes.push(code);
+            let text = gfmcheck::report::render(&report, format)?;
+            write_report(&report, &out.join(format!("{name}.{ext}")), &text)?;
         }
-        rows.push(json!({"case": name, "exit_code": classes[0], "report": out.join(format!("{name}.html")).display().to_string()}));
+        crate::output::note(&verdict_line(&report, &trace));
+        let code = report.exit_code();
+        rows.push(json!({"case": name, "exit_code": code, "report": html.display().to_string()}));
     }
     let table = table::rows(&rows, Format::Text)?;
     Ok((

@@ -98,6 +98,10 @@ pub struct Declaration {
 /// the band is the unit's.
 #[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq)]
 #[cfg_attr(feature = "cli", derive(clap::Args))]
+#[cfg_attr(
+    feature = "cli",
+    command(next_help_heading = "Unit parameters (envelope and NESO packs)")
+)]
 #[serde(deny_unknown_fields)]
 pub struct UnitSection {
     /// Damping D of the unit's reference swing equation (pu), for envelope packs [default: the pack's]
@@ -144,6 +148,7 @@ impl UnitSection {
 /// `[test]`: the jump and the declared current capability.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[cfg_attr(feature = "cli", derive(clap::Args))]
+#[cfg_attr(feature = "cli", command(next_help_heading = "Test conditions"))]
 #[serde(deny_unknown_fields)]
 pub struct TestSection {
     /// Phase jump of the infinite bus (degrees; negative = grid angle steps back) [default: -25]
@@ -170,6 +175,7 @@ pub struct TestSection {
 /// `[network]`: the test network (defaults: the paper's base case).
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[cfg_attr(feature = "cli", derive(clap::Args))]
+#[cfg_attr(feature = "cli", command(next_help_heading = "Test conditions"))]
 #[serde(deny_unknown_fields)]
 pub struct NetworkSection {
     /// Short-circuit ratio at the POI [default: 3]
@@ -231,6 +237,7 @@ pub struct FilterSection {
 /// `[operating_point]`: the pre-disturbance operating point.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[cfg_attr(feature = "cli", derive(clap::Args))]
+#[cfg_attr(feature = "cli", command(next_help_heading = "Test conditions"))]
 #[serde(deny_unknown_fields)]
 pub struct OperatingPointSection {
     /// Pre-disturbance active power (pu, generator convention) [default: 1]
@@ -259,6 +266,10 @@ pub struct OperatingPointSection {
 /// `[trace]`: how to read and map the trace.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[cfg_attr(feature = "cli", derive(clap::Args))]
+#[cfg_attr(
+    feature = "cli",
+    command(next_help_heading = "Measurement: trace reading and channel mapping")
+)]
 #[serde(deny_unknown_fields)]
 pub struct TraceSection {
     /// Channel mapping `key = "expression"` (`check --map KEY=EXPR`).
@@ -304,6 +315,10 @@ pub struct TraceSection {
 /// The reader part of `[trace]`.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[cfg_attr(feature = "cli", derive(clap::Args))]
+#[cfg_attr(
+    feature = "cli",
+    command(next_help_heading = "Measurement: trace reading and channel mapping")
+)]
 pub struct ReadSection {
     /// Input format, overriding detection from extension and magic bytes
     #[cfg_attr(feature = "cli", arg(long, value_enum, value_name = "FORMAT"))]
@@ -325,6 +340,7 @@ pub struct ReadSection {
 /// [`BoundSettings`] and docs/paper-reproduction.md).
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[cfg_attr(feature = "cli", derive(clap::Args))]
+#[cfg_attr(feature = "cli", command(next_help_heading = "Bound conventions"))]
 #[serde(deny_unknown_fields)]
 pub struct BoundSection {
     /// Price the step from vc(0+) to the first Phase-2 voltage in the rate term [default: on]
@@ -340,34 +356,76 @@ pub struct BoundSection {
     #[cfg_attr(feature = "cli", arg(long, value_enum))]
     pub ref_origin: Option<RefOrigin>,
     /// Finest discretisation step, at t_lim (s) [default: 5e-5]
-    #[cfg_attr(feature = "cli", arg(long = "step", value_name = "S"))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(
+            long = "step",
+            help_heading = "Advanced solver settings",
+            value_name = "S"
+        )
+    )]
     pub step_s: Option<f64>,
     /// Grading length: the step has doubled this long after t_lim (s) [default: 0.005]
-    #[cfg_attr(feature = "cli", arg(long = "grading", value_name = "S"))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(
+            long = "grading",
+            help_heading = "Advanced solver settings",
+            value_name = "S"
+        )
+    )]
     pub grading_s: Option<f64>,
     /// OCP horizon T (s) [default: 3·tau-sync]
-    #[cfg_attr(feature = "cli", arg(long = "horizon", value_name = "S"))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(
+            long = "horizon",
+            help_heading = "Advanced solver settings",
+            value_name = "S"
+        )
+    )]
     pub horizon_s: Option<f64>,
     /// Terminal-voltage limit V_max (pu) [default: 1.3]
-    #[cfg_attr(feature = "cli", arg(long = "v-max", value_name = "PU"))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(
+            long = "v-max",
+            help_heading = "Advanced solver settings",
+            value_name = "PU"
+        )
+    )]
     pub v_max_pu: Option<f64>,
     /// Terminal-penalty weight w_T [default: 10]
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[cfg_attr(feature = "cli", arg(long, help_heading = "Advanced solver settings"))]
     pub w_t: Option<f64>,
     /// Rate-regulariser weight w_r (s²) [default: 1e-4]
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[cfg_attr(feature = "cli", arg(long, help_heading = "Advanced solver settings"))]
     pub w_r: Option<f64>,
     /// Re-synchronisation time constant τ_sync (s) [default: 0.02]
-    #[cfg_attr(feature = "cli", arg(long = "tau-sync", value_name = "S"))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(
+            long = "tau-sync",
+            help_heading = "Advanced solver settings",
+            value_name = "S"
+        )
+    )]
     pub tau_sync_s: Option<f64>,
     /// Radial (magnitude) weight of Q_T [default: 1]
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[cfg_attr(feature = "cli", arg(long, help_heading = "Advanced solver settings"))]
     pub q_radial: Option<f64>,
     /// Tangential (angle, per rad²) weight of Q_T [default: 0.5]
-    #[cfg_attr(feature = "cli", arg(long))]
+    #[cfg_attr(feature = "cli", arg(long, help_heading = "Advanced solver settings"))]
     pub q_tangential: Option<f64>,
     /// A Phase-2 excursion below P_pre by more than this is a dip (pu) [default: 1e-4]
-    #[cfg_attr(feature = "cli", arg(long = "dip-tol", value_name = "PU"))]
+    #[cfg_attr(
+        feature = "cli",
+        arg(
+            long = "dip-tol",
+            help_heading = "Advanced solver settings",
+            value_name = "PU"
+        )
+    )]
     pub dip_tol_pu: Option<f64>,
 }
 

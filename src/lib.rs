@@ -48,7 +48,7 @@ pub mod ideal;
 pub mod mapping;
 pub mod measure;
 pub mod mono;
-pub(crate) mod numfmt;
+pub mod numfmt;
 pub mod plant;
 pub mod report;
 pub mod rules;

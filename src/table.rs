@@ -3,7 +3,8 @@
 //! Results arrive as serde values: one record (a JSON object) or many rows (objects with the
 //! same keys). JSON is the serde rendering itself; CSV flattens nested objects with dotted
 //! keys and writes `null` as an empty cell; text aligns `key  value` pairs or columns with
-//! numbers rounded for reading (JSON and CSV keep full precision). This module makes no
+//! numbers rounded for reading (JSON and CSV keep 15 significant digits, `numfmt::tidy`: no
+//! binary noise). This module makes no
 //! decisions about content.
 
 use gfmcheck::report::flatten_value;
@@ -58,14 +59,18 @@ fn format_sig(x: f64) -> String {
 
 fn rows_of<T: Serialize>(rows: &[T]) -> Result<Vec<Vec<(String, Value)>>> {
     rows.iter()
-        .map(|r| Ok(flatten_value(&serde_json::to_value(r).map_err(render)?)))
+        .map(|r| {
+            let mut v = serde_json::to_value(r).map_err(render)?;
+            gfmcheck::numfmt::tidy_json(&mut v);
+            Ok(flatten_value(&v))
+        })
         .collect()
 }
 
 /// Renders one record.
 pub fn record<T: Serialize>(value: &T, format: Format) -> Result<String> {
     match format {
-        Format::Json => Ok(serde_json::to_string_pretty(value).map_err(render)? + "\n"),
+        Format::Json => Ok(gfmcheck::numfmt::to_json_pretty(value).map_err(render)? + "\n"),
         Format::Csv => rows(std::slice::from_ref(value), Format::Csv),
         Format::Text => {
             let fields = rows_of(std::slice::from_ref(value))?
@@ -83,7 +88,7 @@ pub fn record<T: Serialize>(value: &T, format: Format) -> Result<String> {
 /// Renders rows that share keys.
 pub fn rows<T: Serialize>(rows: &[T], format: Format) -> Result<String> {
     if format == Format::Json {
-        return Ok(serde_json::to_string_pretty(rows).map_err(render)? + "\n");
+        return Ok(gfmcheck::numfmt::to_json_pretty(rows).map_err(render)? + "\n");
     }
     let flat = rows_of(rows)?;
     let header: Vec<String> = flat

@@ -3,17 +3,39 @@
 //! their polylines, and the screenshot must not be blank. Without Chromium the test is skipped
 //! locally but fails under CI (`CI` set), so CI cannot pass without running it.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The Chromium binary; without one the test is skipped, except under CI (`CI` set), which
+/// must have it.
 fn chromium() -> Option<PathBuf> {
-    ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
+    let found = ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
         .iter()
         .map(PathBuf::from)
-        .find(|p| p.is_file())
+        .find(|p| p.is_file());
+    if found.is_none() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install chromium (.ci/run does)"
+        );
+        eprintln!("chromium not installed: browser test skipped (run .ci/run or apt-get install chromium)");
+    }
+    found
 }
 
 fn headless(bin: &Path, profile: &Path, extra: &[&str], url: &str) -> std::process::Output {
+    headless_sized(bin, profile, (1200, 1800), extra, url)
+}
+
+fn headless_sized(
+    bin: &Path,
+    profile: &Path,
+    size: (u32, u32),
+    extra: &[&str],
+    url: &str,
+) -> std::process::Output {
     Command::new(bin)
         .args([
             "--headless",
@@ -24,8 +46,8 @@ fn headless(bin: &Path, profile: &Path, extra: &[&str], url: &str) -> std::proce
             "--disable-background-networking",
             "--disable-component-update",
             "--disable-sync",
-            "--window-size=1200,1800",
         ])
+        .arg(format!("--window-size={},{}", size.0, size.1))
         .arg(format!("--user-data-dir={}", profile.display()))
         .args(extra)
         .arg(url)
@@ -35,14 +57,7 @@ fn headless(bin: &Path, profile: &Path, extra: &[&str], url: &str) -> std::proce
 
 #[test]
 fn html_report_renders_its_plots_in_chromium() {
-    let Some(bin) = chromium() else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must install chromium (.ci/run does)"
-        );
-        eprintln!("chromium not installed: browser test skipped (run .ci/run or apt-get install chromium)");
-        return;
-    };
+    let Some(bin) = chromium() else { return };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let dir = std::env::temp_dir().join(format!("gfmcheck-browser-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -72,11 +87,11 @@ fn html_report_renders_its_plots_in_chromium() {
     let dom = String::from_utf8_lossy(&dom.stdout);
     assert_eq!(
         dom.matches("<svg").count(),
-        3,
-        "three plots in the rendered DOM (P_poi, |i2|, P_min^ph2 against I_max)"
+        4,
+        "four plots in the rendered DOM (P_poi overview and zoom, |i2|, P_min^ph2 against I_max)"
     );
     assert!(
-        dom.matches("<polyline").count() >= 6,
+        dom.matches("<polyline").count() >= 8,
         "measured and bound curves in the time plots, both curves against I_max"
     );
     let (buf, samples) = screenshot(&bin, &dir.join("p2"), &dir.join("shot.png"), &url);
@@ -93,9 +108,21 @@ fn html_report_renders_its_plots_in_chromium() {
 /// A headless screenshot of `url` written to `png`, decoded: its pixels and the samples per
 /// pixel.
 fn screenshot(bin: &Path, profile: &Path, png: &Path, url: &str) -> (Vec<u8>, usize) {
-    headless(
+    screenshot_sized(bin, profile, (1200, 1800), png, url).0
+}
+
+/// [`screenshot`] in a window of `size`; also returns the image width.
+fn screenshot_sized(
+    bin: &Path,
+    profile: &Path,
+    size: (u32, u32),
+    png: &Path,
+    url: &str,
+) -> ((Vec<u8>, usize), usize) {
+    headless_sized(
         bin,
         profile,
+        size,
         &[&format!("--screenshot={}", png.display())],
         url,
     );
@@ -106,7 +133,7 @@ fn screenshot(bin: &Path, profile: &Path, png: &Path, url: &str) -> (Vec<u8>, us
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
     buf.truncate(info.buffer_size());
-    (buf, info.color_type.samples())
+    ((buf, info.color_type.samples()), info.width as usize)
 }
 
 /// Pixels of exactly `rgb` in an RGB(A) screenshot.
@@ -116,14 +143,7 @@ fn count_color(px: &[u8], samples: usize, rgb: [u8; 3]) -> usize {
 
 #[test]
 fn audit_summary_shows_counts_table_and_overlays_in_chromium() {
-    let Some(bin) = chromium() else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must install chromium (.ci/run does)"
-        );
-        eprintln!("chromium not installed: browser test skipped");
-        return;
-    };
+    let Some(bin) = chromium() else { return };
     let dir = std::env::temp_dir().join(format!("gfmcheck-browser-audit-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let (campaign, out) = (dir.join("campaign"), dir.join("out"));
@@ -225,5 +245,205 @@ fn audit_summary_shows_counts_table_and_overlays_in_chromium() {
             "{class}: {n} pixels of its badge colour in the screenshot"
         );
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The `<svg>…</svg>` elements of an HTML page, in order.
+fn svgs(html: &str) -> Vec<&str> {
+    let mut out = Vec::new();
+    let mut rest = html;
+    while let Some(a) = rest.find("<svg") {
+        let b = a + rest[a..].find("</svg>").expect("closed svg") + "</svg>".len();
+        out.push(&rest[a..b]);
+        rest = &rest[b..];
+    }
+    out
+}
+
+/// The data region `data-plot-area="x0 y0 x1 y1"` of a plot.
+fn plot_area(svg: &str) -> [usize; 4] {
+    let a = svg.find("data-plot-area=\"").expect("data-plot-area") + 16;
+    let v: Vec<usize> = svg[a..a + svg[a..].find('"').unwrap()]
+        .split(' ')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    [v[0], v[1], v[2], v[3]]
+}
+
+/// A pixel within `tol` (summed over the channels) of `rgb`.
+fn near(p: &[u8], rgb: [u8; 3], tol: i32) -> bool {
+    (0..3)
+        .map(|k| (p[k] as i32 - rgb[k] as i32).abs())
+        .sum::<i32>()
+        <= tol
+}
+
+const MEASURED: [u8; 3] = [31, 119, 180];
+
+/// What is wrong with a screenshot of one plot drawn at (0, 0): the measured curve must show
+/// in at least 90 % of the data region's columns (a blank plot, or a legend or anything else
+/// drawn over the data, fails), a grid must be visible in it (grey pixels), and the legend
+/// (its measured-curve glyph) must sit right of the data region.
+fn plot_problems(px: &[u8], samples: usize, width: usize, area: [usize; 4]) -> Vec<String> {
+    let at = |x: usize, y: usize| &px[(y * width + x) * samples..][..3];
+    let [x0, y0, x1, y1] = area;
+    let mut problems = Vec::new();
+    let columns = (x0 + 1..x1).filter(|&x| (y0..y1).any(|y| near(at(x, y), MEASURED, 40)));
+    let (shown, total) = (columns.count(), x1 - x0 - 1);
+    if shown * 10 < total * 9 {
+        problems.push(format!("measured curve in {shown} of {total} data columns"));
+    }
+    let grey = (x0 + 1..x1)
+        .flat_map(|x| (y0 + 1..y1).map(move |y| (x, y)))
+        .filter(|&(x, y)| {
+            let p = at(x, y);
+            p[0] == p[1] && p[1] == p[2] && (150..=245).contains(&p[0])
+        })
+        .count();
+    if grey < total {
+        problems.push(format!(
+            "no visible grid: {grey} grey pixels in the data region"
+        ));
+    }
+    let legend = (x1 + 10..width.min(x1 + 240))
+        .flat_map(|x| (0..y1).map(move |y| (x, y)))
+        .any(|(x, y)| near(at(x, y), MEASURED, 40));
+    if !legend {
+        problems.push("no legend entry for the measured curve right of the data".into());
+    }
+    problems
+}
+
+/// Screenshots `svg` alone at the page's origin (optionally with a white box over part of
+/// its data region) and returns the problems [`plot_problems`] finds.
+fn screenshot_problems(bin: &Path, dir: &Path, name: &str, svg: &str, cover: bool) -> Vec<String> {
+    let area = plot_area(svg);
+    let cover = match cover {
+        true => format!(
+            "<div style=\"position:absolute;left:{}px;top:{}px;width:{}px;height:{}px;background:#fff\"></div>",
+            area[2] - (area[2] - area[0]) / 4,
+            area[1],
+            (area[2] - area[0]) / 4,
+            area[3] - area[1]
+        ),
+        false => String::new(),
+    };
+    let page = dir.join(format!("{name}.html"));
+    std::fs::write(
+        &page,
+        format!("<!DOCTYPE html><html><body style=\"margin:0\">{svg}{cover}</body></html>"),
+    )
+    .unwrap();
+    let url = format!("file://{}", page.display());
+    let png = dir.join(format!("{name}.png"));
+    let ((px, samples), width) =
+        screenshot_sized(bin, &dir.join(format!("p-{name}")), (1000, 420), &png, &url);
+    plot_problems(&px, samples, width, area)
+}
+
+fn check_html(root: &Path, args: &[&str], html: &Path) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_gfmcheck"))
+        .current_dir(root)
+        .arg("check")
+        .args(args)
+        .args(["--format", "html", "-o", html.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        matches!(out.status.code(), Some(0 | 1 | 3)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::read_to_string(html).unwrap()
+}
+
+/// The overview, the zoom and the |i2| plot of the demo report show their data over the
+/// whole data region, a grid, and the legend outside; the same check fails on a blank plot
+/// and on one with a quarter of its data region covered. An envelope pack's band is drawn.
+#[test]
+fn plots_show_data_grid_legend_outside_and_envelope_in_chromium() {
+    let Some(bin) = chromium() else { return };
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("gfmcheck-browser-plots-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let html = check_html(
+        &root,
+        &[
+            "fixtures/demo/insufficient_margin.csv",
+            "--conditions",
+            "fixtures/demo/insufficient_margin.toml",
+        ],
+        &dir.join("report.html"),
+    );
+    let plots = svgs(&html);
+    assert_eq!(
+        plots.len(),
+        4,
+        "overview, zoom, |i2|, P_min^ph2 against I_max"
+    );
+    for (name, svg) in ["overview", "zoom", "current"].iter().zip(&plots) {
+        let problems = screenshot_problems(&bin, &dir, name, svg, false);
+        assert!(problems.is_empty(), "{name}: {problems:?}");
+    }
+    let covered = screenshot_problems(&bin, &dir, "covered", plots[0], true);
+    assert!(
+        covered.iter().any(|p| p.starts_with("measured curve")),
+        "a covered data region must fail: {covered:?}"
+    );
+    let blank = plots[0].replace("<polyline", "<polyline visibility=\"hidden\"");
+    let blank = screenshot_problems(&bin, &dir, "blank", &blank, false);
+    assert!(blank.len() >= 2, "a blank plot must fail: {blank:?}");
+
+    // The DyCoV resource through its pack: the band is drawn as a filled polygon under the
+    // trace, named in the legend.
+    let html = check_html(&root, common::DYCOV_B7576CB0, &dir.join("envelope.html"));
+    let overview = svgs(&html)[0];
+    assert!(
+        overview.contains("<polygon"),
+        "the band is a filled polygon"
+    );
+    assert!(
+        overview.contains("envelope band"),
+        "the band is in the legend"
+    );
+    assert!(
+        !overview.contains("outside the band"),
+        "this trace is inside"
+    );
+    let problems = screenshot_problems(&bin, &dir, "envelope", overview, false);
+    assert!(problems.is_empty(), "envelope overview: {problems:?}");
+
+    // The same trace against the band of a unit with D = 400: 80 samples fall outside it,
+    // and they are marked (magenta crosses) and counted in the legend.
+    let args: Vec<&str> = common::DYCOV_B7576CB0
+        .iter()
+        .map(|a| if *a == "152" { "400" } else { a })
+        .collect();
+    let html = check_html(&root, &args, &dir.join("outside.html"));
+    let overview = svgs(&html)[0];
+    assert!(
+        overview.contains("80 samples outside the band"),
+        "the legend counts them"
+    );
+    let page = dir.join("outside-page.html");
+    std::fs::write(
+        &page,
+        format!("<!DOCTYPE html><html><body style=\"margin:0\">{overview}</body></html>"),
+    )
+    .unwrap();
+    let url = format!("file://{}", page.display());
+    let ((px, samples), _) = screenshot_sized(
+        &bin,
+        &dir.join("p-outside"),
+        (1000, 420),
+        &dir.join("o.png"),
+        &url,
+    );
+    let marked = px
+        .chunks(samples)
+        .filter(|p| near(p, [227, 0, 140], 60))
+        .count();
+    assert!(marked > 100, "{marked} pixels of the out-of-band markers");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -52,7 +52,7 @@ fn every_demo_class_with_its_exit_code() {
         (
             "physical_limitation",
             "physical_limitation",
-            1,
+            0,
             "fixtures/demo/strict-direction.toml",
         ),
         ("insufficient_margin", "insufficient_margin", 1, "two-tier"),
@@ -404,6 +404,26 @@ fn demo_writes_reports_for_every_class() {
         )
         .unwrap();
         assert_eq!(v["class"], case);
+        // Each verdict is printed once (one check per case, rendered three ways).
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            stderr.matches(&format!("gfmcheck: {case} (")).count(),
+            1,
+            "{case}: {stderr}"
+        );
+        // JSON gives the jump in degrees beside radians, without binary noise.
+        let c = &v["conditions"];
+        assert!(
+            (c["dtheta_deg"].as_f64().unwrap().to_radians() - c["dtheta_rad"].as_f64().unwrap())
+                .abs()
+                < 1e-15
+        );
+        // The demo's jumps are whole degrees: tidy keeps them whole (no 29.999999999999996).
+        assert!(
+            c["dtheta_deg"].as_f64().unwrap().fract() == 0.0,
+            "{}",
+            c["dtheta_deg"]
+        );
     }
     assert!(String::from_utf8_lossy(&out.stdout).contains(&dir.display().to_string()));
     std::fs::remove_dir_all(Path::new(&dir)).unwrap();

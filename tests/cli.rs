@@ -404,3 +404,78 @@ fn inspect_lists_the_topics_of_an_undecodable_mcap() {
         "{v}"
     );
 }
+
+/// Completion scripts come from the parser (bash accepts its script; every subcommand is in
+/// it), and the man page is roff naming the command and its subcommands.
+#[test]
+fn completions_and_man_page() {
+    for shell in ["bash", "zsh", "fish"] {
+        let out = run(&["completions", shell]);
+        assert!(out.status.success(), "{shell}");
+        let text = String::from_utf8(out.stdout).unwrap();
+        for sub in ["check", "audit", "inspect", "rules"] {
+            assert!(text.contains(sub), "{shell}: {sub}");
+        }
+        if shell == "bash" {
+            let mut child = Command::new("bash")
+                .arg("-n")
+                .stdin(std::process::Stdio::piped())
+                .spawn()
+                .unwrap();
+            use std::io::Write;
+            child
+                .stdin
+                .take()
+                .unwrap()
+                .write_all(text.as_bytes())
+                .unwrap();
+            assert!(
+                child.wait().unwrap().success(),
+                "bash -n rejects the script"
+            );
+        }
+    }
+    assert_eq!(run(&["completions", "tcsh"]).status.code(), Some(2));
+    let man = String::from_utf8(run(&["man"]).stdout).unwrap();
+    assert!(
+        man.contains(".TH gfmcheck 1"),
+        "{}",
+        &man[..200.min(man.len())]
+    );
+    assert!(man.contains("check") && man.contains("audit"));
+}
+
+/// `check --help` groups its flags, and the groups hold the flags they name.
+#[test]
+fn check_help_is_grouped() {
+    let help = String::from_utf8(run(&["check", "--help"]).stdout).unwrap();
+    let pos = |s: &str| help.find(s).unwrap_or_else(|| panic!("{s} missing"));
+    let groups = [
+        "Input and output:",
+        "Test conditions:",
+        "Measurement: trace reading and channel mapping:",
+        "Bound conventions:",
+        "Advanced solver settings:",
+    ];
+    for w in groups.windows(2) {
+        assert!(pos(w[0]) < pos(w[1]), "{} before {}", w[0], w[1]);
+    }
+    let within = |flag: &str, group: &str| {
+        let g = pos(group);
+        let next = groups
+            .iter()
+            .map(|x| pos(x))
+            .filter(|&p| p > g)
+            .min()
+            .unwrap_or(help.len());
+        let f = pos(flag);
+        assert!(g < f && f < next, "{flag} is not under {group}");
+    };
+    within("--dtheta", "Test conditions:");
+    within("--map", "Measurement: trace reading and channel mapping:");
+    within("--window-tail", "Bound conventions:");
+    within("--w-r", "Advanced solver settings:");
+    within("--q-radial", "Advanced solver settings:");
+    within("--format", "Input and output:");
+    assert!(help.contains("Examples:"));
+}

@@ -276,3 +276,144 @@ proptest! {
         for (x, y) in a.i2_pu.iter().flatten().zip(b.i2_pu.iter().flatten()) { prop_assert!((x - y).abs() < 1e-12); }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// The mapping cases of issue 10, one test each.
+
+/// A two-group trace in pu: P3:PIBR1_2, P3:Q, P4:Q and a current P3:I, each value known.
+fn grouped() -> Trace {
+    let t: Vec<f64> = (0..5).map(|k| k as f64 * 0.01).collect();
+    trace(
+        t,
+        vec![
+            ("P3:PIBR1_2", "pu", vec![0.5; 5]),
+            ("P3:Q", "pu", vec![0.1; 5]),
+            ("P4:Q", "pu", vec![0.2; 5]),
+            ("P3:I", "pu", vec![1.1; 5]),
+        ],
+    )
+}
+
+#[test]
+fn a_channel_is_mapped_by_its_description_alone() {
+    let t = grouped();
+    let m = spec(&[("p_poi", "PIBR1_2"), ("i2", "I")])
+        .apply("f", &t)
+        .unwrap();
+    assert_eq!(m.p_poi_pu, vec![0.5; 5]);
+    assert_eq!(m.i2_pu.unwrap(), vec![1.1; 5]);
+    // Q is the description of two channels: the group prefix disambiguates.
+    let e = spec(&[("p_poi", "Q")])
+        .apply("f", &t)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("ambiguous") && e.contains("P3:Q") && e.contains("P4:Q"),
+        "{e}"
+    );
+    let m = spec(&[("p_poi", "P4:Q"), ("i2", "I")])
+        .apply("f", &t)
+        .unwrap();
+    assert_eq!(m.p_poi_pu, vec![0.2; 5]);
+}
+
+#[test]
+fn keep_takes_a_description_alone() {
+    use gfmcheck::trace::{delimited, ReadOptions};
+    let csv = b"time,P3:PIBR1_2,P3:Q,P4:Q\n0,1,2,3\n0.01,1,2,3\n";
+    let keep = |k: &str| ReadOptions {
+        keep: Some(vec![k.to_string()]),
+        ..ReadOptions::default()
+    };
+    let t = delimited::parse_bytes("f.csv", csv, &keep("PIBR1_2")).unwrap();
+    let names: Vec<&str> = t.channels.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["P3:PIBR1_2"]);
+    let e = delimited::parse_bytes("f.csv", csv, &keep("Q"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("ambiguous") && e.contains("P4:Q"), "{e}");
+}
+
+#[test]
+fn expressions_take_sums_differences_and_constant_factors() {
+    let t = grouped();
+    let p = |expr: &str| {
+        spec(&[("p_poi", expr), ("i2", "I")])
+            .apply("f", &t)
+            .unwrap()
+            .p_poi_pu[0]
+    };
+    // By hand: PIBR1_2 = 0.5, P3:Q = 0.1, P4:Q = 0.2.
+    assert!((p("2*PIBR1_2") - 1.0).abs() < 1e-15);
+    assert!((p("PIBR1_2*2") - 1.0).abs() < 1e-15);
+    assert!((p("PIBR1_2/4") - 0.125).abs() < 1e-15);
+    assert!((p("PIBR1_2 - P3:Q") - 0.4).abs() < 1e-15);
+    assert!((p("-P3:Q+P4:Q") - 0.1).abs() < 1e-15);
+    assert!((p("0.5*P3:Q + 0.5*P4:Q - 1e-1*PIBR1_2") - 0.1).abs() < 1e-15);
+    assert!((p("P3:PIBR1_2+P3:Q+P4:Q") - 0.8).abs() < 1e-15);
+    let e = spec(&[("p_poi", "2*nope"), ("i2", "I")])
+        .apply("f", &t)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not in the file") && e.contains("A+B+C"), "{e}");
+}
+
+#[test]
+fn the_readers_time_column_can_be_mapped() {
+    use gfmcheck::trace::{delimited, ReadOptions};
+    let csv = b"time_s,P_poi_pu,i2_pu\n0,1,1\n0.01,1,1\n0.02,1,1\n";
+    let t = delimited::parse_bytes("f.csv", csv, &ReadOptions::default()).unwrap();
+    let m = spec(&[("time", "time_s")]).apply("f.csv", &t).unwrap();
+    assert_eq!(m.time_s, vec![0.0, 0.01, 0.02]);
+    assert!(m.provenance.iter().any(|p| p.contains("own time axis")));
+}
+
+#[test]
+fn units_are_inferred_from_names_and_stated() {
+    let t: Vec<f64> = vec![0.0, 0.01];
+    let tr = trace(
+        t.clone(),
+        vec![("P_poi_pu", "", vec![0.9; 2]), ("I (kA)", "", vec![2.0; 2])],
+    );
+    let m = MappingSpec {
+        i_base_ka: Some(4.0),
+        ..spec(&[("p_poi", "P_poi_pu"), ("i2", "I (kA)")])
+    }
+    .apply("f", &tr)
+    .unwrap();
+    assert_eq!(m.p_poi_pu, vec![0.9; 2]);
+    assert_eq!(m.i2_pu.unwrap(), vec![0.5; 2], "2 kA over a 4 kA base");
+    assert!(m
+        .provenance
+        .iter()
+        .any(|p| p == "unit of 'P_poi_pu' inferred from its name: pu"));
+    assert!(m
+        .provenance
+        .iter()
+        .any(|p| p.contains("'I (kA)' inferred from its name: kA")));
+    // A power in MW by its bracket needs the base, as a stated MW does.
+    let tr = trace(
+        t,
+        vec![("P [MW]", "", vec![50.0; 2]), ("i2_pu", "", vec![1.0; 2])],
+    );
+    let e = spec(&[("p_poi", "P [MW]")])
+        .apply("f", &tr)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no power base"), "{e}");
+}
+
+#[test]
+fn phase_lists_give_their_order_in_the_message() {
+    let t = grouped();
+    let e = spec(&[("p_abc", "PIBR1_2")])
+        .apply("f", &t)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("VA,VB,VC,IA,IB,IC"), "{e}");
+    let e = spec(&[("p_poi", "PIBR1_2"), ("i2_dq", "I")])
+        .apply("f", &t)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("ID,IQ"), "{e}");
+}

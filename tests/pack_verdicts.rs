@@ -3,6 +3,8 @@
 //! `warn` the pack maps to a class reaches the class; a trace shorter than a criterion's window
 //! is `inconclusive` for that criterion; secondary and unverified thresholds are shown as such.
 
+mod common;
+
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Command;
@@ -129,16 +131,17 @@ fn reports_show_unverified_and_secondary_criteria_as_such() {
         "md",
     ]);
     let md = String::from_utf8(out.stdout).unwrap();
+    // The source line of each criterion, beneath the table.
     let row = |id: &str| {
         md.lines()
-            .find(|l| l.starts_with(&format!("| {id} |")))
+            .find(|l| l.starts_with(&format!("- `{id}`: ")))
             .unwrap_or_else(|| panic!("{id}: {md}"))
             .to_string()
     };
-    assert!(row("rise").contains("**unverified**"), "{}", row("rise"));
-    assert!(row("peak").contains("**secondary**"), "{}", row("peak"));
-    assert!(row("stable-return").contains("**unverified**"));
-    assert!(row("damped").contains("| interpretation |"));
+    assert!(row("rise").contains("**unverified** · "), "{}", row("rise"));
+    assert!(row("peak").contains("**secondary** · "), "{}", row("peak"));
+    assert!(row("stable-return").contains("**unverified** · "));
+    assert!(row("damped").contains("`: interpretation · "));
 }
 
 /// The DyCoV Underdamped resource, moved in time or cut short, against the matching RTE pack:
@@ -204,34 +207,11 @@ fn dycov_curve_moved_or_cut_is_never_a_control_deficiency() {
 /// at SCR 2 with Xeff 0.06), so the class is `inconclusive`.
 #[test]
 fn b7576cb0_resource_passes_its_packs_envelope() {
-    let (v, _) = json(&[
-        "check",
-        "fixtures/external/dynawo-dycov-igfm1-b7576cb0/Overdamped_PhaseJump_DeltaP_event.csv",
-        "--map",
-        "p_poi=Ip PGU (pu)",
-        "--rules",
-        "rte-dycov-b7576cb0",
-        "--i-max",
-        "1.5",
-        "--dtheta",
-        "-5",
-        "--jump-time",
-        "0.2",
-        "--scr",
-        "2",
-        "--f-nom",
-        "50",
-        "--p-pre",
-        "0.5",
-        "--unit-d",
-        "152",
-        "--unit-h",
-        "3",
-        "--unit-xeff",
-        "0.06",
-        "--format",
-        "json",
-    ]);
+    let args: Vec<&str> = std::iter::once("check")
+        .chain(common::DYCOV_B7576CB0.iter().copied())
+        .chain(["--format", "json"])
+        .collect();
+    let (v, _) = json(&args);
     assert_eq!(result(&v, "envelope"), "pass");
     assert_eq!(v["class"], "inconclusive", "{}", v["reasons"]);
     let jump = &v["case_check"]["items"][0];

@@ -129,6 +129,7 @@ fn report() -> CheckReport {
         dip_curve: vec![],
         dip_measured_pu: Some(0.12),
         dip_bound_pu: Some(0.11),
+        filter_ms: Some(1.0),
         geometric_dip_predicted_pu: 0.028,
         geometric_dip_measured_pu: Some(0.029),
         p_pre_pu: Some(1.0),
@@ -261,16 +262,26 @@ fn html_first_screen_has_class_reasons_and_mandate() {
 }
 
 #[test]
-fn html_is_self_contained_with_two_plots() {
+fn html_is_self_contained_with_its_plots() {
     let page = html(&report());
-    assert_eq!(page.matches("<svg").count(), 2, "two plots");
+    // Overview, zoom and |i2|; no P_min^ph2 curve without its points.
+    assert_eq!(page.matches("<svg").count(), 3, "three plots");
     assert!(
         !page.contains("http://") && !page.contains("https://"),
         "no URL at all"
     );
-    for bad in ["<script", "<link", "src=", "href=", "@import", "url("] {
+    for bad in ["<script", "<link", "src=", "@import", "url("] {
         assert!(!page.contains(bad), "found {bad}");
     }
+    // Links only within the page (a measurement to its definition).
+    assert_eq!(
+        page.matches("href=").count(),
+        page.matches("href=\"#def-").count()
+    );
+    assert!(
+        page.matches("href=\"#def-").count() > 5,
+        "measurements link their definitions"
+    );
     assert!(page.contains("<style>"), "inline CSS");
     // The plots carry their axis labels and a legend.
     for label in [
@@ -338,9 +349,7 @@ fn markdown_has_the_criteria_table_and_every_id() {
     r.criteria[2].severity = OnFail::Info;
     let md = render(&r, ReportFormat::Md).unwrap();
     assert!(
-        md.contains(
-            "| id | metric | result | value | threshold | status | source | quote / note |"
-        ),
+        md.contains("| id | what | result | value | threshold |"),
         "{md}"
     );
     for c in &r.criteria {
@@ -351,11 +360,13 @@ fn markdown_has_the_criteria_table_and_every_id() {
         );
     }
     assert!(md.contains("`insufficient_margin`"));
-    // Secondary and unverified thresholds are set off (bold); the others are plain.
+    // Secondary and unverified thresholds are set off (bold) in the sources beneath the
+    // table; the others are plain.
     assert!(
-        md.contains("| **secondary** |")
-            && md.contains("| **unverified** |")
-            && md.contains("| interpretation |")
+        md.contains("- `ercot.opposing`: **secondary** · ")
+            && md.contains("- `ercot.rise`: **unverified** · ")
+            && md.contains("- `ercot.settle`: interpretation · "),
+        "{md}"
     );
     assert!(md.contains("| **warn** (info) |"), "severity info is shown");
     assert!(
@@ -432,7 +443,7 @@ fn edge_cases_render_without_panicking() {
             let out = render(&r, format).unwrap();
             assert!(!out.is_empty());
         }
-        assert_eq!(html(&r).matches("<svg").count(), 2);
+        assert_eq!(html(&r).matches("<svg").count(), 3);
     }
 }
 

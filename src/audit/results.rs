@@ -46,6 +46,12 @@ impl Row {
             .map_or(2, |c| c.min(255) as u8)
     }
 
+    /// A row with its floats [`crate::numfmt::tidy`] (as `check --format json` writes them).
+    fn tidy(mut row: Map<String, Value>) -> Row {
+        row.values_mut().for_each(crate::numfmt::tidy_json);
+        Row(row)
+    }
+
     /// The row as one line of JSON.
     pub fn to_line(&self) -> String {
         serde_json::to_string(&self.0).unwrap_or_default()
@@ -261,7 +267,7 @@ pub fn checked_row(
     for &f in &opts.formats {
         let rel = format!("tests/{}.{}", t.id, ext(f));
         let path = opts.out_dir.join(&rel);
-        let written = crate::report::render(r, f)
+        let written = crate::report::render_test(r, f, &t.id)
             .map_err(|e| e.to_string())
             .and_then(|text| write_atomic(&path, text.as_bytes()).map_err(|e| e.to_string()));
         if let Err(e) = written {
@@ -289,7 +295,7 @@ pub fn checked_row(
         overlay: overlay(r),
     };
     row.insert("audit".into(), meta.into_value(t, default_pack));
-    Row(row)
+    Row::tidy(row)
 }
 
 /// The row of a test that could not be checked: its error, and what it would have read.
@@ -318,7 +324,7 @@ pub fn error_row(
         overlay: Value::Null,
     };
     row.insert("audit".into(), meta.into_value(t, default_pack));
-    Row(row)
+    Row::tidy(row)
 }
 
 /// Writes beside and renames (a reader never sees half a file); creates the parent.

@@ -289,6 +289,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         operating_point,
         dip_measured_pu: None,
         dip_bound_pu: opt.as_ref().map(|o| o.dip_seen_pu),
+        filter_ms: reading.filter_ms,
         geometric_dip_predicted_pu: geometric_predicted,
         geometric_dip_measured_pu: None,
         p_pre_pu: None,

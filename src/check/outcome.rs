@@ -206,8 +206,12 @@ pub struct CheckReport {
     pub measurements: Option<Measurements>,
     /// The bound at the declared I_max.
     pub bound: Option<BoundSummary>,
-    /// Declared conditions.
+    /// Declared conditions; serialised with `dtheta_deg` before `dtheta_rad`.
+    #[serde(serialize_with = "with_degrees")]
     pub conditions: TestConditions,
+    /// The first-order filter applied to (or declared for) the trace's P_poi (ms); the
+    /// optimum is read through the same one. `None`: unfiltered.
+    pub filter_ms: Option<f64>,
     /// Bound conventions used.
     pub conventions: BoundSettings,
     /// Channel choices and conversions.
@@ -236,9 +240,29 @@ impl Default for Robustness {
     }
 }
 
+/// The conditions with the jump also in degrees (`dtheta_deg`), for readers of the JSON.
+fn with_degrees<S: serde::Serializer>(
+    c: &TestConditions,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    #[derive(Serialize)]
+    struct WithDegrees<'a> {
+        dtheta_deg: f64,
+        #[serde(flatten)]
+        conditions: &'a TestConditions,
+    }
+    WithDegrees {
+        dtheta_deg: c.dtheta_rad.to_degrees(),
+        conditions: c,
+    }
+    .serialize(s)
+}
+
 impl CheckReport {
-    /// Process exit code: 0 compliant/physical limitation with no failed criterion; 1 a
-    /// finding; 3 inconclusive.
+    /// Process exit code: 0 no finding against the unit (`compliant` with no failed
+    /// criterion, or `physical_limitation`: its only misses are the Proposition-1 geometric
+    /// dip, physics and never a failure of the unit; the missed criteria stay in the report);
+    /// 1 a finding; 3 inconclusive.
     pub fn exit_code(&self) -> u8 {
         let failed = self
             .criteria
@@ -246,7 +270,8 @@ impl CheckReport {
             .any(|c| c.result == crate::rules::Outcome::Fail);
         match self.class {
             Class::Inconclusive => 3,
-            Class::Compliant | Class::PhysicalLimitation if !failed => 0,
+            Class::PhysicalLimitation => 0,
+            Class::Compliant if !failed => 0,
             _ => 1,
         }
     }

@@ -19,6 +19,10 @@ pub struct EnvelopeCheck {
     pub samples_checked: usize,
     /// Checked samples outside the band (or not finite).
     pub violations: usize,
+    /// Indices (into the measured series) of the checked samples outside the band, in order;
+    /// the plots mark them. Not serialised: `violations` counts them.
+    #[serde(skip)]
+    pub outside: Vec<usize>,
     /// Measured samples not checked: before `start_s`, after the envelope's end, or with a
     /// non-finite time.
     pub samples_not_checked: usize,
@@ -118,12 +122,13 @@ pub fn check(
         worst_excursion_s: None,
         samples_checked: 0,
         violations: 0,
+        outside: Vec::new(),
         samples_not_checked: 0,
         start_s,
         end_s,
         tol_pu,
     };
-    for (&t, &p) in time_s.iter().zip(p_pu) {
+    for (k, (&t, &p)) in time_s.iter().zip(p_pu).enumerate() {
         if !(t >= start_s && t <= end_s) {
             out.samples_not_checked += 1;
             continue;
@@ -137,6 +142,7 @@ pub fn check(
         };
         if excursion > 0.0 {
             out.violations += 1;
+            out.outside.push(k);
             out.first_violation_s.get_or_insert(t);
             if excursion.is_finite() && excursion > out.worst_excursion_pu {
                 out.worst_excursion_pu = excursion;

@@ -53,6 +53,7 @@ mod check;
 mod forms;
 
 use crate::error::{Error, Result};
+use crate::numfmt::tidy;
 pub use check::{check, default_check_start_s, EnvelopeCheck};
 use forms::*;
 use serde::{Deserialize, Serialize};
@@ -421,14 +422,17 @@ pub struct Envelope {
 
 impl Envelope {
     /// CSV text with header `time_s,p_pcc_pu,p_down_pu,p_up_pu`, one row per sample, numbers
-    /// in Rust's shortest round-trip form, `\n` line endings.
+    /// [`crate::numfmt::tidy`] in Rust's shortest round-trip form, `\n` line endings.
     pub fn to_csv(&self) -> String {
         let mut out = String::with_capacity(32 + self.time_s.len() * 64);
         out.push_str("time_s,p_pcc_pu,p_down_pu,p_up_pu\n");
         for i in 0..self.time_s.len() {
             out.push_str(&format!(
                 "{},{},{},{}\n",
-                self.time_s[i], self.p_pcc_pu[i], self.p_down_pu[i], self.p_up_pu[i]
+                tidy(self.time_s[i]),
+                tidy(self.p_pcc_pu[i]),
+                tidy(self.p_down_pu[i]),
+                tidy(self.p_up_pu[i])
             ));
         }
         out

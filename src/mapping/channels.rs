@@ -1,7 +1,9 @@
 //! Choosing channels: the built-in alias lists that propose a mapping when none is declared,
 //! and the errors that list what was found.
 
+pub(super) use super::expr::column;
 use super::*;
+use std::borrow::Cow;
 
 pub(super) const P_ALIASES: &[&str] = &[
     "p_poi", "ppoi", "p_poi_pu", "p_pu", "p", "pgen", "p_pcc", "p pcc", "ppcc", "pmeas", "p_meas",
@@ -76,38 +78,42 @@ pub(super) fn single(
     }
 }
 
-/// The channel `name` of `trace`, or an error listing the channels found.
-pub(super) fn column<'t>(file: &str, trace: &'t Trace, name: &str) -> InputResult<&'t Chan> {
-    trace.channel(name.trim()).ok_or_else(|| {
-        err(
-            file,
-            format!(
-                "mapped channel '{}' is not in the file",
-                sanitize(name.trim())
-            ),
-            format!("channels found: {}", trace.channel_list()),
-        )
-    })
-}
-
-/// The `n` comma-separated channels of `expr` for mapping key `key`.
+/// The `n` comma-separated channels (or expressions) of `expr` for mapping key `key`, in
+/// the order [`order`] gives.
 pub(super) fn columns<'t>(
     file: &str,
     trace: &'t Trace,
     expr: &str,
     n: usize,
     key: &str,
-) -> InputResult<Vec<&'t Chan>> {
+) -> InputResult<Vec<Cow<'t, Chan>>> {
     let parts: Vec<&str> = expr.split(',').collect();
     if parts.len() != n {
         return Err(err(
             file,
             format!(
-                "mapping {key} needs {n} comma-separated channels, got {}",
+                "mapping {key} needs {n} comma-separated channels, in the order {}, got {}",
+                order(key),
                 parts.len()
             ),
-            format!("write `map` {key}=A,B,…"),
+            format!(
+                "write `map` {key}={} with the file's channel names",
+                order(key)
+            ),
         ));
     }
     parts.into_iter().map(|p| column(file, trace, p)).collect()
+}
+
+/// The order of the channels of a list key.
+pub(super) fn order(key: &str) -> &'static str {
+    match key {
+        "p_abc" | "v_abc,i_abc" => {
+            "VA,VB,VC,IA,IB,IC (phase voltages a, b, c, then phase currents a, b, c)"
+        }
+        "p_dq" => "VD,VQ,ID,IQ (d and q voltage, then d and q current)",
+        "i2_dq" => "ID,IQ (d then q current)",
+        "v_abc" => "VA,VB,VC (phases a, b, c)",
+        _ => "IA,IB,IC (phases a, b, c)",
+    }
 }

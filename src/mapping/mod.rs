@@ -5,24 +5,30 @@
 //!
 //! | key | expression | meaning |
 //! |---|---|---|
-//! | `p_poi` | `COL` or `COL+COL+…` | active power, or the sum of per-phase powers |
+//! | `p_poi` | `COL` or an expression (`Pa+Pb+Pc`, `2*P`, `P1-P2`, `P/1000`) | active power |
 //! | `p_abc` | `VA,VB,VC,IA,IB,IC` | `p = Σ v·i` from instantaneous phase quantities |
 //! | `p_dq` | `VD,VQ,ID,IQ` | `p = vd·id + vq·iq` |
 //! | `i2` | `COL` | current magnitude |
 //! | `i2_dq` | `ID,IQ` | `√(id² + iq²)` |
 //! | `i2_abc` | `IA,IB,IC` | space-vector magnitude `(2/3)|ia + a ib + a² ic|` (= phase peak) |
-//! | `q_poi` | `COL` or `COL+COL+…` | reactive power at the POI (Mvar, kvar, var or pu; the power base) |
+//! | `q_poi` | `COL` or an expression | reactive power at the POI (Mvar, kvar, var or pu; the power base) |
 //! | `v_poi` | `COL` | POI voltage magnitude (pu) |
 //! | `v_abc`, `i_abc` | `VA,VB,VC` and `IA,IB,IC` | instantaneous phase voltages and currents at the POI: `p = Σ v·i`, `q = (1/√3)[(vb−vc)ia + (vc−va)ib + (va−vb)ic]` (each ×2/3 for peak-valued pu), `|i2|` and `|v|` their space-vector magnitudes `(2/3)|xa + a xb + a² xc|` (= phase peak), when not mapped otherwise |
-//! | `time` | `COL` | use this channel as time (s) instead of the reader's time axis |
+//! | `time` | `COL` | use this channel as time (s) instead of the reader's time axis (naming the reader's own time column keeps that axis) |
 //! | `angle` | `COL` | grid-angle channel (deg) to detect the jump instant |
+//!
+//! A `COL` is a channel's full name or its description alone when unambiguous
+//! ([`crate::trace::names`]); anywhere a channel is expected an expression of channels with
+//! constant factors may stand (`src/mapping/expr.rs`). Phase lists are in the order of the table (the
+//! error says it).
 //!
 //! Without a current channel (none declared and none proposed, or `no_current`), the trace is
 //! power-only: `i2` is absent and every analysis that needs it says so.
 //!
 //! Without a mapping, a built-in alias list proposes one; several candidates, or none, is an
-//! error that lists what was found. Units: power in `MW`, `kW`, `W` (needs `p_base_mw`) or
-//! `pu`; current in `kA`, `A` (needs `i_base_ka`, the rated RMS current) or `pu`. Instantaneous
+//! error that lists what was found. Units (the file's; else the declared `p_unit`/`i_unit`;
+//! else one the name ends with, `_pu`, `[MW]`, `(kA)`, recorded): power in `MW`, `kW`, `W`
+//! (needs `p_base_mw`) or `pu`; current in `kA`, `A` (needs `i_base_ka`, the rated RMS current) or `pu`. Instantaneous
 //! abc/dq quantities are taken as peak-valued: `pu = value/(√2·base)` unless `peak_base` says the
 //! base is already a peak. Every conversion is recorded in [`Measured::provenance`]. An optional
 //! first-order low-pass (`filter_ms`) is applied exactly for any step; `vendor_filtered` records
@@ -34,6 +40,7 @@ use crate::trace::Trace;
 use serde::{Deserialize, Serialize};
 
 mod channels;
+mod expr;
 mod poi;
 mod units;
 
@@ -132,6 +139,27 @@ impl MappingSpec {
         }
     }
 
+    /// The unit of channel `c`: as the file states it, else the declared unit of its kind
+    /// (`declared`: `p_unit` or `i_unit`), else the one its name ends with (recorded).
+    fn unit_of(&self, c: &Chan, declared: &Option<String>, prov: &mut Vec<String>) -> String {
+        if !c.unit.is_empty() {
+            return c.unit.clone();
+        }
+        if let Some(d) = declared {
+            return d.clone();
+        }
+        match unit_in_name(&c.name) {
+            Some(u) => {
+                prov.push(format!(
+                    "unit of '{}' inferred from its name: {u}",
+                    sanitize(&c.name)
+                ));
+                u.to_string()
+            }
+            None => String::new(),
+        }
+    }
+
     /// The unit of a product of instantaneous voltage and current channels: from their units,
     /// else the declared power unit (so the pu factor is chosen on the unit actually used).
     fn product_unit(&self, v: &str, i: &str) -> String {
@@ -216,7 +244,19 @@ impl MappingSpec {
         let mut prov = Vec::new();
         let col = |name: &str| column(file, trace, name);
         let list = |expr: &str, n: usize, key: &str| columns(file, trace, expr, n, key);
+        let own_axis = |t: &str| {
+            let name = &trace.meta.time_name;
+            trace.channel(t.trim()).is_none()
+                && (t.trim() == name || t.trim().eq_ignore_ascii_case(name))
+        };
         let time_s = match self.get("time") {
+            Some(t) if own_axis(t) => {
+                prov.push(format!(
+                    "time: the reader's own time axis '{}'",
+                    sanitize(t.trim())
+                ));
+                trace.time_s.clone()
+            }
             Some(t) => {
                 let c = col(t)?;
                 if c.values.windows(2).any(|w| w[1] <= w[0]) {
@@ -253,7 +293,10 @@ impl MappingSpec {
         });
         let (p_raw, p_unit, p_inst) = if let Some(e) = p_abc.as_deref() {
             let c = list(e, 6, "p_abc")?;
-            let unit = self.product_unit(&c[0].unit, &c[3].unit);
+            let unit = self.product_unit(
+                &self.unit_of(&c[0], &None, &mut prov),
+                &self.unit_of(&c[3], &None, &mut prov),
+            );
             let f = if unit == "pu" { 2.0 / 3.0 } else { 1.0 };
             prov.push(format!(
                 "P = {}Σ v·i over phases ({})",
@@ -270,7 +313,10 @@ impl MappingSpec {
             (v, unit, true)
         } else if let Some(e) = self.get("p_dq") {
             let c = list(e, 4, "p_dq")?;
-            let unit = self.product_unit(&c[0].unit, &c[2].unit);
+            let unit = self.product_unit(
+                &self.unit_of(&c[0], &None, &mut prov),
+                &self.unit_of(&c[2], &None, &mut prov),
+            );
             let f = if unit == "pu" { 1.0 } else { 1.5 };
             prov.push(format!(
                 "P = {}(vd·id + vq·iq) ({})",
@@ -283,14 +329,12 @@ impl MappingSpec {
             (v, unit, true)
         } else {
             let expr = self.chosen("p_poi", file, trace, &mut prov)?;
-            let parts: Vec<&Chan> = expr.split('+').map(col).collect::<InputResult<_>>()?;
-            if parts.len() > 1 {
-                prov.push(format!("P = sum of {}", sanitize(&expr)));
-            }
-            let v = (0..n)
-                .map(|k| parts.iter().map(|c| c.values[k]).sum())
-                .collect();
-            (v, parts[0].unit.clone(), false)
+            let c = col(&expr)?;
+            (
+                c.values.clone(),
+                self.unit_of(&c, &self.p_unit, &mut prov),
+                false,
+            )
         };
         let p_unit = if p_unit.is_empty() {
             self.p_unit.clone().unwrap_or_default()
@@ -335,14 +379,14 @@ impl MappingSpec {
             let v = (0..n)
                 .map(|k| space_vector(c[0].values[k], c[1].values[k], c[2].values[k]))
                 .collect();
-            Some((v, c[0].unit.clone(), true))
+            Some((v, self.unit_of(&c[0], &self.i_unit, &mut prov), true))
         } else if let Some(e) = self.get("i2_dq") {
             let c = list(e, 2, "i2_dq")?;
             prov.push(format!("|i2| = √(id² + iq²) from ({})", sanitize(e)));
             let v = (0..n)
                 .map(|k| c[0].values[k].hypot(c[1].values[k]))
                 .collect();
-            Some((v, c[0].unit.clone(), true))
+            Some((v, self.unit_of(&c[0], &self.i_unit, &mut prov), true))
         } else {
             let name = self.chosen("i2", file, trace, &mut prov)?;
             let c = col(&name)?;
@@ -361,7 +405,8 @@ impl MappingSpec {
                      i2_abc=IA,IB,IC",
                 ));
             }
-            Some((c.values.clone(), c.unit.clone(), self.i_values_peak))
+            let unit = self.unit_of(&c, &self.i_unit, &mut prov);
+            Some((c.values.clone(), unit, self.i_values_peak))
         };
         let mut i2_pu = match current {
             Some((i_raw, i_unit, i_inst)) => {

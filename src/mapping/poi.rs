@@ -23,14 +23,12 @@ impl MappingSpec {
         let n = time_s.len();
         let (raw, unit, inst) = if let Some(e) = self.get("q_poi") {
             prov.push(format!("q_poi mapped to '{}' (declared)", sanitize(e)));
-            let parts: Vec<&Chan> = e
-                .split('+')
-                .map(|c| column(file, trace, c))
-                .collect::<InputResult<_>>()?;
-            let v = (0..n)
-                .map(|k| parts.iter().map(|c| c.values[k]).sum())
-                .collect::<Vec<f64>>();
-            (v, parts[0].unit.clone(), false)
+            let c = column(file, trace, e)?;
+            (
+                c.values.clone(),
+                self.unit_of(&c, &self.p_unit, prov),
+                false,
+            )
         } else if let Some(e) = abc {
             let c = columns(file, trace, e, 6, "v_abc,i_abc")?;
             let unit = self.product_unit(&c[0].unit, &c[3].unit);

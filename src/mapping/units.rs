@@ -78,6 +78,37 @@ pub(super) fn positive_base(
     })
 }
 
+/// Units a channel name may carry at its end, normalised, with their spelling.
+const UNITS_IN_NAMES: &[(&str, &str)] = &[
+    ("pu", "pu"),
+    ("mw", "MW"),
+    ("kw", "kW"),
+    ("mvar", "Mvar"),
+    ("kvar", "kvar"),
+    ("ka", "kA"),
+    ("kv", "kV"),
+];
+
+/// The unit a channel's name ends with: in brackets (`P [MW]`, `I (kA)`) or as a suffix after
+/// `_`, `.` or a space (`P_poi_pu`, `Ia kA`). Bare `W`, `A`, `V` are never inferred (`_a` is
+/// as often a phase as an ampere).
+pub(super) fn unit_in_name(name: &str) -> Option<&'static str> {
+    let n = name.trim();
+    let bracket = n
+        .strip_suffix(']')
+        .and_then(|s| s.rsplit_once('['))
+        .or_else(|| n.strip_suffix(')').and_then(|s| s.rsplit_once('(')))
+        .map(|(_, u)| u);
+    let suffix = n.rsplit_once(['_', ' ', '.']).map(|(_, u)| u);
+    [bracket, suffix].into_iter().flatten().find_map(|u| {
+        let u = normalize_unit(u);
+        UNITS_IN_NAMES
+            .iter()
+            .find(|(k, _)| *k == u)
+            .map(|(_, s)| *s)
+    })
+}
+
 pub(super) fn normalize_unit(u: &str) -> String {
     let u = u.trim().to_ascii_lowercase().replace(['.', ' '], "");
     if u == "pu" {

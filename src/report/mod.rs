@@ -1,16 +1,19 @@
 //! Renders a [`CheckReport`] for a reviewer (Markdown or a self-contained HTML page) or for a
 //! script (JSON). It makes no decisions: the class, the reasons, the criteria outcomes and the
 //! robustness come finished from [`crate::check`] and [`crate::verdict`]; this module only
-//! formats numbers, lays out tables and draws two plots.
+//! formats numbers, lays out tables and draws the plots.
 //!
-//! - **JSON** is `serde_json::to_string_pretty` of the report itself (keys fixed by the struct).
+//! - **JSON** is the report itself, pretty-printed (keys fixed by the struct), its floats
+//!   [`crate::numfmt::tidy`] (15 significant digits, shortest round-trip: no binary noise).
 //! - **Markdown** and **HTML** come from the minijinja templates `templates/report.md.j2` and
 //!   `templates/report.html.j2`, embedded in the binary. Every number is formatted here, to
 //!   four significant digits, before it reaches a template, so the output does not depend on
 //!   the template engine's float formatting.
 //! - The HTML page loads nothing: CSS is inline and the plots are inline SVG drawn by plotters
-//!   (P_poi against the OCP-optimal trajectory at the declared I_max, and |i2| against I_th and
-//!   I_max). Long series are decimated to a min/max pair per pixel column.
+//!   (P_poi over the whole trace and over the first cycles against the OCP-optimal trajectory
+//!   at the declared I_max and the pack's envelope band, |i2| against I_th and I_max, and the
+//!   optimum's P_min^ph2 against I_max; see `plot`). Long series are decimated to a min/max
+//!   pair per pixel column.
 //!
 //! Escaping: every string that came from input (channel names, paths, criterion quotes,
 //! reasons) is escaped by the template engine: HTML rules for `.html.j2`, and for `.md.j2`
@@ -21,6 +24,7 @@
 //! Output is deterministic: the same report gives byte-identical output in every format.
 
 mod fmt;
+mod glossary;
 mod plot;
 pub mod summary;
 mod view;
@@ -56,12 +60,27 @@ pub enum ReportFormat {
 /// Renders `report` in `format`. Errors (a template or plot failure: a bug, never user input)
 /// are [`Error::Render`].
 pub fn render(report: &CheckReport, format: ReportFormat) -> Result<String> {
+    render_named(report, format, None)
+}
+
+/// [`render`] for a test of a campaign: the first screen names it by `test_id` (the JSON is
+/// the report's, unchanged: a campaign row carries its `test_id` itself).
+pub fn render_test(report: &CheckReport, format: ReportFormat, test_id: &str) -> Result<String> {
+    render_named(report, format, Some(test_id))
+}
+
+fn render_named(
+    report: &CheckReport,
+    format: ReportFormat,
+    test_id: Option<&str>,
+) -> Result<String> {
+    let view = || View::new(report, test_id);
     match format {
-        ReportFormat::Json => Ok(serde_json::to_string_pretty(report).map_err(render_err)? + "\n"),
-        ReportFormat::Md => render_template(MD_NAME, MD_SOURCE, &View::new(report), None),
+        ReportFormat::Json => Ok(crate::numfmt::to_json_pretty(report).map_err(render_err)? + "\n"),
+        ReportFormat::Md => render_template(MD_NAME, MD_SOURCE, &view(), None),
         ReportFormat::Html => {
             let plots = Plots::new(report)?;
-            render_template(HTML_NAME, HTML_SOURCE, &View::new(report), Some(plots))
+            render_template(HTML_NAME, HTML_SOURCE, &view(), Some(plots))
         }
     }
 }
@@ -129,7 +148,8 @@ fn render_template(
     let plots = plots.unwrap_or_default();
     let ctx = context! {
         r => Value::from(Serde(view)),
-        power_svg => Value::from_safe_string(plots.power),
+        overview_svg => Value::from_safe_string(plots.overview),
+        zoom_svg => Value::from_safe_string(plots.zoom),
         current_svg => Value::from_safe_string(plots.current),
         curve_svg => Value::from_safe_string(plots.curve),
     };

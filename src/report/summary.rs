@@ -111,9 +111,6 @@ fn class_color(class: &str) -> RGBColor {
     }
 }
 
-/// Width of the legend column right of the plot (px).
-const LEGEND_W: u32 = 190;
-
 /// P_poi of every test of a plant, one line each coloured by its class, the legend (one
 /// entry per class present) in its own column beside the data.
 fn overlay_svg(lines: &[&Line]) -> Result<String> {
@@ -139,13 +136,7 @@ fn overlay_svg(lines: &[&Line]) -> Result<String> {
     }
     let pad = if y1 > y0 { 0.08 * (y1 - y0) } else { 0.05 };
     let (y0, y1) = (y0 - pad, y1 + pad);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (PLOT_W, PLOT_H)).into_drawing_area();
-        draw_overlay(&root, &drawn, (x0, x1), (y0, y1)).map_err(render_err)?;
-        root.present().map_err(render_err)?;
-    }
-    Ok(svg.replacen(" xmlns=\"http://www.w3.org/2000/svg\"", " role=\"img\"", 1))
+    svg_of(|root| draw_overlay(root, &drawn, (x0, x1), (y0, y1)))
 }
 
 fn draw_overlay<DB: DrawingBackend>(
@@ -153,14 +144,12 @@ fn draw_overlay<DB: DrawingBackend>(
     drawn: &[&&Line],
     x: (f64, f64),
     y: (f64, f64),
-) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    root.fill(&WHITE)?;
+) -> Drawn<PlotArea, DB> {
     let (plot, legend) = root.split_horizontally(PLOT_W - LEGEND_W);
     let frame = Frame {
         title: "P_poi of every test of the plant",
         x_desc: "time after the jump (ms)",
         y_desc: "P_poi (pu)",
-        grid: RGBColor(235, 235, 235),
     };
     let mut chart = frame.chart(&plot, x, y)?;
     // Worst last, so that a finding is drawn over the compliant tests.
@@ -173,18 +162,14 @@ fn draw_overlay<DB: DrawingBackend>(
             c.mix(0.8).stroke_width(1),
         ))?;
     }
-    let present = SEVERITY
+    let entries: Vec<Entry> = SEVERITY
         .iter()
-        .filter(|s| drawn.iter().any(|l| l.class == **s));
-    for (k, class) in present.enumerate() {
-        let y = 40 + 22 * k as i32;
-        let c = class_color(class);
-        legend.draw(&PathElement::new([(8, y), (32, y)], c.stroke_width(3)))?;
-        legend.draw(&Text::new(
-            class.replace('_', " "),
-            (38, y - 7),
-            ("sans-serif", 13),
-        ))?;
-    }
-    Ok(())
+        .filter(|s| drawn.iter().any(|l| l.class == **s))
+        .map(|class| Entry {
+            label: class.replace('_', " "),
+            glyph: Glyph::Line(class_color(class), 3),
+        })
+        .collect();
+    draw_legend(&legend, &entries)?;
+    Ok(chart.plotting_area().get_pixel_range())
 }

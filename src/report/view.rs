@@ -24,6 +24,15 @@ impl Row {
     }
 }
 
+/// How the trace's P_poi (and the optimum read like it) was seen: `(filtered, τ = 1 ms)` or
+/// `(raw)`.
+pub(super) fn seen(r: &CheckReport) -> String {
+    match r.filter_ms {
+        Some(t) => format!("(filtered, first-order τ = {} ms)", short(t)),
+        None => "(raw, unfiltered)".into(),
+    }
+}
+
 /// One criterion, formatted.
 #[derive(Debug, Serialize)]
 pub(super) struct CriterionView {
@@ -45,6 +54,16 @@ pub(super) struct CriterionView {
     locator: String,
     quote: String,
     note: String,
+}
+
+/// One measurement: its label, value with unit, the anchor of its definition and the
+/// definition.
+#[derive(Debug, Serialize)]
+pub(super) struct MeasurementView {
+    label: String,
+    value: String,
+    key: String,
+    definition: &'static str,
 }
 
 /// One robustness variation, formatted.
@@ -95,6 +114,8 @@ pub(super) struct TraceView {
 #[derive(Debug, Serialize)]
 pub(super) struct View {
     schema_version: &'static str,
+    /// Which run this is: file, test, the declared jump and network, I_max, pack.
+    identity: Vec<Row>,
     class: &'static str,
     class_label: &'static str,
     class_meaning: &'static str,
@@ -126,16 +147,17 @@ pub(super) struct View {
     proposition1: Vec<Row>,
     bound: Vec<Row>,
     bound_notes: Vec<String>,
-    measurements: Vec<Row>,
+    measurements: Vec<MeasurementView>,
     provenance: Vec<String>,
     trace_warnings: Vec<String>,
     trace: TraceView,
 }
 
 impl View {
-    pub(super) fn new(r: &CheckReport) -> Self {
+    pub(super) fn new(r: &CheckReport, test_id: Option<&str>) -> Self {
         Self {
             schema_version: r.schema_version,
+            identity: identity(r, test_id),
             class: r.class.as_str(),
             class_label: class_label(r.class),
             class_meaning: class_meaning(r.class),
@@ -171,12 +193,83 @@ impl View {
             proposition1: flattened(&r.proposition1),
             bound: r.bound.as_ref().map_or_else(Vec::new, bound_rows),
             bound_notes: r.bound.as_ref().map_or_else(Vec::new, |b| b.notes.clone()),
-            measurements: r.measurements.as_ref().map_or_else(Vec::new, flattened),
+            measurements: r
+                .measurements
+                .as_ref()
+                .map_or_else(Vec::new, measurement_rows),
             provenance: r.provenance.clone(),
             trace_warnings: r.trace_warnings.clone(),
             trace: trace_view(r),
         }
     }
+}
+
+/// The run's identity: trace file, test, Δθ, SCR, X/R, P_pre, declared I_max, pack.
+fn identity(r: &CheckReport, test_id: Option<&str>) -> Vec<Row> {
+    let c = &r.conditions;
+    let t = &r.traceability;
+    let file = t.inputs.first().map_or("—", |f| f.0.as_str());
+    let stem = std::path::Path::new(file)
+        .file_stem()
+        .map_or_else(|| file.to_string(), |s| s.to_string_lossy().into_owned());
+    vec![
+        Row::new("trace", file.to_string(), ""),
+        Row::new(
+            "test",
+            test_id.map_or(stem, str::to_string),
+            match test_id {
+                Some(_) => "campaign test id",
+                None => "the trace's file name",
+            },
+        ),
+        Row::new("Δθ", format!("{} °", short(c.dtheta_rad.to_degrees())), ""),
+        Row::new("SCR", short(c.scr), ""),
+        Row::new("X/R", short(c.xr), ""),
+        Row::new(
+            "P_pre declared",
+            format!("{} pu", short(c.p_pre_pu)),
+            &format!("measured {}", qty(r.p_pre_pu, "pu")),
+        ),
+        Row::new(
+            "I_max declared",
+            format!("{} pu", short(r.i_max_declared_pu)),
+            "",
+        ),
+        Row::new(
+            "rule pack",
+            format!("{} {}", t.pack_id, t.pack_version),
+            &t.pack_source,
+        ),
+    ]
+}
+
+/// The measurements with their labels and units (times in ms), in reading order (every field
+/// has a definition: `glossary`'s test).
+fn measurement_rows(m: &crate::measure::Measurements) -> Vec<MeasurementView> {
+    use super::glossary::Shown;
+    let Ok(serde_json::Value::Object(v)) = serde_json::to_value(m) else {
+        return Vec::new();
+    };
+    super::glossary::MEASUREMENTS
+        .iter()
+        .filter_map(|d| v.get(d.key).map(|x| (d, x)))
+        .map(|(d, x)| MeasurementView {
+            label: d.label.to_string(),
+            value: match (d.shown, x) {
+                (_, serde_json::Value::Null) => "—".into(),
+                (Shown::Pu, x) => qty(x.as_f64(), "pu"),
+                (Shown::Ms, x) => x.as_f64().map_or_else(|| leaf(x), ms),
+                (Shown::Ratio, x) => qty(x.as_f64(), ""),
+                (Shown::Flag, x) => match x.as_bool() {
+                    Some(true) => "yes".into(),
+                    Some(false) => "no".into(),
+                    None => leaf(x),
+                },
+            },
+            key: d.key.to_string(),
+            definition: d.definition,
+        })
+        .collect()
 }
 
 /// One sentence on the declared test against the pack's case list.
@@ -235,7 +328,7 @@ pub(super) fn class_meaning(c: Class) -> &'static str {
 /// What the process exit code of `gfmcheck check` means ([`CheckReport::exit_code`]).
 pub(super) fn exit_meaning(code: u8) -> &'static str {
     match code {
-        0 => "no finding: no criterion failed and the class is compliant or a physical limitation",
+        0 => "no finding against the unit: the class is compliant with no failed criterion, or a physical limitation (its only misses are the Proposition-1 geometric dip, physics, not control)",
         3 => "inconclusive: no verdict could be formed",
         _ => "a finding: the class or a failed criterion needs the reviewer's attention",
     }
@@ -324,10 +417,17 @@ const I_MONO_NOTE: &str = "The paper's I_mono reads the raw optimal P_poi; the m
     measured one when the trace is filtered.";
 
 pub(super) fn consistency_view(c: &crate::check::Consistency) -> ConsistencyView {
-    let unit = if c.unit == "samples" { "" } else { c.unit };
+    // Times in ms, as everywhere in the report.
+    let (unit, scale) = match c.unit {
+        "samples" => ("", 1.0),
+        "s" => ("ms", 1e3),
+        u => (u, 1.0),
+    };
     let value = |x: Option<f64>| {
         x.map_or("—".into(), |x| {
-            format!("{} {unit}", short(x)).trim_end().to_string()
+            format!("{} {unit}", short(x * scale))
+                .trim_end()
+                .to_string()
         })
     };
     ConsistencyView {
@@ -371,12 +471,15 @@ pub(super) fn key_numbers(r: &CheckReport) -> Vec<Row> {
         Row::new(
             "Phase-2 dip, measured",
             qty(r.dip_measured_pu, "pu"),
-            "P_pre − min P_poi in the Phase-2 window",
+            &format!("P_pre − min P_poi in the Phase-2 window, {}", seen(r)),
         ),
         Row::new(
-            "Phase-2 dip, bound",
+            "Phase-2 dip, bound (read like the trace)",
             qty(r.dip_bound_pu, "pu"),
-            "OCP optimum at the declared I_max, read like the trace",
+            &format!(
+                "OCP optimum at the declared I_max, {}: compare with the measured dip (its raw P_min^ph2 is in the bound table)",
+                seen(r)
+            ),
         ),
         Row::new(
             "Geometric dip, measured",
@@ -492,9 +595,9 @@ pub(super) fn bound_rows(b: &BoundSummary) -> Vec<Row> {
             "",
         ),
         Row::new(
-            "t_lim",
+            "t_lim, bound",
             b.t_lim_s.map_or_else(|| "—".into(), ms),
-            "limiter engagement of the frozen response",
+            "limiter engagement of the bound's frozen response (the trace's own is among the measurements)",
         ),
         Row::new(
             "P_pre (bound)",
@@ -502,9 +605,9 @@ pub(super) fn bound_rows(b: &BoundSummary) -> Vec<Row> {
             "P_poi(0−) of the declared conditions",
         ),
         Row::new(
-            "P_min^ph2",
+            "P_min^ph2, bound (raw)",
             qty(b.p_min_ph2_pu, "pu"),
-            "at the declared I_max",
+            "minimum of the optimum's unfiltered P_poi in the Phase-2 window at the declared I_max; the dip read like the trace is in the key numbers",
         ),
         Row::new(
             "Phase-2 window",

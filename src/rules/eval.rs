@@ -188,6 +188,10 @@ pub struct EnvelopeBand {
     pub p_down_pu: Vec<f64>,
     /// Upper edge (pu).
     pub p_up_pu: Vec<f64>,
+    /// Time after the jump (s) of each checked sample outside the band.
+    pub outside_t_s: Vec<f64>,
+    /// P_poi (pu) of each checked sample outside the band.
+    pub outside_p_pu: Vec<f64>,
 }
 
 impl Eval {
@@ -850,6 +854,8 @@ pub(super) fn eval_envelope(cfg: &EnvelopeCfg, ctx: &Context) -> Eval {
             p_pcc_pu: env.p_pcc_pu,
             p_down_pu: env.p_down_pu,
             p_up_pu: env.p_up_pu,
+            outside_t_s: chk.outside.iter().map(|&k| shifted[k] - te).collect(),
+            outside_p_pu: chk.outside.iter().map(|&k| p[k]).collect(),
         }),
     }
 }

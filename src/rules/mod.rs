@@ -70,6 +70,8 @@ use eval::*;
 use load::*;
 use metric::*;
 use overrides::*;
+#[cfg(test)]
+pub(crate) use validate::sample_measurements;
 use validate::*;
 
 /// Relative guard on threshold and range comparisons (so `0.02 pu/deg × 10°` meets `0.2 pu`).

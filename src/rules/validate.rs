@@ -808,8 +808,9 @@ impl Validator<'_> {
     }
 }
 
-/// Measurements used only to validate envelope parameters at load.
-pub(super) fn sample_measurements() -> Measurements {
+/// Measurements used only to validate envelope parameters at load (and, in tests, to list
+/// the struct's fields).
+pub(crate) fn sample_measurements() -> Measurements {
     Measurements {
         t0_s: 0.0,
         p_pre_pu: 0.0,

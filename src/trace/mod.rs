@@ -15,6 +15,7 @@
 pub mod comtrade;
 pub mod delimited;
 pub mod mcap;
+pub mod names;
 mod number;
 pub mod pscad;
 pub mod source;
@@ -76,6 +77,10 @@ pub struct TraceMeta {
     pub sample_rates_hz: Vec<f64>,
     /// Oddities that did not prevent reading (each says what was done about it).
     pub warnings: Vec<String>,
+    /// Name of the time axis as the file spells it (a CSV's time column, MCAP's time field;
+    /// `time` for PSCAD and COMTRADE, whose time axis is no named channel): `time=<it>`
+    /// maps the reader's own axis.
+    pub time_name: String,
 }
 
 /// What to read.
@@ -195,6 +200,14 @@ impl Trace {
         self.channels.iter().find(|c| c.name == name)
     }
 
+    /// The channel `wanted` refers to: its full name, or its description alone when that is
+    /// unambiguous ([`names`]).
+    pub fn lookup(&self, wanted: &str) -> Result<&Channel, names::Lookup> {
+        names::NameIndex::new(self.channels.iter().map(|c| c.name.as_str()))
+            .find(wanted)
+            .map(|k| &self.channels[k])
+    }
+
     /// Number of samples.
     pub fn samples(&self) -> usize {
         self.time_s.len()
@@ -302,12 +315,14 @@ pub fn finish(
             "check that the export contains data rows with distinct times",
         ));
     }
-    if let Some(keep) = &opts.keep {
-        check_keep(file, opts, channels.iter().map(|c| c.name.as_str()))?;
-        channels.retain(|c| keep.contains(&c.name));
+    if let Some(keep) = resolve_keep(file, opts, channels.iter().map(|c| c.name.as_str()))? {
+        channels.retain(|c| keep.contains(c.name.as_str()));
     }
     if meta.sample_rates_hz.is_empty() {
         meta.sample_rates_hz = measured_rates(&time_s);
+    }
+    if meta.time_name.is_empty() {
+        meta.time_name = "time".into();
     }
     Ok(Trace {
         time_s,
@@ -316,39 +331,56 @@ pub fn finish(
     })
 }
 
-/// The `keep` list as a set (for lookups in linear total time); `None` keeps every channel.
-pub type KeepSet<'a> = std::collections::HashSet<&'a str>;
+/// The full names of the channels to keep (a set, for lookups in linear total time); `None`
+/// keeps every channel.
+pub type KeepSet = std::collections::HashSet<String>;
 
-/// [`ReadOptions::keep`] as a [`KeepSet`].
-pub fn keep_set(opts: &ReadOptions) -> Option<KeepSet<'_>> {
-    opts.keep
-        .as_ref()
-        .map(|k| k.iter().map(String::as_str).collect())
-}
-
-/// Errors when `opts.keep` names a channel that is not among `available` (readers that skip
-/// unrequested channels call this before skipping them).
-pub fn check_keep<'a>(
+/// Resolves `opts.keep` among the `available` channel names, each entry by its full name or
+/// its description alone ([`names`]); an entry that names no channel, or several, is an
+/// error listing what was found.
+pub fn resolve_keep<'a>(
     file: &str,
     opts: &ReadOptions,
     available: impl Iterator<Item = &'a str> + Clone,
-) -> InputResult<()> {
+) -> InputResult<Option<KeepSet>> {
     let Some(keep) = &opts.keep else {
-        return Ok(());
+        return Ok(None);
     };
-    let present: std::collections::HashSet<&str> = available.clone().collect();
+    let index = names::NameIndex::new(available.clone());
+    let mut set = KeepSet::with_capacity(keep.len());
     for name in keep {
-        if !present.contains(name.as_str()) {
-            let found: Vec<String> = available.clone().take(30).map(sanitize).collect();
-            return Err(InputError::new(
-                file,
-                Some(Location::Channel(name.clone())),
-                "channel not found",
-                format!("channels found: {}", found.join(", ")),
-            ));
+        match index.full_name(name) {
+            Ok(full) => {
+                set.insert(full.to_string());
+            }
+            Err(e) => {
+                let found: Vec<String> = available.clone().take(30).map(sanitize).collect();
+                let (msg, hint) = match e {
+                    names::Lookup::Missing => (
+                        "channel not found".to_string(),
+                        format!("channels found: {}", found.join(", ")),
+                    ),
+                    names::Lookup::Ambiguous(many) => (
+                        format!(
+                            "channel name is ambiguous: {}",
+                            many.iter()
+                                .map(|n| sanitize(n))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                        "give the full name, group prefix included".to_string(),
+                    ),
+                };
+                return Err(InputError::new(
+                    file,
+                    Some(Location::Channel(name.clone())),
+                    msg,
+                    hint,
+                ));
+            }
         }
     }
-    Ok(())
+    Ok(Some(set))
 }
 
 /// Distinct sample rates of a time axis (Hz), merged within 1e-6 relative.

@@ -63,14 +63,13 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
     };
     let inf_bytes = inf.bytes;
     let chans = parse_inf(&inf_file, &inf_bytes)?;
-    super::check_keep(&inf_file, opts, chans.iter().map(|c| c.name.as_str()))?;
+    let keep = super::resolve_keep(&inf_file, opts, chans.iter().map(|c| c.name.as_str()))?;
     let stem = inf_path.with_extension("");
     let mut time: Option<(String, Vec<f64>)> = None;
     let mut channels = Vec::new();
     let mut files = vec![inf_path.clone()];
     let mut sha256 = vec![inf.sha256];
-    let keep = super::keep_set(opts);
-    for k in needed_files(&chans, opts) {
+    for k in needed_files(&chans, keep.as_ref()) {
         let p = out_path(&stem, k);
         let single = stem.with_extension("out");
         let p = if !p.is_file() && k == 1 && single.is_file() {
@@ -191,8 +190,7 @@ fn out_path(stem: &Path, k: usize) -> std::path::PathBuf {
     stem.with_file_name(format!("{name}_{k:02}.out"))
 }
 
-fn needed_files(chans: &[InfChannel], opts: &ReadOptions) -> Vec<usize> {
-    let keep = super::keep_set(opts);
+fn needed_files(chans: &[InfChannel], keep: Option<&KeepSet>) -> Vec<usize> {
     let mut ks: Vec<usize> = chans
         .iter()
         .filter(|c| keep.as_ref().is_none_or(|k| k.contains(c.name.as_str())))
@@ -326,7 +324,7 @@ pub fn parse(
 ) -> InputResult<Trace> {
     let mut time = None;
     let mut channels = Vec::new();
-    let keep = super::keep_set(opts);
+    let keep = super::resolve_keep(inf_file, opts, chans.iter().map(|c| c.name.as_str()))?;
     for &(name, k, bytes) in outs {
         let (t, mut chs) = read_out(name, bytes, bytes.len() as u64, k, chans, keep.as_ref())?;
         merge_time(&mut time, name, t)?;

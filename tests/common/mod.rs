@@ -72,3 +72,31 @@ pub fn random_trace(
             })
     })
 }
+
+/// `check` arguments for DyCoV's @b7576cb0 resource against that version's pack with the
+/// resource's unit (D 152, H 3 s, Xeff 0.06 pu; −5° at SCR 2, P_pre 0.5, jump at 0.2 s).
+pub const DYCOV_B7576CB0: &[&str] = &[
+    "fixtures/external/dynawo-dycov-igfm1-b7576cb0/Overdamped_PhaseJump_DeltaP_event.csv",
+    "--map",
+    "p_poi=Ip PGU (pu)",
+    "--rules",
+    "rte-dycov-b7576cb0",
+    "--i-max",
+    "1.5",
+    "--dtheta",
+    "-5",
+    "--jump-time",
+    "0.2",
+    "--scr",
+    "2",
+    "--f-nom",
+    "50",
+    "--p-pre",
+    "0.5",
+    "--unit-d",
+    "152",
+    "--unit-h",
+    "3",
+    "--unit-xeff",
+    "0.06",
+];

@@ -366,20 +366,9 @@ pub(super) fn kept_channels(
     names: &[String],
     opts: &ReadOptions,
 ) -> InputResult<Vec<usize>> {
-    let Some(keep) = &opts.keep else {
-        return Ok((0..names.len()).collect());
-    };
-    if let Some(missing) = keep.iter().find(|k| !names.contains(k)) {
-        let found: Vec<String> = names.iter().take(20).map(|n| sanitize(n)).collect();
-        return Err(InputError::new(
-            file,
-            Some(Location::Channel(missing.clone())),
-            "channel not found",
-            format!("analog channels found: {}", found.join(", ")),
-        ));
-    }
+    let keep = super::super::resolve_keep(file, opts, names.iter().map(String::as_str))?;
     Ok((0..names.len())
-        .filter(|&i| keep.contains(&names[i]))
+        .filter(|&i| keep.as_ref().is_none_or(|k| k.contains(&names[i])))
         .collect())
 }
 

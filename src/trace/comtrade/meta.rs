@@ -47,6 +47,7 @@ pub(super) fn meta(
         sha256: src.sha256.clone(),
         sample_rates_hz,
         warnings,
+        time_name: "time".into(),
     }
 }
 

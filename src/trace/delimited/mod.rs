@@ -65,7 +65,7 @@ pub fn parse(
     }
     let header = Header::build(&header_rows, width, file)?;
     let time_col = header.time_column();
-    super::check_keep(
+    let keep = super::resolve_keep(
         file,
         opts,
         header
@@ -75,7 +75,6 @@ pub fn parse(
             .filter(|&(c, _)| c != time_col)
             .map(|(_, n)| n.as_str()),
     )?;
-    let keep = super::keep_set(opts);
     let keep_col = |c: usize| {
         c == time_col
             || keep
@@ -108,6 +107,7 @@ pub fn parse(
             },
             n_header
         ),
+        time_name: header.names[time_col].clone(),
         ..TraceMeta::default()
     };
     if n_header == 0 {
