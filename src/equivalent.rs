@@ -79,26 +79,35 @@ fn interp(xy: &[(f64, f64)], t: f64) -> f64 {
     }
 }
 
-/// How the trace is read: its filter and its sample instants after the jump.
+/// How the trace is read: its filter and its sample instants. Cheap to clone (the instants
+/// are the measured time axis itself, shared), so every check of the robustness study reads
+/// the one copy.
 #[derive(Debug, Clone, Default)]
 pub struct Reading {
     /// First-order low-pass applied to the trace (ms); `None` or 0: none.
     pub filter_ms: Option<f64>,
-    /// The trace's sample instants relative to the jump (s); empty: read the optimum at its
-    /// own (fine) samples.
-    pub sample_t_s: Vec<f64>,
+    /// The trace's sample instants on its own clock (s); empty: read the optimum at its own
+    /// (fine) samples.
+    pub sample_t_s: std::sync::Arc<Vec<f64>>,
+    /// The jump instant on that clock (s): a sample is at `t − t0_s` after the jump.
+    pub t0_s: f64,
 }
 
 impl Reading {
-    /// SHA-256 of the filter and the sample instants (their bits).
+    /// SHA-256 of the filter, the jump instant and the sample instants (their bits), streamed.
     fn fingerprint(&self) -> [u8; 32] {
         use sha2::{Digest, Sha256};
-        let mut bytes = Vec::with_capacity(8 * (1 + self.sample_t_s.len()));
-        bytes.extend(self.filter_ms.map_or(u64::MAX, f64::to_bits).to_le_bytes());
-        for t in &self.sample_t_s {
-            bytes.extend(t.to_bits().to_le_bytes());
+        let mut h = Sha256::new();
+        h.update(self.filter_ms.map_or(u64::MAX, f64::to_bits).to_le_bytes());
+        h.update(self.t0_s.to_bits().to_le_bytes());
+        let mut block = [0u8; 8 * 512];
+        for chunk in self.sample_t_s.chunks(512) {
+            for (b, t) in block.chunks_exact_mut(8).zip(chunk) {
+                b.copy_from_slice(&t.to_bits().to_le_bytes());
+            }
+            h.update(&block[..8 * chunk.len()]);
         }
-        Sha256::digest(&bytes).into()
+        h.finalize().into()
     }
 }
 
@@ -261,12 +270,14 @@ impl<'a> DipCurve<'a> {
         let (t, p) = p_seen(&b.trajectory, b.p_pre_pu, self.reading.filter_ms, w1);
         let xy: Vec<(f64, f64)> = t.into_iter().zip(p).collect();
         let inside = |x: &&f64| **x >= w0 && **x <= w1;
+        let t0 = self.reading.t0_s;
         let at_samples = self
             .reading
             .sample_t_s
             .iter()
-            .filter(inside)
-            .map(|&x| interp(&xy, x))
+            .map(|&t| t - t0)
+            .filter(|x| inside(&x))
+            .map(|x| interp(&xy, x))
             .fold(f64::INFINITY, f64::min);
         if at_samples.is_finite() {
             return at_samples;

@@ -230,21 +230,24 @@ pub fn measure(
     })
 }
 
-/// Damping ratio from successive extrema of `p − p_ref` whose magnitude exceeds `noise`.
+/// Damping ratio from successive extrema of `p − p_ref` whose magnitude exceeds `noise`
+/// (one pass, no copy of the series).
 pub fn damping_ratio(p: &[f64], p_ref: f64, noise: f64) -> Option<f64> {
-    let e: Vec<f64> = p.iter().map(|x| x - p_ref).collect();
-    let extrema: Vec<f64> = (1..e.len().saturating_sub(1))
-        .filter(|&k| (e[k] - e[k - 1]) * (e[k + 1] - e[k]) < 0.0 && e[k].abs() > noise)
-        .map(|k| e[k])
-        .collect();
-    let pairs: Vec<f64> = extrema
-        .windows(2)
-        .filter(|w| w[0] * w[1] < 0.0)
-        .map(|w| (w[0].abs() / w[1].abs()).ln())
-        .collect();
-    if pairs.is_empty() {
+    let e = |k: usize| p[k] - p_ref;
+    let (mut last, mut sum, mut count) = (None::<f64>, 0.0, 0usize);
+    for k in 1..p.len().saturating_sub(1) {
+        let x = e(k);
+        if (x - e(k - 1)) * (e(k + 1) - x) < 0.0 && x.abs() > noise {
+            if let Some(prev) = last.filter(|prev| prev * x < 0.0) {
+                sum += (prev.abs() / x.abs()).ln();
+                count += 1;
+            }
+            last = Some(x);
+        }
+    }
+    if count == 0 {
         return None;
     }
-    let delta = 2.0 * pairs.iter().sum::<f64>() / pairs.len() as f64;
+    let delta = 2.0 * sum / count as f64;
     Some(delta / (4.0 * std::f64::consts::PI.powi(2) + delta * delta).sqrt())
 }

@@ -364,7 +364,7 @@ fn the_readers_time_column_can_be_mapped() {
     let csv = b"time_s,P_poi_pu,i2_pu\n0,1,1\n0.01,1,1\n0.02,1,1\n";
     let t = delimited::parse_bytes("f.csv", csv, &ReadOptions::default()).unwrap();
     let m = spec(&[("time", "time_s")]).apply("f.csv", &t).unwrap();
-    assert_eq!(m.time_s, vec![0.0, 0.01, 0.02]);
+    assert_eq!(*m.time_s, vec![0.0, 0.01, 0.02]);
     assert!(m.provenance.iter().any(|p| p.contains("own time axis")));
 }
 
@@ -416,4 +416,29 @@ fn phase_lists_give_their_order_in_the_message() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("ID,IQ"), "{e}");
+}
+
+#[test]
+fn a_hostile_expression_is_refused_or_parsed_in_bounded_time() {
+    let t = grouped();
+    // 65 signs are refused; 63 between names that never resolve are tried (the memoised
+    // split stays quadratic) and refused as not in the file.
+    let many = vec!["x"; 66].join("+");
+    let e = spec(&[("p_poi", &many), ("i2", "I")])
+        .apply("f", &t)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("too long") && e.contains("64 operators"), "{e}");
+    let near = vec!["x"; 64].join("-");
+    let e = spec(&[("p_poi", &near), ("i2", "I")])
+        .apply("f", &t)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not in the file"), "{e}");
+    let long = "P".repeat(2000);
+    let e = spec(&[("p_poi", &long), ("i2", "I")])
+        .apply("f", &t)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("2000 characters"), "{e}");
 }

@@ -354,7 +354,11 @@ fn markdown_has_the_criteria_table_and_every_id() {
     );
     for c in &r.criteria {
         assert!(
-            md.contains(&format!("| {} | {} |", c.id, c.metric.as_str())),
+            md.contains(&format!(
+                "| {} | {} |",
+                c.id,
+                c.metric.as_str().replace('_', " ")
+            )),
             "{}",
             c.id
         );

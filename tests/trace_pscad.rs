@@ -81,6 +81,31 @@ fn partial_set_names_the_missing_file_and_reads_what_is_asked() {
         t.channel("ConvBridge_Avg:PinsR_1").unwrap().values[4819],
         0.45954568434300e-1
     );
+    // The same channels kept by their descriptions alone (`Desc=` without `Group=`).
+    let by_desc = read(
+        &inf,
+        &ReadOptions {
+            keep: Some(vec!["Erc_1".into(), "pinsr_1".into()]),
+            ..ReadOptions::default()
+        },
+    )
+    .unwrap();
+    let names: Vec<&str> = by_desc.channels.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["ConvBridge_Avg:Erc_1", "ConvBridge_Avg:PinsR_1"]);
+    // A description several groups share is ambiguous; the message lists the full names.
+    let e = read(
+        &inf,
+        &ReadOptions {
+            keep: Some(vec!["Iq".into()]),
+            ..ReadOptions::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("ambiguous") && e.matches(":Iq").count() >= 2,
+        "{e}"
+    );
 }
 
 #[test]

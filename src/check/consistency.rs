@@ -288,7 +288,7 @@ fn jump_time(x: &Inputs) -> Consistency {
         return c.not_evaluated("the trace ends at the declared jump: nothing after it to check");
     }
     let expected = x.t0_s + x.emt_delay_s;
-    match detected_jump(t, &x.measured.p_poi_raw_pu, expected) {
+    match detected_jump(t, x.measured.p_poi_raw(), expected) {
         Some((at, dt)) => {
             let tol = x.tol.jump_time_s.max(2.0 * dt);
             // The pack's EMT delay is the most a unit's response may lag the jump (DyCoV's

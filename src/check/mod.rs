@@ -207,8 +207,10 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     // (vendor_filtered, with filter_ms declaring its τ). Predictions go through the same one.
     let reading = Reading {
         filter_ms: mapping.filter_ms.filter(|&m| m > 0.0),
-        sample_t_s: measured.time_s.iter().map(|t| t - t0).collect(),
+        sample_t_s: measured.time_s.clone(),
+        t0_s: t0,
     };
+    let filter_ms = reading.filter_ms;
     let curve = DipCurve::new(&plant, &s, reading.clone()).sharing(store);
     let (opt, bound_error) = match optimum(
         &curve,
@@ -419,13 +421,10 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     report.geometric_dip_measured_pu = Some(geometric_measured);
     report.p_pre_pu = Some(m.p_pre_pu);
     report.criteria = criteria;
-    report.series = Some(series(
-        &measured,
-        t0,
-        opt.as_ref(),
-        m.p_pre_pu,
-        reading.filter_ms,
-    ));
+    // The readings share the measured time axis: drop them so that the plot series take it.
+    drop(curve);
+    drop(reading);
+    report.series = Some(series(measured, t0, opt.as_ref(), m.p_pre_pu, filter_ms));
     report.measurements = Some(m);
     report.timings = StageTimes {
         read_s,
@@ -445,7 +444,8 @@ fn read_and_map(input: &CheckInput) -> Result<(trace::TraceMeta, MappingSpec, Me
     if mapping.filter_ms.is_none() {
         mapping.filter_ms = overrides.filter_tau_s.map(|t| t * 1e3);
     }
-    let measured = mapping.apply(&file, &tr)?;
+    let meta = tr.meta.clone();
+    let measured = mapping.apply_owned(&file, tr)?;
     let t0 = measured.jump_time_s.ok_or_else(|| {
         InputError::new(
             &file,
@@ -454,7 +454,7 @@ fn read_and_map(input: &CheckInput) -> Result<(trace::TraceMeta, MappingSpec, Me
             "declare `jump_time_s` ([test] jump_time_s), or map an angle channel (`map` angle=COL)",
         )
     })?;
-    Ok((tr.meta, mapping, measured, t0))
+    Ok((meta, mapping, measured, t0))
 }
 
 /// The inputs and their SHA-256 (of the bytes that were parsed), for traceability.
@@ -668,8 +668,9 @@ fn late_non_opposing(
         .abs()
 }
 
+/// The plot series, taking the measured ones (no copy of a long trace).
 fn series(
-    measured: &Measured,
+    measured: Measured,
     t0: f64,
     opt: Option<&Optimum>,
     p_pre_measured: f64,
@@ -687,10 +688,13 @@ fn series(
             .min(traj.len().saturating_sub(1));
         traj.get(k).map_or(0.0, |x| x.i2_mag_pu)
     };
+    let mut t_s =
+        std::sync::Arc::try_unwrap(measured.time_s).unwrap_or_else(|shared| shared.to_vec());
+    t_s.iter_mut().for_each(|t| *t -= t0);
     Series {
-        t_s: measured.time_s.iter().map(|t| t - t0).collect(),
-        p_poi_pu: measured.p_poi_pu.clone(),
-        i2_pu: measured.i2_pu.clone().unwrap_or_default(),
+        t_s,
+        p_poi_pu: measured.p_poi_pu,
+        i2_pu: measured.i2_pu.unwrap_or_default(),
         bound_i2_pu: bt
             .iter()
             .map(|&t| {

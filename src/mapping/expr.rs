@@ -12,9 +12,10 @@ use std::borrow::Cow;
 use std::collections::HashMap;
 
 /// Longest expression accepted (characters).
-const MAX_EXPR_CHARS: usize = 4096;
-/// Most `+`/`-` signs in one expression.
-const MAX_SIGNS: usize = 64;
+const MAX_EXPR_CHARS: usize = 1024;
+/// Most operators (`+`, `-`, `*`, `/`) in one expression: with the length cap, this bounds
+/// the parse (quadratic in the signs, linear in the factors of a term) to well under a second.
+const MAX_OPERATORS: usize = 64;
 
 /// Syntax reminder of every expression error.
 const SYNTAX: &str = "a channel name (or its description alone), or channels with constant \
@@ -43,15 +44,18 @@ pub(super) fn column<'t>(file: &str, trace: &'t Trace, expr: &str) -> InputResul
         }
         Err(Lookup::Missing) => {}
     }
-    let signs = expr.chars().filter(|c| matches!(c, '+' | '-')).count();
-    if expr.chars().count() > MAX_EXPR_CHARS || signs > MAX_SIGNS {
+    let operators = expr
+        .chars()
+        .filter(|c| matches!(c, '+' | '-' | '*' | '/'))
+        .count();
+    if expr.chars().count() > MAX_EXPR_CHARS || operators > MAX_OPERATORS {
         return Err(err(
             file,
             format!(
-                "mapping expression of {} characters and {signs} signs is too long",
+                "mapping expression of {} characters and {operators} operators is too long",
                 expr.chars().count()
             ),
-            format!("at most {MAX_EXPR_CHARS} characters and {MAX_SIGNS} signs"),
+            format!("at most {MAX_EXPR_CHARS} characters and {MAX_OPERATORS} operators"),
         ));
     }
     let Some(terms) = Parser::new(&index, expr).from(0) else {

@@ -93,11 +93,12 @@ pub struct MappingSpec {
 /// Per-unit quantities on one time axis, with how they were obtained.
 #[derive(Debug, Clone, Serialize)]
 pub struct Measured {
-    /// Time (s).
-    pub time_s: Vec<f64>,
+    /// Time (s), shared with the readings of the bound (never copied).
+    pub time_s: std::sync::Arc<Vec<f64>>,
     /// P_poi (pu, generator convention), after gfmcheck's filter.
     pub p_poi_pu: Vec<f64>,
-    /// P_poi before gfmcheck's filter (pu): the jump detector reads the unfiltered step.
+    /// P_poi before gfmcheck's filter (pu), when the filter was applied; empty otherwise
+    /// (then it is `p_poi_pu`): read it through [`Measured::p_poi_raw`].
     pub p_poi_raw_pu: Vec<f64>,
     /// |i2| (pu), after the filter; `None` for a power-only trace.
     pub i2_pu: Option<Vec<f64>>,
@@ -112,6 +113,50 @@ pub struct Measured {
 }
 
 type Chan = crate::trace::Channel;
+
+impl Measured {
+    /// P_poi before gfmcheck's filter (pu): the jump detector reads the unfiltered step.
+    pub fn p_poi_raw(&self) -> &[f64] {
+        if self.p_poi_raw_pu.is_empty() {
+            &self.p_poi_pu
+        } else {
+            &self.p_poi_raw_pu
+        }
+    }
+}
+
+/// Where a mapped series comes from: a channel of the trace (taken out of it at the end), or
+/// computed.
+enum Source {
+    Channel(String),
+    Owned(Vec<f64>),
+}
+
+impl Source {
+    fn of(c: std::borrow::Cow<'_, Chan>) -> Self {
+        match c {
+            std::borrow::Cow::Borrowed(c) => Self::Channel(c.name.clone()),
+            std::borrow::Cow::Owned(c) => Self::Owned(c.values),
+        }
+    }
+
+    /// The values: a channel's moved out of `trace` (copied when `keep`: another series
+    /// still takes it).
+    fn take(self, trace: &mut Trace, keep: bool) -> Vec<f64> {
+        match self {
+            Self::Owned(v) => v,
+            Self::Channel(name) => trace
+                .channels
+                .iter_mut()
+                .find(|c| c.name == name)
+                .map(|c| match keep {
+                    true => c.values.clone(),
+                    false => std::mem::take(&mut c.values),
+                })
+                .unwrap_or_default(),
+        }
+    }
+}
 
 impl MappingSpec {
     fn get(&self, key: &str) -> Option<&str> {
@@ -238,9 +283,18 @@ impl MappingSpec {
         Ok(())
     }
 
-    /// Applies the mapping to `trace` (read from `file`).
+    /// Applies the mapping to `trace` (read from `file`), copying the columns it uses
+    /// ([`MappingSpec::apply_owned`] moves them instead).
     pub fn apply(&self, file: &str, trace: &Trace) -> InputResult<Measured> {
+        self.apply_owned(file, trace.clone())
+    }
+
+    /// Applies the mapping to `trace`, consuming it: the time axis and a plainly mapped P_poi
+    /// or |i2| channel become the measured series in place (scaled where they lie), so a long
+    /// trace is held once, not twice.
+    pub fn apply_owned(&self, file: &str, mut owned: Trace) -> InputResult<Measured> {
         self.validate(file)?;
+        let trace = &owned;
         let mut prov = Vec::new();
         let col = |name: &str| column(file, trace, name);
         let list = |expr: &str, n: usize, key: &str| columns(file, trace, expr, n, key);
@@ -249,13 +303,14 @@ impl MappingSpec {
             trace.channel(t.trim()).is_none()
                 && (t.trim() == name || t.trim().eq_ignore_ascii_case(name))
         };
-        let time_s = match self.get("time") {
+        // The mapped time channel (owned), or `None` for the reader's own axis.
+        let mapped_time = match self.get("time") {
             Some(t) if own_axis(t) => {
                 prov.push(format!(
                     "time: the reader's own time axis '{}'",
                     sanitize(t.trim())
                 ));
-                trace.time_s.clone()
+                None
             }
             Some(t) => {
                 let c = col(t)?;
@@ -270,10 +325,11 @@ impl MappingSpec {
                     ));
                 }
                 prov.push(format!("time from channel '{}'", sanitize(t)));
-                c.values.clone()
+                Some(c.into_owned().values)
             }
-            None => trace.time_s.clone(),
+            None => None,
         };
+        let time_s: &[f64] = mapped_time.as_deref().unwrap_or(&trace.time_s);
         let n = time_s.len();
         let abc = match (self.get("v_abc"), self.get("i_abc")) {
             (Some(v), Some(i)) => Some(format!("{v},{i}")),
@@ -291,7 +347,7 @@ impl MappingSpec {
                 .then(|| abc.clone())
                 .flatten()
         });
-        let (p_raw, p_unit, p_inst) = if let Some(e) = p_abc.as_deref() {
+        let (p_source, p_unit, p_inst) = if let Some(e) = p_abc.as_deref() {
             let c = list(e, 6, "p_abc")?;
             let unit = self.product_unit(
                 &self.unit_of(&c[0], &None, &mut prov),
@@ -310,7 +366,7 @@ impl MappingSpec {
                         .sum::<f64>()
                 })
                 .collect::<Vec<f64>>();
-            (v, unit, true)
+            (Source::Owned(v), unit, true)
         } else if let Some(e) = self.get("p_dq") {
             let c = list(e, 4, "p_dq")?;
             let unit = self.product_unit(
@@ -326,15 +382,12 @@ impl MappingSpec {
             let v = (0..n)
                 .map(|k| f * (c[0].values[k] * c[2].values[k] + c[1].values[k] * c[3].values[k]))
                 .collect();
-            (v, unit, true)
+            (Source::Owned(v), unit, true)
         } else {
             let expr = self.chosen("p_poi", file, trace, &mut prov)?;
             let c = col(&expr)?;
-            (
-                c.values.clone(),
-                self.unit_of(&c, &self.p_unit, &mut prov),
-                false,
-            )
+            let unit = self.unit_of(&c, &self.p_unit, &mut prov);
+            (Source::of(c), unit, false)
         };
         let p_unit = if p_unit.is_empty() {
             self.p_unit.clone().unwrap_or_default()
@@ -348,10 +401,8 @@ impl MappingSpec {
         } else {
             1.0
         };
-        let p_poi_raw_pu: Vec<f64> = p_raw.iter().map(|v| v * p_scale * sign).collect();
-        let mut p_poi_pu = p_poi_raw_pu.clone();
-        let q_poi_pu = self.reactive(file, trace, &time_s, abc.as_deref(), sign, &mut prov)?;
-        let v_poi_pu = self.voltage(file, trace, &time_s, &mut prov)?;
+        let q_poi_pu = self.reactive(file, trace, time_s, abc.as_deref(), sign, &mut prov)?;
+        let v_poi_pu = self.voltage(file, trace, time_s, &mut prov)?;
         // i_abc gives |i2| only when no current is mapped otherwise.
         let i2_abc = self.get("i2_abc").or_else(|| {
             (self.get("i2_dq").is_none() && self.get("i2").is_none())
@@ -379,14 +430,22 @@ impl MappingSpec {
             let v = (0..n)
                 .map(|k| space_vector(c[0].values[k], c[1].values[k], c[2].values[k]))
                 .collect();
-            Some((v, self.unit_of(&c[0], &self.i_unit, &mut prov), true))
+            Some((
+                Source::Owned(v),
+                self.unit_of(&c[0], &self.i_unit, &mut prov),
+                true,
+            ))
         } else if let Some(e) = self.get("i2_dq") {
             let c = list(e, 2, "i2_dq")?;
             prov.push(format!("|i2| = √(id² + iq²) from ({})", sanitize(e)));
             let v = (0..n)
                 .map(|k| c[0].values[k].hypot(c[1].values[k]))
                 .collect();
-            Some((v, self.unit_of(&c[0], &self.i_unit, &mut prov), true))
+            Some((
+                Source::Owned(v),
+                self.unit_of(&c[0], &self.i_unit, &mut prov),
+                true,
+            ))
         } else {
             let name = self.chosen("i2", file, trace, &mut prov)?;
             let c = col(&name)?;
@@ -406,22 +465,54 @@ impl MappingSpec {
                 ));
             }
             let unit = self.unit_of(&c, &self.i_unit, &mut prov);
-            Some((c.values.clone(), unit, self.i_values_peak))
+            Some((Source::of(c), unit, self.i_values_peak))
         };
-        let mut i2_pu = match current {
-            Some((i_raw, i_unit, i_inst)) => {
+        let current = match current {
+            Some((source, i_unit, i_inst)) => {
                 let i_unit = if i_unit.is_empty() {
                     self.i_unit.clone().unwrap_or_default()
                 } else {
                     i_unit
                 };
-                let i_scale = self.current_scale(file, &i_unit, i_inst, &mut prov)?;
-                Some(i_raw.iter().map(|v| v * i_scale).collect::<Vec<f64>>())
+                Some((
+                    source,
+                    self.current_scale(file, &i_unit, i_inst, &mut prov)?,
+                ))
             }
             None => None,
         };
+        let jump_time_s = match (self.jump_time_s, self.get("angle")) {
+            (Some(t), _) => {
+                prov.push(format!("jump at t = {t} s (declared)"));
+                Some(t)
+            }
+            (None, Some(a)) => {
+                let t = detect_jump(time_s, &col(a)?.values);
+                if let Some(t) = t {
+                    prov.push(format!(
+                        "jump at t = {t} s: the largest step of '{}'",
+                        sanitize(a)
+                    ));
+                }
+                t
+            }
+            (None, None) => None,
+        };
+        // Every lookup is done: the series are taken out of the trace (a channel both P_poi
+        // and |i2| use is copied once) and scaled where they lie.
+        let shared = matches!((&p_source, &current), (Source::Channel(a), Some((Source::Channel(b), _))) if a == b);
+        let mut p_poi_pu = p_source.take(&mut owned, shared);
+        p_poi_pu.iter_mut().for_each(|v| *v = *v * p_scale * sign);
+        let mut i2_pu = current.map(|(source, scale)| {
+            let mut v = source.take(&mut owned, false);
+            v.iter_mut().for_each(|x| *x *= scale);
+            v
+        });
+        let time_s = mapped_time.unwrap_or_else(|| std::mem::take(&mut owned.time_s));
+        let mut p_poi_raw_pu = Vec::new();
         match (self.filter_ms.filter(|&t| t > 0.0), self.vendor_filtered) {
             (Some(ms), false) => {
+                p_poi_raw_pu = p_poi_pu.clone();
                 low_pass(&time_s, &mut p_poi_pu, ms * 1e-3);
                 if let Some(i) = i2_pu.as_mut() {
                     low_pass(&time_s, i, ms * 1e-3);
@@ -436,25 +527,8 @@ impl MappingSpec {
             (None, true) => prov.push("vendor already filtered the data (declared)".into()),
             (None, false) => {}
         }
-        let jump_time_s = match (self.jump_time_s, self.get("angle")) {
-            (Some(t), _) => {
-                prov.push(format!("jump at t = {t} s (declared)"));
-                Some(t)
-            }
-            (None, Some(a)) => {
-                let t = detect_jump(&time_s, &col(a)?.values);
-                if let Some(t) = t {
-                    prov.push(format!(
-                        "jump at t = {t} s: the largest step of '{}'",
-                        sanitize(a)
-                    ));
-                }
-                t
-            }
-            (None, None) => None,
-        };
         Ok(Measured {
-            time_s,
+            time_s: std::sync::Arc::new(time_s),
             p_poi_pu,
             p_poi_raw_pu,
             i2_pu,

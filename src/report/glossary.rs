@@ -44,7 +44,7 @@ const fn d(
 pub(super) const MEASUREMENTS: &[Definition] = &[
     d("t0_s", "jump instant t0 (trace clock)", Shown::Ms, "the declared or detected instant of the phase jump, on the trace's own time axis; every other time is after it"),
     d("p_pre_pu", "P_pre, pre-jump power", Shown::Pu, "mean P_poi over [t0 − pre_window, t0)"),
-    d("initial_excursion_pu", "geometric dip, measured", Shown::Pu, "the non-opposing excursion right after the jump: max(0, −min d(t)) over the first half cycle, d(t) = −sign(Δθ)·(P(t) − P_pre); Proposition 1 predicts it"),
+    d("initial_excursion_pu", "initial excursion (first half cycle)", Shown::Pu, "the non-opposing excursion right after the jump: max(0, −min d(t)) over the first half cycle, d(t) = −sign(Δθ)·(P(t) − P_pre): the Proposition-1 geometric dip, plus any Phase-2 dip that starts inside the half cycle (the key numbers' geometric dip is measured before the limiter engages)"),
     d("t_lim_s", "t_lim, measured (limiter engagement in the trace)", Shown::Ms, "first time after t0 at which |i2| ≥ I_th in the trace (the bound's t_lim is that of its frozen response, in the bound table)"),
     d("p_min_window_pu", "P_min in the Phase-2 window, measured", Shown::Pu, "min P_poi over the bound's Phase-2 window [t0 + w_start, t0 + w_end], as the trace was recorded (filtered when the trace is)"),
     d("dip_window_pu", "Phase-2 dip, measured", Shown::Pu, "max(0, P_pre − P_min in the Phase-2 window)"),

@@ -471,13 +471,13 @@ pub(super) fn key_numbers(r: &CheckReport) -> Vec<Row> {
         Row::new(
             "Phase-2 dip, measured",
             qty(r.dip_measured_pu, "pu"),
-            &format!("P_pre − min P_poi in the Phase-2 window, {}", seen(r)),
+            &format!("P_pre − min P_poi in the Phase-2 window {}", seen(r)),
         ),
         Row::new(
             "Phase-2 dip, bound (read like the trace)",
             qty(r.dip_bound_pu, "pu"),
             &format!(
-                "OCP optimum at the declared I_max, {}: compare with the measured dip (its raw P_min^ph2 is in the bound table)",
+                "OCP optimum at the declared I_max {}: compare with the measured dip (its raw P_min^ph2 is in the bound table)",
                 seen(r)
             ),
         ),
@@ -502,7 +502,8 @@ pub(super) fn key_numbers(r: &CheckReport) -> Vec<Row> {
 pub(super) fn criterion_view(c: &CriterionResult) -> CriterionView {
     CriterionView {
         id: c.id.clone(),
-        metric: c.metric.as_str().to_string(),
+        // The metric in words (its key with spaces: `rise time`, `settles to pre`).
+        metric: c.metric.as_str().replace('_', " "),
         result: c.result.as_str().into(),
         info: c.severity == OnFail::Info,
         value: qty(c.value, &c.value_unit),
