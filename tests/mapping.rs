@@ -442,3 +442,16 @@ fn a_hostile_expression_is_refused_or_parsed_in_bounded_time() {
         .to_string();
     assert!(e.contains("2000 characters"), "{e}");
 }
+
+/// Fuzz finding (fuzz/artifacts/mapping, `scripts/fuzz.sh`): a multi-byte character right
+/// after a sign was sliced through when looking for a factor. Now an error naming the file.
+#[test]
+fn a_multibyte_character_in_an_expression_is_an_error_not_a_panic() {
+    let t = grouped();
+    for expr in ["a+b-cśҚ2f", "PIBR1_2*ś", "ś/2", "2*ś"] {
+        let e = spec(&[("p_poi", expr), ("i2", "I")])
+            .apply("f", &t)
+            .unwrap_err();
+        assert!(e.to_string().contains("not in the file"), "{expr}: {e}");
+    }
+}

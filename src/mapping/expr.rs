@@ -169,7 +169,8 @@ impl<'i, 'a> Parser<'i, 'a> {
         }
         let number = |s: &str| s.trim().parse::<f64>().ok().filter(|x| x.is_finite());
         let name = |s: &str| self.index.find(s.trim()).ok();
-        for (i, c) in t.char_indices() {
+        // Only at an ASCII `*` or `/`, so that `i + 1` is a character boundary.
+        for (i, c) in t.char_indices().filter(|&(_, c)| matches!(c, '*' | '/')) {
             let (a, b) = (&t[..i], &t[i + 1..]);
             let found = match c {
                 '*' => match (number(a), name(b)) {
