@@ -455,3 +455,13 @@ fn a_multibyte_character_in_an_expression_is_an_error_not_a_panic() {
         assert!(e.to_string().contains("not in the file"), "{expr}: {e}");
     }
 }
+
+#[test]
+fn an_expression_that_overflows_is_refused() {
+    let t = grouped();
+    let e = spec(&[("p_poi", "1e308*P3:I + 1e308*P3:I"), ("i2", "I")])
+        .apply("f", &t)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("overflows to inf at sample 1"), "{e}");
+}

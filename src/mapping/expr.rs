@@ -91,9 +91,22 @@ pub(super) fn column<'t>(file: &str, trace: &'t Trace, expr: &str) -> InputResul
         ));
     }
     let n = trace.time_s.len();
-    let values = (0..n)
+    let values: Vec<f64> = (0..n)
         .map(|k| chans.iter().map(|(f, c)| f * c.values[k]).sum())
         .collect();
+    if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+        return Err(InputError::new(
+            file,
+            Some(crate::error::Location::Record(k + 1)),
+            format!(
+                "the expression '{}' overflows to {} at sample {}",
+                sanitize(expr),
+                values[k],
+                k + 1
+            ),
+            "use factors that keep the values finite",
+        ));
+    }
     Ok(Cow::Owned(Chan {
         name: expr.to_string(),
         unit: unit.clone(),
