@@ -81,33 +81,43 @@ fn interp(xy: &[(f64, f64)], t: f64) -> f64 {
 
 /// How the trace is read: its filter and its sample instants. Cheap to clone (the instants
 /// are the measured time axis itself, shared), so every check of the robustness study reads
-/// the one copy.
-#[derive(Debug, Clone, Default)]
+/// the one copy; its fingerprint is computed once.
+#[derive(Debug, Clone)]
 pub struct Reading {
-    /// First-order low-pass applied to the trace (ms); `None` or 0: none.
-    pub filter_ms: Option<f64>,
-    /// The trace's sample instants on its own clock (s); empty: read the optimum at its own
-    /// (fine) samples.
-    pub sample_t_s: std::sync::Arc<Vec<f64>>,
-    /// The jump instant on that clock (s): a sample is at `t − t0_s` after the jump.
-    pub t0_s: f64,
+    filter_ms: Option<f64>,
+    sample_t_s: std::sync::Arc<Vec<f64>>,
+    t0_s: f64,
+    /// SHA-256 of the three above, to share readings in a store.
+    fingerprint: [u8; 32],
 }
 
 impl Reading {
-    /// SHA-256 of the filter, the jump instant and the sample instants (their bits), streamed.
-    fn fingerprint(&self) -> [u8; 32] {
+    /// A trace read through a first-order low-pass of `filter_ms` (`None` or 0: none), at the
+    /// sample instants `sample_t_s` on its own clock (empty: the optimum's own fine samples),
+    /// whose jump is at `t0_s` (a sample is at `t − t0_s` after the jump).
+    pub fn new(filter_ms: Option<f64>, sample_t_s: std::sync::Arc<Vec<f64>>, t0_s: f64) -> Self {
         use sha2::{Digest, Sha256};
         let mut h = Sha256::new();
-        h.update(self.filter_ms.map_or(u64::MAX, f64::to_bits).to_le_bytes());
-        h.update(self.t0_s.to_bits().to_le_bytes());
+        h.update(filter_ms.map_or(u64::MAX, f64::to_bits).to_le_bytes());
+        h.update(t0_s.to_bits().to_le_bytes());
         let mut block = [0u8; 8 * 512];
-        for chunk in self.sample_t_s.chunks(512) {
+        for chunk in sample_t_s.chunks(512) {
             for (b, t) in block.chunks_exact_mut(8).zip(chunk) {
                 b.copy_from_slice(&t.to_bits().to_le_bytes());
             }
             h.update(&block[..8 * chunk.len()]);
         }
-        h.finalize().into()
+        Self {
+            filter_ms,
+            sample_t_s,
+            t0_s,
+            fingerprint: h.finalize().into(),
+        }
+    }
+
+    /// The filter's time constant (ms), `None` for none.
+    pub fn filter_ms(&self) -> Option<f64> {
+        self.filter_ms
     }
 }
 
@@ -169,7 +179,7 @@ impl<'a> DipCurve<'a> {
         Self {
             plant,
             settings,
-            fingerprint: reading.fingerprint(),
+            fingerprint: reading.fingerprint,
             reading,
             cache: Mutex::new(Vec::new()),
             store: None,

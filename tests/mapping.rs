@@ -294,6 +294,11 @@ fn grouped() -> Trace {
     )
 }
 
+/// The message of mapping `map` over [`grouped`], which must fail.
+fn grouped_error(map: &[(&str, &str)]) -> String {
+    spec(map).apply("f", &grouped()).unwrap_err().to_string()
+}
+
 #[test]
 fn a_channel_is_mapped_by_its_description_alone() {
     let t = grouped();
@@ -303,10 +308,7 @@ fn a_channel_is_mapped_by_its_description_alone() {
     assert_eq!(m.p_poi_pu, vec![0.5; 5]);
     assert_eq!(m.i2_pu.unwrap(), vec![1.1; 5]);
     // Q is the description of two channels: the group prefix disambiguates.
-    let e = spec(&[("p_poi", "Q")])
-        .apply("f", &t)
-        .unwrap_err()
-        .to_string();
+    let e = grouped_error(&[("p_poi", "Q")]);
     assert!(
         e.contains("ambiguous") && e.contains("P3:Q") && e.contains("P4:Q"),
         "{e}"
@@ -351,10 +353,7 @@ fn expressions_take_sums_differences_and_constant_factors() {
     assert!((p("-P3:Q+P4:Q") - 0.1).abs() < 1e-15);
     assert!((p("0.5*P3:Q + 0.5*P4:Q - 1e-1*PIBR1_2") - 0.1).abs() < 1e-15);
     assert!((p("P3:PIBR1_2+P3:Q+P4:Q") - 0.8).abs() < 1e-15);
-    let e = spec(&[("p_poi", "2*nope"), ("i2", "I")])
-        .apply("f", &t)
-        .unwrap_err()
-        .to_string();
+    let e = grouped_error(&[("p_poi", "2*nope"), ("i2", "I")]);
     assert!(e.contains("not in the file") && e.contains("A+B+C"), "{e}");
 }
 
@@ -405,41 +404,24 @@ fn units_are_inferred_from_names_and_stated() {
 
 #[test]
 fn phase_lists_give_their_order_in_the_message() {
-    let t = grouped();
-    let e = spec(&[("p_abc", "PIBR1_2")])
-        .apply("f", &t)
-        .unwrap_err()
-        .to_string();
+    let e = grouped_error(&[("p_abc", "PIBR1_2")]);
     assert!(e.contains("VA,VB,VC,IA,IB,IC"), "{e}");
-    let e = spec(&[("p_poi", "PIBR1_2"), ("i2_dq", "I")])
-        .apply("f", &t)
-        .unwrap_err()
-        .to_string();
+    let e = grouped_error(&[("p_poi", "PIBR1_2"), ("i2_dq", "I")]);
     assert!(e.contains("ID,IQ"), "{e}");
 }
 
 #[test]
 fn a_hostile_expression_is_refused_or_parsed_in_bounded_time() {
-    let t = grouped();
     // 65 signs are refused; 63 between names that never resolve are tried (the memoised
     // split stays quadratic) and refused as not in the file.
     let many = vec!["x"; 66].join("+");
-    let e = spec(&[("p_poi", &many), ("i2", "I")])
-        .apply("f", &t)
-        .unwrap_err()
-        .to_string();
+    let e = grouped_error(&[("p_poi", &many), ("i2", "I")]);
     assert!(e.contains("too long") && e.contains("64 operators"), "{e}");
     let near = vec!["x"; 64].join("-");
-    let e = spec(&[("p_poi", &near), ("i2", "I")])
-        .apply("f", &t)
-        .unwrap_err()
-        .to_string();
+    let e = grouped_error(&[("p_poi", &near), ("i2", "I")]);
     assert!(e.contains("not in the file"), "{e}");
     let long = "P".repeat(2000);
-    let e = spec(&[("p_poi", &long), ("i2", "I")])
-        .apply("f", &t)
-        .unwrap_err()
-        .to_string();
+    let e = grouped_error(&[("p_poi", &long), ("i2", "I")]);
     assert!(e.contains("2000 characters"), "{e}");
 }
 
@@ -458,10 +440,6 @@ fn a_multibyte_character_in_an_expression_is_an_error_not_a_panic() {
 
 #[test]
 fn an_expression_that_overflows_is_refused() {
-    let t = grouped();
-    let e = spec(&[("p_poi", "1e308*P3:I + 1e308*P3:I"), ("i2", "I")])
-        .apply("f", &t)
-        .unwrap_err()
-        .to_string();
+    let e = grouped_error(&[("p_poi", "1e308*P3:I + 1e308*P3:I"), ("i2", "I")]);
     assert!(e.contains("overflows to inf at sample 1"), "{e}");
 }

@@ -205,12 +205,12 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     let s = input.bound.clone().validate()?;
     // The trace's filter, whoever applied it: gfmcheck (filter_ms), or the vendor
     // (vendor_filtered, with filter_ms declaring its τ). Predictions go through the same one.
-    let reading = Reading {
-        filter_ms: mapping.filter_ms.filter(|&m| m > 0.0),
-        sample_t_s: measured.time_s.clone(),
-        t0_s: t0,
-    };
-    let filter_ms = reading.filter_ms;
+    let reading = Reading::new(
+        mapping.filter_ms.filter(|&m| m > 0.0),
+        measured.time_s.clone(),
+        t0,
+    );
+    let filter_ms = reading.filter_ms();
     let curve = DipCurve::new(&plant, &s, reading.clone()).sharing(store);
     let (opt, bound_error) = match optimum(
         &curve,
@@ -242,8 +242,13 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     let geometric_end_s = geometric_end(&plant);
     let measured_t_lim = m.as_ref().ok().and_then(|m| m.t_lim_s);
     let geo_window = geometric_end_s.min(measured_t_lim.unwrap_or(f64::INFINITY));
-    let predicted =
-        predicted_deviation(&plant, &measured.time_s, t0, geo_window, reading.filter_ms);
+    let predicted = predicted_deviation(
+        &plant,
+        &measured.time_s,
+        t0,
+        geo_window,
+        reading.filter_ms(),
+    );
     let geometric_predicted = non_opposing(&predicted, conditions.dtheta_rad);
     let cycle = 1.0 / conditions.f_nom_hz;
     // Phase 1 as far as every voltage-source controller follows it: until the frozen current
@@ -253,7 +258,13 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         .unwrap_or(cycle)
         .min(PHASE1_MAX_S)
         .min(0.25 * cycle);
-    let phase1 = predicted_deviation(&plant, &measured.time_s, t0, phase1_end, reading.filter_ms);
+    let phase1 = predicted_deviation(
+        &plant,
+        &measured.time_s,
+        t0,
+        phase1_end,
+        reading.filter_ms(),
+    );
     let noise = noise_pu(&measured, t0, spec.pre_window_s, s.dip_tol_pu);
     // Criteria with longer windows are `inconclusive` on their own (src/rules/eval.rs).
     let span_needed = window.1;
@@ -291,7 +302,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         operating_point,
         dip_measured_pu: None,
         dip_bound_pu: opt.as_ref().map(|o| o.dip_seen_pu),
-        filter_ms: reading.filter_ms,
+        filter_ms: reading.filter_ms(),
         geometric_dip_predicted_pu: geometric_predicted,
         geometric_dip_measured_pu: None,
         p_pre_pu: None,
@@ -366,7 +377,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         i_mono_pu: report.i_mono_pu,
         i_mono_status: report.i_mono_status,
         i_mono_measured_pu: report.i_mono_measured_pu,
-        filtered: reading.filter_ms.is_some(),
+        filtered: reading.filter_ms().is_some(),
         dip_measured_pu: m.dip_window_pu,
         limiting_phase: opt.as_ref().is_some_and(Optimum::limiting),
         equivalent,

@@ -1,7 +1,7 @@
 //! Choosing channels: the built-in alias lists that propose a mapping when none is declared,
 //! and the errors that list what was found.
 
-pub(super) use super::expr::column;
+pub(super) use super::expr::Channels;
 use super::*;
 use std::borrow::Cow;
 
@@ -82,7 +82,7 @@ pub(super) fn single(
 /// the order [`order`] gives.
 pub(super) fn columns<'t>(
     file: &str,
-    trace: &'t Trace,
+    chans: &Channels<'t>,
     expr: &str,
     n: usize,
     key: &str,
@@ -102,7 +102,7 @@ pub(super) fn columns<'t>(
             ),
         ));
     }
-    parts.into_iter().map(|p| column(file, trace, p)).collect()
+    parts.into_iter().map(|p| chans.column(file, p)).collect()
 }
 
 /// The order of the channels of a list key.

@@ -21,10 +21,34 @@ const MAX_OPERATORS: usize = 64;
 const SYNTAX: &str = "a channel name (or its description alone), or channels with constant \
     factors joined by + and -: A+B+C, A-B, 2*A, A/1000, -A";
 
-/// The channel or expression `expr` of `trace`, computed.
-pub(super) fn column<'t>(file: &str, trace: &'t Trace, expr: &str) -> InputResult<Cow<'t, Chan>> {
+/// A trace with the index of its channel names, built once per mapping.
+pub(super) struct Channels<'t> {
+    trace: &'t Trace,
+    index: NameIndex<'t>,
+}
+
+impl<'t> Channels<'t> {
+    pub(super) fn new(trace: &'t Trace) -> Self {
+        Self {
+            trace,
+            index: NameIndex::new(trace.channels.iter().map(|c| c.name.as_str())),
+        }
+    }
+
+    /// The channel or expression `expr`, computed.
+    pub(super) fn column(&self, file: &str, expr: &str) -> InputResult<Cow<'t, Chan>> {
+        column(file, self.trace, &self.index, expr)
+    }
+}
+
+/// The channel or expression `expr` of `trace` (whose names `index` holds), computed.
+fn column<'t>(
+    file: &str,
+    trace: &'t Trace,
+    index: &NameIndex<'_>,
+    expr: &str,
+) -> InputResult<Cow<'t, Chan>> {
     let expr = expr.trim();
-    let index = NameIndex::new(trace.channels.iter().map(|c| c.name.as_str()));
     let found = || format!("channels found: {}", trace.channel_list());
     match index.find(expr) {
         Ok(k) => return Ok(Cow::Borrowed(&trace.channels[k])),
@@ -58,7 +82,7 @@ pub(super) fn column<'t>(file: &str, trace: &'t Trace, expr: &str) -> InputResul
             format!("at most {MAX_EXPR_CHARS} characters and {MAX_OPERATORS} operators"),
         ));
     }
-    let Some(terms) = Parser::new(&index, expr).from(0) else {
+    let Some(terms) = Parser::new(index, expr).from(0) else {
         return Err(err(
             file,
             format!(

@@ -296,8 +296,9 @@ impl MappingSpec {
         self.validate(file)?;
         let trace = &owned;
         let mut prov = Vec::new();
-        let col = |name: &str| column(file, trace, name);
-        let list = |expr: &str, n: usize, key: &str| columns(file, trace, expr, n, key);
+        let chans = Channels::new(trace);
+        let col = |name: &str| chans.column(file, name);
+        let list = |expr: &str, n: usize, key: &str| columns(file, &chans, expr, n, key);
         let own_axis = |t: &str| {
             let name = &trace.meta.time_name;
             trace.channel(t.trim()).is_none()
@@ -401,8 +402,8 @@ impl MappingSpec {
         } else {
             1.0
         };
-        let q_poi_pu = self.reactive(file, trace, time_s, abc.as_deref(), sign, &mut prov)?;
-        let v_poi_pu = self.voltage(file, trace, time_s, &mut prov)?;
+        let q_poi_pu = self.reactive(file, &chans, time_s, abc.as_deref(), sign, &mut prov)?;
+        let v_poi_pu = self.voltage(file, &chans, time_s, &mut prov)?;
         // i_abc gives |i2| only when no current is mapped otherwise.
         let i2_abc = self.get("i2_abc").or_else(|| {
             (self.get("i2_dq").is_none() && self.get("i2").is_none())

@@ -14,7 +14,7 @@ impl MappingSpec {
     pub(super) fn reactive(
         &self,
         file: &str,
-        trace: &Trace,
+        chans: &Channels<'_>,
         time_s: &[f64],
         abc: Option<&str>,
         sign: f64,
@@ -23,14 +23,14 @@ impl MappingSpec {
         let n = time_s.len();
         let (raw, unit, inst) = if let Some(e) = self.get("q_poi") {
             prov.push(format!("q_poi mapped to '{}' (declared)", sanitize(e)));
-            let c = column(file, trace, e)?;
+            let c = chans.column(file, e)?;
             (
                 c.values.clone(),
                 self.unit_of(&c, &self.p_unit, prov),
                 false,
             )
         } else if let Some(e) = abc {
-            let c = columns(file, trace, e, 6, "v_abc,i_abc")?;
+            let c = columns(file, chans, e, 6, "v_abc,i_abc")?;
             let unit = self.product_unit(&c[0].unit, &c[3].unit);
             let f = if unit == "pu" { 2.0 / 3.0 } else { 1.0 } / 3f64.sqrt();
             prov.push(format!(
@@ -62,19 +62,19 @@ impl MappingSpec {
     pub(super) fn voltage(
         &self,
         file: &str,
-        trace: &Trace,
+        chans: &Channels<'_>,
         time_s: &[f64],
         prov: &mut Vec<String>,
     ) -> InputResult<Option<Vec<f64>>> {
         let (values, unit, what) = if let Some(e) = self.get("v_poi") {
-            let c = column(file, trace, e)?;
+            let c = chans.column(file, e)?;
             (
                 c.values.clone(),
                 c.unit.clone(),
                 format!("'{}'", sanitize(e)),
             )
         } else if let Some(e) = self.get("v_abc") {
-            let c = columns(file, trace, e, 3, "v_abc")?;
+            let c = columns(file, chans, e, 3, "v_abc")?;
             if normalize_unit(&c[0].unit) != "pu" {
                 prov.push(format!(
                     "|v_poi| not computed: v_abc is in '{}', not pu, and gfmcheck takes no \

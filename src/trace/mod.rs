@@ -200,14 +200,6 @@ impl Trace {
         self.channels.iter().find(|c| c.name == name)
     }
 
-    /// The channel `wanted` refers to: its full name, or its description alone when that is
-    /// unambiguous ([`names`]).
-    pub fn lookup(&self, wanted: &str) -> Result<&Channel, names::Lookup> {
-        names::NameIndex::new(self.channels.iter().map(|c| c.name.as_str()))
-            .find(wanted)
-            .map(|k| &self.channels[k])
-    }
-
     /// Number of samples.
     pub fn samples(&self) -> usize {
         self.time_s.len()
