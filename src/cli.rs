@@ -32,6 +32,16 @@ const CHECK_EXAMPLES: &str = "Examples:
 Channel mapping: docs/mapping.md; conditions files: docs/conditions.md; measurements:
 docs/measurements.md; classes and exit codes: docs/verdicts.md.";
 
+/// Examples of `gfmcheck simulate --help`.
+const SIMULATE_EXAMPLES: &str = "Examples:
+  gfmcheck simulate --model droop --i-max 1.3 --dtheta -25 -o droop.csv
+  gfmcheck simulate --model vsm --i-max 1.4 --dtheta -25 --filter-ms 1 -o vsm.cfg
+  gfmcheck simulate --model my-tuning.toml --i-max 2 --scr 5 --p-pre 0.5 -o run.inf
+  gfmcheck check droop.csv --conditions droop.toml
+
+Models: docs/models.md (droop, vsm and hybrid are built in; a model file overrides any of
+their parameters).";
+
 /// Audits grid-forming inverter phase-jump tests against the physical current-limit bound.
 #[derive(Debug, Parser)]
 #[command(name = "gfmcheck", version, about, after_help = EXIT_CODES)]
@@ -118,6 +128,15 @@ pub enum Command {
     /// Exit codes: 2 a test's input could not be used (or bad usage), else 1 a test has a
     /// finding, else 3 a test is inconclusive or unsolved, else 0.
     Audit(Box<AuditArgs>),
+    /// Simulate a reference GFM controller (droop, VSM, hybrid, or a model file) on the test
+    /// circuit and write the trace (format by -o's extension: .csv, .inf, .cfg, .mcap) with a
+    /// conditions file beside it (same name, .toml) that `check` reads as is (docs/models.md).
+    #[command(after_help = SIMULATE_EXAMPLES)]
+    Simulate(Box<SimulateArgs>),
+    /// The paper's validation table on the reference models: for each, the smallest I_max
+    /// with monotonic P_poi recovery beside the bound's, the gap in %, and the paper's
+    /// figures; with -o DIR also trajectories.csv and validation.html (docs/models.md).
+    Validate(Box<ValidateArgs>),
     /// Rule packs: list the built-in ones, show one, validate files.
     Rules {
         /// What to do.
@@ -188,6 +207,144 @@ pub enum Command {
         #[arg(long, value_name = "LIST")]
         i_max_list: Option<String>,
     },
+}
+
+/// Run settings of `simulate`.
+#[derive(Debug, Args)]
+#[command(next_help_heading = "Simulation")]
+pub struct RunArgs {
+    /// Integration step (s), 1–50 µs [default: 1e-5]
+    #[arg(long = "step", id = "step_s", value_name = "S")]
+    pub step_s: Option<f64>,
+    /// Simulated time from 0 (s) [default: 1]
+    #[arg(long = "duration", id = "duration_s", value_name = "S")]
+    pub duration_s: Option<f64>,
+    /// Jump instant (s, rounded to the step) [default: 0.2]
+    #[arg(
+        long = "jump-time",
+        id = "t0_s",
+        value_name = "S",
+        allow_hyphen_values = true
+    )]
+    pub t0_s: Option<f64>,
+    /// Recording step (s, a multiple of the step) [default: 5e-5]
+    #[arg(long = "output-step", id = "output_step_s", value_name = "S")]
+    pub output_step_s: Option<f64>,
+}
+
+impl RunArgs {
+    /// These flags over `base`.
+    pub fn resolve(&self, base: gfmcheck::sim::SimSettings) -> gfmcheck::sim::SimSettings {
+        gfmcheck::sim::SimSettings {
+            step_s: self.step_s.unwrap_or(base.step_s),
+            duration_s: self.duration_s.unwrap_or(base.duration_s),
+            t0_s: self.t0_s.unwrap_or(base.t0_s),
+            output_step_s: self.output_step_s.unwrap_or(base.output_step_s),
+        }
+    }
+}
+
+/// `gfmcheck simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// `droop`, `vsm`, `hybrid` (built in) or a model file (.toml)
+    #[arg(long, value_name = "MODEL")]
+    pub model: String,
+    /// Current limit of the controller = the declared I_max (pu)
+    #[arg(long = "i-max", id = "i_max_pu", value_name = "PU")]
+    pub i_max_pu: f64,
+    /// The jump and I_th.
+    #[command(flatten)]
+    pub test: TestSection,
+    /// Test network (the model's LC filter is used when none is declared).
+    #[command(flatten)]
+    pub network: NetworkSection,
+    /// Operating point.
+    #[command(flatten)]
+    pub operating_point: OperatingPointSection,
+    /// Run settings.
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Pass P_POI and Q_POI through a first-order low-pass of this time constant (ms); the
+    /// conditions file then declares vendor_filtered = true [default: unfiltered]
+    #[arg(long = "filter-ms", id = "filter_ms", value_name = "MS", help_heading = IO)]
+    pub filter_ms: Option<f64>,
+    /// Trace to write: .csv, .inf (PSCAD, with .out files), .cfg (COMTRADE, with .dat) or
+    /// .mcap; the conditions file is written beside it with the extension .toml
+    #[arg(short = 'o', long = "output", value_name = "FILE", help_heading = IO)]
+    pub output: PathBuf,
+}
+
+impl SimulateArgs {
+    /// Defaults, then these flags.
+    pub fn resolve(&self) -> Resolved {
+        Declaration::resolve([&Declaration {
+            test: self.test.clone(),
+            network: self.network.clone(),
+            operating_point: self.operating_point.clone(),
+            ..Declaration::default()
+        }])
+    }
+}
+
+/// `gfmcheck validate`.
+#[derive(Debug, Args)]
+pub struct ValidateArgs {
+    /// Models, comma-separated: built-in names or model files [default: droop,vsm,hybrid]
+    #[arg(long, value_name = "LIST")]
+    pub models: Option<String>,
+    /// Test conditions and bound conventions [default: the paper's base case].
+    #[command(flatten)]
+    pub settings: Settings,
+    /// Search flags of the bound's I_mono.
+    #[command(flatten)]
+    pub search: SearchArgs,
+    /// First I_max of the models' grid (pu) [default: 1.1]
+    #[arg(
+        long = "i-lo",
+        id = "i_lo_pu",
+        value_name = "PU",
+        help_heading = "Sweep"
+    )]
+    pub i_lo_pu: Option<f64>,
+    /// Last I_max of the models' grid (pu) [default: 3.0]
+    #[arg(
+        long = "i-hi",
+        id = "i_hi_pu",
+        value_name = "PU",
+        help_heading = "Sweep"
+    )]
+    pub i_hi_pu: Option<f64>,
+    /// Grid step (pu) [default: 0.05]
+    #[arg(
+        long = "i-step",
+        id = "i_step_pu",
+        value_name = "PU",
+        help_heading = "Sweep"
+    )]
+    pub i_step_pu: Option<f64>,
+    /// Width of each model's final bracket (pu) [default: 0.005]
+    #[arg(
+        long = "bracket",
+        id = "bracket_pu",
+        value_name = "PU",
+        help_heading = "Sweep"
+    )]
+    pub bracket_pu: Option<f64>,
+    /// First-order filter of P_poi on both sides of the table (ms; 0 = raw) [default: 1]
+    #[arg(
+        long = "filter-ms",
+        id = "filter_ms",
+        value_name = "MS",
+        help_heading = "Sweep"
+    )]
+    pub filter_ms: Option<f64>,
+    /// Output format of the table.
+    #[arg(long, value_enum, default_value_t = Format::Text, help_heading = IO)]
+    pub format: Format,
+    /// Also write trajectories.csv, validation.html and validation.json into this folder
+    #[arg(short = 'o', long = "out", value_name = "DIR", help_heading = IO)]
+    pub out: Option<PathBuf>,
 }
 
 /// The shells `gfmcheck completions` writes for.

@@ -16,6 +16,8 @@ pub fn run(cmd: &Command) -> Result<(String, u8)> {
     match cmd {
         Command::Check(a) => check(a),
         Command::Audit(a) => crate::audit_cmd::run(a),
+        Command::Simulate(a) => crate::sim_cmd::simulate(a),
+        Command::Validate(a) => crate::sim_cmd::validate(a),
         Command::Demo {
             out,
             campaign: true,
@@ -112,7 +114,11 @@ fn run_simple(cmd: &Command) -> Result<String> {
         Command::Rules { command } => rules_cmd(command),
         Command::Completions { shell } => completions(*shell),
         Command::Man => man_page(),
-        Command::Check(_) | Command::Audit(_) | Command::Demo { .. } => {
+        Command::Check(_)
+        | Command::Audit(_)
+        | Command::Simulate(_)
+        | Command::Validate(_)
+        | Command::Demo { .. } => {
             unreachable!("dispatched by run")
         }
         Command::Envelope(a) => {

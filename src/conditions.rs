@@ -80,7 +80,8 @@ pub enum GridImpedance {
 }
 
 /// Optional inverter LC filter (paper eqs. di1, dvc), all per unit.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LcFilter {
     /// Inverter-side choke reactance L1 (pu).
     pub l1_pu: f64,
@@ -112,6 +113,14 @@ pub struct TestConditions {
     pub p_pre_pu: f64,
     /// Pre-disturbance reactive power (pu, generator convention: positive = export).
     pub q_pre_pu: f64,
+    /// The inverter's effective source impedance (pu): the reactance behind which its
+    /// internal voltage stays frozen over the first cycle after the jump (a virtual or
+    /// physical coupling impedance). 0 (default): a stiff terminal, the paper's Proposition 1.
+    /// Used only to predict the geometric dip (`check`'s cross-check and the start of the
+    /// measured Phase-2 window), never by the bound, which stays the stiff-terminal frontier.
+    pub source_x_pu: f64,
+    /// Resistance of that source impedance (pu). Default 0.
+    pub source_r_pu: f64,
     /// Where `p_pre_pu` is referenced.
     pub p_ref: PqReference,
     /// Where `q_pre_pu` is referenced (the paper's base case: P at the POI, Q = 0 at the
@@ -142,6 +151,8 @@ impl TestConditions {
             filter: None,
             p_pre_pu: 1.0,
             q_pre_pu: 0.0,
+            source_x_pu: 0.0,
+            source_r_pu: 0.0,
             p_ref: PqReference::Poi,
             q_ref: PqReference::Poi,
             zg: GridImpedance::Reactance,
@@ -154,6 +165,22 @@ impl TestConditions {
         self.p_ref = r;
         self.q_ref = r;
         self
+    }
+
+    /// The same test seen from behind the inverter's source impedance: `L2 + Xs`, `R2 + Rs`,
+    /// no LC filter, the operating point unchanged. Its frozen-voltage response is the
+    /// geometric dip of a source with that impedance. `None` when no impedance is declared.
+    pub fn behind_source(&self) -> Option<Self> {
+        if self.source_x_pu == 0.0 && self.source_r_pu == 0.0 {
+            return None;
+        }
+        let mut c = self.clone();
+        c.r2_pu = Some(self.r2_pu.unwrap_or(self.l2_pu / self.xr) + self.source_r_pu);
+        c.l2_pu = self.l2_pu + self.source_x_pu;
+        c.filter = None;
+        c.source_x_pu = 0.0;
+        c.source_r_pu = 0.0;
+        Some(c)
     }
 
     /// Sets the jump from degrees (the only place degrees enter the library).
@@ -189,6 +216,8 @@ impl TestConditions {
             positive("cf_pu", f.cf_pu)?;
             nonnegative("rf_pu", f.rf_pu)?;
         }
+        nonnegative("source_x_pu", self.source_x_pu)?;
+        nonnegative("source_r_pu", self.source_r_pu)?;
         for (field, v) in [("p_pre_pu", self.p_pre_pu), ("q_pre_pu", self.q_pre_pu)] {
             if !v.is_finite() {
                 return Err(bad(field, v, "must be a finite number of pu"));

@@ -23,6 +23,8 @@
 //! zg = "reactance"        # or "magnitude"
 //! f_nom_hz = 60.0
 //! filter = { l1_pu = 0.1, r1_pu = 0.0, cf_pu = 0.05, rf_pu = 0.0 }   # optional LC filter
+//! source_x_pu = 0.15      # inverter source (virtual) reactance: geometric dip only; default 0
+//! source_r_pu = 0.03
 //! [operating_point]
 //! p_pre_pu = 1.0
 //! q_pre_pu = 0.0
@@ -199,6 +201,13 @@ pub struct NetworkSection {
     /// Optional inverter LC filter.
     #[cfg_attr(feature = "cli", command(flatten))]
     pub filter: Option<FilterSection>,
+    /// The inverter's effective source reactance behind which its internal voltage is frozen
+    /// in the first cycle (pu); only predicts the geometric dip [default: 0, a stiff terminal]
+    #[cfg_attr(feature = "cli", arg(long = "source-x", value_name = "PU"))]
+    pub source_x_pu: Option<f64>,
+    /// Resistance of that source impedance (pu) [default: 0]
+    #[cfg_attr(feature = "cli", arg(long = "source-r", value_name = "PU"))]
+    pub source_r_pu: Option<f64>,
 }
 
 /// `[network] filter = { … }`: the optional LC filter (needs L1 and Cf).
@@ -458,6 +467,8 @@ impl NetworkSection {
         c.r2_pu = self.r2_pu.or(c.r2_pu);
         set(&mut c.zg, self.zg);
         set(&mut c.f_nom_hz, self.f_nom_hz);
+        set(&mut c.source_x_pu, self.source_x_pu);
+        set(&mut c.source_r_pu, self.source_r_pu);
         // Both are present: clap `requires` them of each other, serde requires them in a file.
         if let Some((f, l1_pu, cf_pu)) = self.filter.and_then(|f| Some((f, f.l1_pu?, f.cf_pu?))) {
             c.filter = Some(LcFilter {

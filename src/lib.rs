@@ -53,6 +53,7 @@ pub mod plant;
 pub mod report;
 pub mod rules;
 pub mod series;
+pub mod sim;
 pub mod sweep;
 #[cfg(feature = "demo")]
 pub mod synth;

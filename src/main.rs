@@ -5,6 +5,7 @@ mod audit_cmd;
 mod cli;
 mod commands;
 mod output;
+mod sim_cmd;
 mod table;
 
 use clap::{CommandFactory, Parser};

@@ -22,6 +22,9 @@ pub enum CrossCheck {
     JumpTime,
     /// Sign and size of the initial (Proposition-1) excursion vs the declared Δθ's.
     InitialExcursion,
+    /// Sign of the initial change of |i2| vs the declared Δθ's (the POI power's first dip has
+    /// the same sign for ±Δθ; the current's change does not).
+    InitialCurrent,
     /// |i2| above the declared I_max.
     IMaxExceeded,
     /// |i2| held flat clearly below the declared I_max while P dips: the limiter acts below it.
@@ -41,6 +44,7 @@ impl CrossCheck {
             Self::VPoi => "v_poi",
             Self::JumpTime => "jump_time",
             Self::InitialExcursion => "initial_excursion",
+            Self::InitialCurrent => "initial_current",
             Self::IMaxExceeded => "i_max_exceeded",
             Self::IMaxPlateau => "i_max_plateau",
             Self::Sampling => "sampling",
@@ -182,6 +186,9 @@ pub(super) struct Inputs<'a> {
     /// P_pre)`. Every voltage-source controller follows it until it limits or its voltage
     /// loop acts.
     pub(super) phase1: &'a [(f64, f64)],
+    /// Predicted frozen-voltage change of |i2| at the same samples: `(t − t0, |i2|_pred −
+    /// |i2(0−)|)`.
+    pub(super) phase1_current: &'a [(f64, f64)],
     /// The measurement noise (pu).
     pub(super) noise_pu: f64,
     /// How long after t0 the trace must run (s).
@@ -198,6 +205,7 @@ pub(super) fn cross_check(x: &Inputs) -> Vec<Consistency> {
     let sampling = sampling(x);
     out.push(jump_time(x));
     out.push(initial_excursion(x));
+    out.push(initial_current(x));
     out.push(i_max_exceeded(x));
     out.push(i_max_plateau(x));
     out.push(sampling);
@@ -309,6 +317,75 @@ fn jump_time(x: &Inputs) -> Consistency {
             ..c.failed("no step of P_poi stands out within 0.25 s of the declared jump: the trace shows no jump there")
         },
     }
+}
+
+/// The sign of the trace's |i2| change over Phase 1 against the frozen-voltage prediction for
+/// the declared Δθ, as the least-squares scale `k = Σ m·p / Σ p²`: `k ≤ 0` is a jump of the
+/// other sign. (To first order the POI power dips alike for ±Δθ, `γ (cos Δθ − 1)|i2|`, so
+/// `initial_excursion` alone cannot see the sign; the current grows for a jump that raises P
+/// and shrinks for one that lowers it.) Only the sign is tested: a source impedance or a
+/// filter changes the size.
+fn initial_current(x: &Inputs) -> Consistency {
+    let c = Consistency::new(CrossCheck::InitialCurrent, "pu");
+    let Some(i2) = x.measured.i2_pu.as_deref() else {
+        return c.not_evaluated("power-only trace: no current to compare");
+    };
+    if x.phase1_current.len() < x.tol.geometric_samples || x.emt_delay_s > 0.0 {
+        return c.not_evaluated(format!(
+            "{} samples in Phase 1: too few to compare with the frozen-voltage response",
+            x.phase1_current.len()
+        ));
+    }
+    let t = &x.measured.time_s;
+    let Some(i_pre) = pre_mean(t, i2, x.t0_s) else {
+        return c.not_evaluated("no pre-jump samples of |i2|");
+    };
+    let ripple = {
+        let (a, b) = (idx_at(t, x.t0_s - 0.1), idx_at(t, x.t0_s));
+        let w = &i2[a..b.max(a)];
+        w.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - w.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    let noise = x.noise_pu.max(ripple.max(0.0));
+    let Some(&(t_star, pred)) = x
+        .phase1_current
+        .iter()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+    else {
+        return c.not_evaluated("no sample in Phase 1");
+    };
+    if pred.abs() <= 2.0 * noise {
+        return c.not_evaluated("the predicted change of |i2| is within the noise");
+    }
+    let at = |dt: f64| i2[idx_at(t, x.t0_s + dt - 1e-12).min(t.len() - 1)] - i_pre;
+    let (mp, pp) = x
+        .phase1_current
+        .iter()
+        .fold((0.0, 0.0), |(mp, pp), &(dt, p)| {
+            (mp + at(dt) * p, pp + p * p)
+        });
+    let scale = mp / pp;
+    let mut c = c.compare(pred, scale * pred, f64::INFINITY, "");
+    c.tolerance = None;
+    c.outcome = if scale > 0.0 {
+        CrossOutcome::Pass
+    } else {
+        CrossOutcome::Fail
+    };
+    c.note = format!(
+        "over the first {} ms after the jump |i2| changes like the frozen-voltage response to \
+         the declared Δθ ({} pu at {} ms) scaled by {} (must be > 0){}",
+        short(x.phase1_current.last().map_or(0.0, |p| p.0) * 1e3),
+        short(pred),
+        short(t_star * 1e3),
+        short(scale),
+        if scale > 0.0 {
+            ""
+        } else {
+            ": |i2| moves the other way, as for a jump of the opposite sign (is the sign of Δθ right?)"
+        }
+    );
+    c
 }
 
 fn initial_excursion(x: &Inputs) -> Consistency {

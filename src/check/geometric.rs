@@ -39,6 +39,40 @@ pub(super) fn predicted_deviation(
         .collect()
 }
 
+/// The predicted frozen-voltage change of |i2| (pu) at the trace's samples in `[t0, t0 +
+/// window_s]`, as `(t − t0, |i2|_pred − |i2(0−)|)` (|i2| is compared unfiltered).
+pub(super) fn predicted_current(
+    plant: &Plant,
+    time_s: &[f64],
+    t0: f64,
+    window_s: f64,
+) -> Vec<(f64, f64)> {
+    let ideal = IdealResponse::new(plant);
+    let i_pre = plant.steady.i2_pu.norm();
+    time_s
+        .iter()
+        .filter(|&&x| x >= t0 && x <= t0 + window_s)
+        .map(|&x| (x - t0, ideal.i2_mag_at(x - t0) - i_pre))
+        .collect()
+}
+
+/// When the frozen-voltage P_poi of `plant`, read through the trace's filter at the trace's
+/// samples, is back at P_pre in the opposing direction (s after the jump); half a cycle when
+/// it is not back within a cycle.
+pub(super) fn filtered_geometric_end(
+    plant: &Plant,
+    time_s: &[f64],
+    t0: f64,
+    filter_ms: Option<f64>,
+) -> f64 {
+    let cycle = 1.0 / plant.conditions.f_nom_hz;
+    let dir = direction(plant.conditions.dtheta_rad);
+    predicted_deviation(plant, time_s, t0, cycle, filter_ms)
+        .into_iter()
+        .find(|&(t, d)| t > 0.0 && dir * d >= 0.0)
+        .map_or(0.5 * cycle, |(t, _)| t)
+}
+
 /// The non-opposing part of a predicted deviation (≥ 0): `max(0, −min dir·d)`, `dir =
 /// −sign(Δθ)`.
 pub(super) fn non_opposing(deviation: &[(f64, f64)], dtheta_rad: f64) -> f64 {

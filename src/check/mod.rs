@@ -229,6 +229,19 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         (0.5 / conditions.f_nom_hz, s.horizon() - s.window_tail_s),
         |o| o.summary.window_s,
     );
+    // A declared source impedance lengthens the geometric dip (eq. vmeas behind L2 + Xs):
+    // it is predicted on the plant behind the source, and the measured Phase-2 window starts
+    // no earlier than that dip's end as the trace's filter shows it.
+    let geo_plant = match conditions.behind_source() {
+        Some(c) => Plant::new(&c)?,
+        None => plant.clone(),
+    };
+    let window = if conditions.behind_source().is_some() {
+        let end = filtered_geometric_end(&geo_plant, &measured.time_s, t0, reading.filter_ms());
+        (window.0.max(end), window.1)
+    } else {
+        window
+    };
     let spec = spec_for(input, &conditions, s.i_th_pu, window);
     let m = measure(
         &measured.time_s,
@@ -239,11 +252,11 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     );
     // The geometric dip lasts until the frozen-voltage P_poi is back at P_pre, and no longer
     // than the measured limiter engagement (after it, the excursion is Phase 2's).
-    let geometric_end_s = geometric_end(&plant);
+    let geometric_end_s = geometric_end(&geo_plant);
     let measured_t_lim = m.as_ref().ok().and_then(|m| m.t_lim_s);
     let geo_window = geometric_end_s.min(measured_t_lim.unwrap_or(f64::INFINITY));
     let predicted = predicted_deviation(
-        &plant,
+        &geo_plant,
         &measured.time_s,
         t0,
         geo_window,
@@ -253,18 +266,19 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     let cycle = 1.0 / conditions.f_nom_hz;
     // Phase 1 as far as every voltage-source controller follows it: until the frozen current
     // reaches I_th, and no longer than 1 ms (inner voltage loops act within a few ms).
-    let phase1_end = IdealResponse::new(&plant)
+    let phase1_end = IdealResponse::new(&geo_plant)
         .t_lim_s(s.i_th_pu)
         .unwrap_or(cycle)
         .min(PHASE1_MAX_S)
         .min(0.25 * cycle);
     let phase1 = predicted_deviation(
-        &plant,
+        &geo_plant,
         &measured.time_s,
         t0,
         phase1_end,
         reading.filter_ms(),
     );
+    let phase1_current = predicted_current(&geo_plant, &measured.time_s, t0, phase1_end);
     let noise = noise_pu(&measured, t0, spec.pre_window_s, s.dip_tol_pu);
     // Criteria with longer windows are `inconclusive` on their own (src/rules/eval.rs).
     let span_needed = window.1;
@@ -277,6 +291,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         m: m.as_ref().ok(),
         geo_end_s: geometric_end_s,
         phase1: &phase1,
+        phase1_current: &phase1_current,
         noise_pu: noise,
         span_needed_s: span_needed,
         emt_delay_s: input
@@ -335,6 +350,23 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
             return Ok(report);
         }
     };
+    let dir = direction(conditions.dtheta_rad);
+    let geometric_measured = excursion(
+        &measured.time_s,
+        &measured.p_poi_pu,
+        m.p_pre_pu,
+        t0,
+        geo_window,
+        dir,
+    );
+    // Behind a declared source impedance the frozen-voltage prediction leaves the inverter's
+    // inner loops out: a residue after the predicted dip no larger than the prediction's own
+    // miss of the initial excursion is that miss, not a Phase-2 dip.
+    let noise = if conditions.behind_source().is_some() {
+        noise.max((geometric_measured - geometric_predicted).abs())
+    } else {
+        noise
+    };
     let criteria = evaluate(
         input,
         &conditions,
@@ -359,15 +391,6 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         None => (None, bound_error),
     };
     bound_s += equivalent_start.elapsed().as_secs_f64();
-    let dir = direction(conditions.dtheta_rad);
-    let geometric_measured = excursion(
-        &measured.time_s,
-        &measured.p_poi_pu,
-        m.p_pre_pu,
-        t0,
-        geo_window,
-        dir,
-    );
     let resolved = report
         .consistency
         .iter()

@@ -27,6 +27,7 @@ mod fmt;
 mod glossary;
 mod plot;
 pub mod summary;
+pub mod validation;
 mod view;
 
 pub use fmt::flatten_value;

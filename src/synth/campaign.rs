@@ -10,7 +10,8 @@ use crate::bound::BoundSettings;
 use crate::conditions::TestConditions;
 use crate::error::{Error, Result};
 use crate::plant::Plant;
-use crate::trace::{comtrade, delimited, mcap, pscad, Trace};
+use crate::trace::save::{save, SaveFormat};
+use crate::trace::Trace;
 use rayon::prelude::*;
 use std::path::Path;
 
@@ -131,44 +132,13 @@ fn write_test(root: &Path, n: usize, sets: usize, plants: usize) -> Result<()> {
 /// Writes `t` in format `k` (0 CSV, 1 PSCAD, 2 COMTRADE, 3 MCAP); returns the file name and
 /// the `map`/reader lines of its conditions file.
 fn write_trace(dir: &Path, t: &Trace, k: usize) -> Result<(String, String)> {
-    let put = |name: &str, bytes: &[u8]| {
-        let p = dir.join(name);
-        std::fs::write(&p, bytes).map_err(|e| io(&p, e))
-    };
-    match k {
-        0 => {
-            put("trace.csv", delimited::write(t, ',', false).as_bytes())?;
-            Ok((
-                "trace.csv".into(),
-                "map = { p_poi = \"P_POI [pu]\", i2 = \"I2 [pu]\" }".into(),
-            ))
-        }
-        1 => {
-            let (inf, outs) = pscad::write(t, "trace");
-            put("trace.inf", inf.as_bytes())?;
-            for (name, text) in outs {
-                put(&name, text.as_bytes())?;
-            }
-            Ok((
-                "trace.inf".into(),
-                "map = { p_poi = \"Main:P_POI\", i2 = \"Main:I2\" }".into(),
-            ))
-        }
-        2 => {
-            let (cfg, dat) = comtrade::write(t, "synthetic", comtrade::DatFormat::Float32);
-            put("trace.cfg", cfg.as_bytes())?;
-            put("trace.dat", &dat)?;
-            Ok((
-                "trace.cfg".into(),
-                "map = { p_poi = \"P_POI\", i2 = \"I2\" }".into(),
-            ))
-        }
-        _ => {
-            put("trace.mcap", &mcap::write_json(t, "poi", true))?;
-            Ok((
-                "trace.mcap".into(),
-                "map = { p_poi = \"poi.P_POI\", i2 = \"poi.I2\" }\np_unit = \"pu\"\ni_unit = \"pu\"\nmcap_time_field = \"t\"".into(),
-            ))
-        }
-    }
+    let (file, format) = [
+        ("trace.csv", SaveFormat::Csv),
+        ("trace.inf", SaveFormat::Pscad),
+        ("trace.cfg", SaveFormat::Comtrade),
+        ("trace.mcap", SaveFormat::Mcap),
+    ][k.min(3)];
+    let p = dir.join(file);
+    save(&p, t, format).map_err(|e| io(&p, e))?;
+    Ok((file.into(), format.trace_lines("P_POI", "I2")))
 }

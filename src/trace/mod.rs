@@ -18,6 +18,7 @@ pub mod mcap;
 pub mod names;
 mod number;
 pub mod pscad;
+pub mod save;
 pub mod source;
 
 use crate::error::{sanitize, InputError, InputResult, Location};

@@ -1,0 +1,159 @@
+//! End to end on the reference-model traces of `fixtures/models/` (fixtures/models/README.md):
+//! `check` gives each its documented class, and `simulate` reproduces a fixture byte for byte.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gfmcheck-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_gfmcheck"))
+}
+
+fn fixture(name: &str) -> String {
+    format!("{}/fixtures/models/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `check TRACE --conditions STEM.toml EXTRA… --format json`: the report's JSON.
+fn check(trace: &str, extra: &[&str]) -> serde_json::Value {
+    let stem = trace.rsplit_once('.').unwrap().0;
+    let out = bin()
+        .arg("check")
+        .arg(fixture(trace))
+        .arg("--conditions")
+        .arg(fixture(&format!("{stem}.toml")))
+        .args(extra)
+        .args(["--format", "json"])
+        .output()
+        .unwrap();
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{trace}: {e}: {}", String::from_utf8_lossy(&out.stderr)))
+}
+
+#[test]
+fn every_model_trace_gets_its_documented_class() {
+    let cases: [(&str, &[&str], &str); 10] = [
+        ("droop-2.0.cfg", &[], "compliant"),
+        ("droop-1.4.cfg", &[], "insufficient_margin"),
+        ("vsm-1.4.cfg", &[], "insufficient_margin"),
+        ("vsm-2.0.cfg", &[], "compliant"),
+        ("vsm-2.0.cfg", &["--dtheta", "-10"], "data_inconsistent"),
+        // The wrong sign: the POI power dips alike for ±25°, the current does not.
+        ("vsm-2.0.cfg", &["--dtheta", "25"], "data_inconsistent"),
+        ("hybrid-2.0.cfg", &[], "compliant"),
+        ("hybrid-2.0-short.cfg", &[], "inconclusive"),
+        ("hybrid-1.3.mcap", &[], "control_deficiency"),
+        (
+            "droop-10deg.cfg",
+            &[
+                "--rules",
+                concat!(
+                    env!("CARGO_MANIFEST_DIR"),
+                    "/fixtures/demo/strict-direction.toml"
+                ),
+            ],
+            "physical_limitation",
+        ),
+    ];
+    for (trace, extra, class) in cases {
+        let r = check(trace, extra);
+        assert_eq!(r["class"], class, "{trace} {extra:?}: {}", r["reasons"]);
+        if class == "insufficient_margin" {
+            // The class is made in current: I_eq is stated, within the tolerance of I_max.
+            let i_eq = r["i_max_equivalent_pu"].as_f64().expect("I_eq stated");
+            let i_max = r["i_max_declared_pu"].as_f64().unwrap();
+            assert!(
+                (i_eq - i_max).abs() < 0.03,
+                "{trace}: I_eq {i_eq} vs I_max {i_max}"
+            );
+        }
+    }
+}
+
+#[test]
+fn simulate_reproduces_a_fixture_byte_for_byte() {
+    let dir = temp_dir("models-regen");
+    let out = dir.join("droop-1.4.cfg");
+    let st = bin()
+        .args([
+            "simulate", "--model", "droop", "--i-max", "1.4", "--dtheta", "-25",
+        ])
+        .args(["--output-step", "2e-4", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    for ext in ["cfg", "dat"] {
+        let made = std::fs::read(out.with_extension(ext)).unwrap();
+        let kept = std::fs::read(fixture(&format!("droop-1.4.{ext}"))).unwrap();
+        assert!(made == kept, "droop-1.4.{ext} differs from the fixture");
+    }
+    // The conditions differ only in the command comment (the output path).
+    let strip = |t: String| {
+        t.lines()
+            .filter(|l| !l.starts_with("# Command:"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let made = strip(std::fs::read_to_string(out.with_extension("toml")).unwrap());
+    let kept = strip(std::fs::read_to_string(fixture("droop-1.4.toml")).unwrap());
+    assert_eq!(made, kept);
+}
+
+#[test]
+fn simulate_refuses_bad_requests_with_exit_2() {
+    let dir = temp_dir("models-bad");
+    let cases: [(&[&str], &str); 5] = [
+        (
+            &["--model", "droop", "--i-max", "1.4", "-o", "x.txt"],
+            "unknown output format",
+        ),
+        (
+            &["--model", "statcom", "--i-max", "1.4", "-o", "x.csv"],
+            "neither a built-in model",
+        ),
+        (
+            &["--model", "droop", "--i-max", "0.5", "-o", "x.csv"],
+            "pre-jump current",
+        ),
+        (
+            &[
+                "--model", "droop", "--i-max", "1.4", "--step", "1e-3", "-o", "x.csv",
+            ],
+            "--step",
+        ),
+        (
+            &[
+                "--model",
+                "droop",
+                "--i-max",
+                "1.4",
+                "--filter-ms",
+                "nan",
+                "-o",
+                "x.csv",
+            ],
+            "--filter-ms",
+        ),
+    ];
+    for (args, want) in cases {
+        let out = bin()
+            .arg("simulate")
+            .args(args)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}

@@ -1,0 +1,201 @@
+//! The reference-model simulator: its integrator against the closed-form frozen-voltage
+//! response (paper eqs. i2_soln, vmeas) and by step halving, every model's initial state an
+//! equilibrium, model files, and the validation table's properties (the bound holds; direct
+//! current enforcement comes close to it; the indirectly limited VSM needs more).
+
+use gfmcheck::conditions::TestConditions;
+use gfmcheck::dq::Dq;
+use gfmcheck::ideal::IdealResponse;
+use gfmcheck::plant::Plant;
+use gfmcheck::sim::circuit::{grid_voltage, steady_state, Meas, Network};
+use gfmcheck::sim::model::Model;
+use gfmcheck::sim::validate::{self, ValidateSettings};
+use gfmcheck::sim::{rates, run, Drive, SimSettings, Source};
+
+/// A stiff source: the terminal voltage frozen at its pre-jump value (no filter).
+struct Stiff(Dq);
+
+impl Source for Stiff {
+    fn n_states(&self) -> usize {
+        0
+    }
+    fn eval(&self, _: &[f64], _: &Meas, _: &mut [f64]) -> Drive {
+        Drive {
+            u: self.0,
+            limited: false,
+            i_ref_pu: f64::NAN,
+        }
+    }
+}
+
+/// Largest error of |i2| and of P_poi over the first 50 ms after the jump against the closed
+/// form, at step `h`.
+fn stiff_error(h: f64) -> (f64, f64) {
+    let plant = Plant::new(&TestConditions::new()).unwrap();
+    let s = SimSettings {
+        step_s: h,
+        duration_s: 0.25,
+        t0_s: 0.2,
+        output_step_s: h,
+    };
+    let rec = run(
+        &plant,
+        &Stiff(plant.steady.vc_pu),
+        &steady_state(&plant),
+        &s,
+    )
+    .unwrap();
+    let ideal = IdealResponse::new(&plant);
+    let (mut ei, mut ep) = (0.0f64, 0.0f64);
+    for (k, &t) in rec.t_s.iter().enumerate() {
+        let after = t - rec.t0_s;
+        if (0.0..=0.05).contains(&after) {
+            ei = ei.max((rec.i2_pu[k] - ideal.i2_mag_at(after)).abs());
+            ep = ep.max((rec.p_poi_pu[k] - ideal.powers_at(after).p_poi_pu).abs());
+        }
+    }
+    (ei, ep)
+}
+
+#[test]
+fn integrator_matches_the_closed_form_frozen_voltage_response() {
+    // RK4 at 10 µs on a circuit whose fastest mode is ωb ≈ 377 rad/s plus the decay σ: the
+    // error is far below anything a test reads.
+    let (ei, ep) = stiff_error(1e-5);
+    assert!(
+        ei < 1e-9 && ep < 1e-9,
+        "|i2| error {ei:e}, P_poi error {ep:e}"
+    );
+}
+
+#[test]
+fn step_halving_shows_fourth_order_convergence() {
+    // Fourth order: halving the step divides the error by about 16 (≥ 10 accepted).
+    let (e40, _) = stiff_error(4e-5);
+    let (e20, _) = stiff_error(2e-5);
+    assert!(
+        e40 / e20 > 10.0,
+        "error ratio {} (e40 {e40:e}, e20 {e20:e})",
+        e40 / e20
+    );
+}
+
+#[test]
+fn every_model_starts_in_equilibrium() {
+    // All derivatives ≈ 0 at the initial state, for P_pre 0.5 and 1.0 (network rates are
+    // O(ωb/L) per pu, so 1e-7 pu/s is rounding).
+    for kind in ["droop", "vsm", "hybrid"] {
+        let model = Model::resolve(kind).unwrap();
+        for p_pre in [0.5, 1.0] {
+            let mut c = TestConditions::new();
+            c.p_pre_pu = p_pre;
+            let plant = Plant::new(&model.conditions(&c)).unwrap();
+            let (src, x0) = model.build(&plant, 2.0).unwrap();
+            let mut dx = vec![1.0; x0.len()];
+            let net = Network::new(&plant);
+            let vg = grid_voltage(0.0, 0.1, c.dtheta_rad);
+            rates(&net, src.as_ref(), &x0, vg, plant.steady.vc_pu, &mut dx);
+            let worst = dx.iter().fold(0.0f64, |a, d| a.max(d.abs()));
+            assert!(
+                worst < 1e-7,
+                "{kind} at P_pre {p_pre}: largest rate {worst:e} ({dx:?})"
+            );
+        }
+    }
+}
+
+#[test]
+fn runs_hold_steady_until_the_jump_and_respect_the_limit() {
+    // Before the jump P_poi stays at the declared P_pre; after it |i2| stays within 0.02 pu
+    // of I_max (the `check` cross-check's tolerance) for every model.
+    for kind in ["droop", "vsm", "hybrid"] {
+        let model = Model::resolve(kind).unwrap();
+        let s = SimSettings {
+            duration_s: 0.3,
+            ..SimSettings::default()
+        };
+        let (_, rec) = model.simulate(&TestConditions::new(), 1.3, &s).unwrap();
+        let k0 = rec.t_s.partition_point(|t| *t < rec.t0_s);
+        let drift = rec.p_poi_pu[..k0]
+            .iter()
+            .fold(0.0f64, |a, p| a.max((p - 1.0).abs()));
+        assert!(drift < 1e-9, "{kind}: pre-jump drift {drift:e}");
+        let top = rec.i2_pu[k0..].iter().copied().fold(0.0, f64::max);
+        assert!(top > 1.29 && top <= 1.3 + 0.02, "{kind}: max |i2| {top}");
+        assert!(
+            rec.limited[k0..].contains(&1.0),
+            "{kind}: the limiter never engaged"
+        );
+    }
+}
+
+#[test]
+fn model_files_override_keys_and_refuse_bad_ones() {
+    let m = Model::parse("m.toml", "kind = \"droop\"\n[droop]\nmp = 0.02\n").unwrap();
+    let d = m.droop.unwrap();
+    assert_eq!(d.mp, 0.02);
+    assert_eq!(d.mq, Model::resolve("droop").unwrap().droop.unwrap().mq);
+    let bad = |text: &str| Model::parse("m.toml", text).unwrap_err().to_string();
+    let e = bad("kind = \"droop\"\n[droop]\nmpp = 0.02\n");
+    assert!(e.contains("m.toml") && e.contains("mpp"), "{e}");
+    let e = bad("kind = \"statcom\"\n");
+    assert!(e.contains("line 1") && e.contains("statcom"), "{e}");
+    let e = bad("kind = \"vsm\"\n[vsm]\nh_s = nan\n");
+    assert!(e.contains("vsm.h_s") && e.contains("finite"), "{e}");
+    let e = bad("kind = \"vsm\"\n[vsm]\nh_s = -1.0\n");
+    assert!(e.contains("line 3") && e.contains("> 0"), "{e}");
+    let e = bad("kind = \"vsm\"\n[droop]\nmp = 0.02\n");
+    assert!(e.contains("droop") && e.contains("kind"), "{e}");
+    assert!(Model::resolve("no-such-model").is_err());
+}
+
+#[test]
+fn the_bound_holds_and_direct_current_enforcement_comes_close() {
+    let models: Vec<(String, Model)> = ["droop", "vsm", "hybrid"]
+        .iter()
+        .map(|k| (k.to_string(), Model::resolve(k).unwrap()))
+        .collect();
+    let vs = ValidateSettings {
+        i_step_pu: 0.1,
+        bracket_pu: 0.01,
+        plot_i_max_pu: vec![],
+        ..ValidateSettings::default()
+    };
+    let c = TestConditions::new();
+    let v = validate::run(&models, &c, &Default::default(), &Default::default(), &vs).unwrap();
+    let bound = v.bound_i_mono_pu.expect("the bound's measured I_mono");
+    let row = |k: &str| v.models.iter().find(|m| m.model == k).unwrap();
+    for m in &v.models {
+        if let Some(i) = m.i_mono_pu {
+            // No model is monotonic below the bound by more than its own |i2| overshoot.
+            let over = m
+                .runs
+                .iter()
+                .find(|r| r.i_max_pu == i)
+                .and_then(|r| r.i2_max_pu)
+                .unwrap()
+                - i;
+            assert!(
+                i + over.max(0.0) >= bound - vs.bracket_pu,
+                "{}: {i} (+{over}) vs bound {bound}",
+                m.model
+            );
+        }
+    }
+    for k in ["droop", "hybrid"] {
+        let i = row(k)
+            .i_mono_pu
+            .unwrap_or_else(|| panic!("{k}: {}", row(k).status));
+        assert!(
+            (i - bound).abs() / bound <= 0.10,
+            "{k}: {i} vs bound {bound}"
+        );
+    }
+    let vsm = row("vsm");
+    assert!(
+        vsm.i_mono_pu.is_none_or(|i| i >= 1.2 * bound),
+        "vsm: {:?} ({}) vs bound {bound}",
+        vsm.i_mono_pu,
+        vsm.status
+    );
+}
