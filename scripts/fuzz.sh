@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Runs the reader fuzz targets (fuzz/fuzz_targets: csv, pscad, comtrade, mcap, campaign, mapping) with libFuzzer
+# Runs the reader fuzz targets (fuzz/fuzz_targets: csv, pscad, comtrade, mcap, campaign, mapping, model) with libFuzzer
 # on the stable toolchain: RUSTC_BOOTSTRAP=1 lets cargo-fuzz pass its -Z sanitizer flags.
 #
 #   scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]     (default: 600 s, every target)
@@ -19,7 +19,7 @@ cd "$(dirname "$0")/../fuzz"
 secs=${1:-600}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(csv pscad comtrade mcap campaign mapping)
+[ ${#targets[@]} -gt 0 ] || targets=(csv pscad comtrade mcap campaign mapping model)
 command -v cargo-fuzz > /dev/null || cargo install cargo-fuzz --locked
 export RUSTC_BOOTSTRAP=1
 mkdir -p logs

@@ -199,3 +199,74 @@ fn the_bound_holds_and_direct_current_enforcement_comes_close() {
         vsm.status
     );
 }
+
+#[test]
+fn the_validation_page_and_csv_hold_the_table_and_the_trajectories() {
+    let models = vec![("droop".to_string(), Model::resolve("droop").unwrap())];
+    let vs = ValidateSettings {
+        i_step_pu: 0.2,
+        bracket_pu: 0.05,
+        plot_i_max_pu: vec![1.3, 2.0],
+        ..ValidateSettings::default()
+    };
+    let c = TestConditions::new();
+    let v = validate::run(&models, &c, &Default::default(), &Default::default(), &vs).unwrap();
+    let html = gfmcheck::report::validation::html(&v).unwrap();
+    assert_eq!(html.matches("<svg").count(), 1, "one figure per model");
+    assert!(html.contains("I_max = 1.300 pu") && html.contains("I_max = 2.000 pu"));
+    assert!(html.contains("droop (REGFM_A1-like)") && html.contains("1.420"));
+    let csv = gfmcheck::report::validation::trajectories_csv(&v);
+    assert!(csv.starts_with("model,i_max_pu,t_ms,p_poi_pu\n"));
+    let rows = csv
+        .lines()
+        .skip(1)
+        .filter(|l| l.starts_with("droop,1.3,"))
+        .count();
+    assert_eq!(rows, v.models[0].trajectories[0].t_ms.len());
+    // JSON keys of the interface.
+    let j = serde_json::to_value(&v).unwrap();
+    assert!(j["bound_i_mono_pu"].is_number());
+    for k in ["model", "i_mono_pu", "gap_pct", "status"] {
+        assert!(j["models"][0].get(k).is_some(), "models[0].{k}");
+    }
+}
+
+/// The rates of `kind` at its equilibrium with controller state `k` (after the network's six)
+/// set to `f(its equilibrium value)`.
+fn rates_with(kind: &str, k: usize, f: impl Fn(f64) -> f64) -> Vec<f64> {
+    let model = Model::resolve(kind).unwrap();
+    let plant = Plant::new(&model.conditions(&TestConditions::new())).unwrap();
+    let (src, mut x) = model.build(&plant, 2.0).unwrap();
+    x[6 + k] = f(x[6 + k]);
+    let mut dx = vec![0.0; x.len()];
+    let vg = grid_voltage(0.0, 0.1, 0.0);
+    rates(
+        &Network::new(&plant),
+        src.as_ref(),
+        &x,
+        vg,
+        plant.steady.vc_pu,
+        &mut dx,
+    );
+    dx[6..].to_vec()
+}
+
+#[test]
+fn controller_blocks_respond_as_computed_by_hand() {
+    let w0 = 2.0 * std::f64::consts::PI * 60.0;
+    // Droop (states Pf, Qf, Vf, xPmax, xPmin, xQmax, xQmin, δ, …): Pf 0.1 pu below Pref →
+    // δ' = ω0·mp·0.1 = 377.0·0.01·0.1 rad/s; Pf' = −(−0.1)/TPf = 10 pu/s.
+    let d = rates_with("droop", 0, |p| p - 0.1);
+    assert!((d[7] - w0 * 0.01 * 0.1).abs() < 1e-9, "droop δ' {}", d[7]);
+    assert!((d[0] - 10.0).abs() < 1e-6, "droop Pf' {}", d[0]);
+    // Its P-overload PI: Pf at 2.6 pu, above Pmax 2.5 → xPmax' = kipmax·(2.5 − 2.6) = −0.01/s.
+    let d = rates_with("droop", 0, |_| 2.6);
+    assert!((d[3] + 0.1 * 0.1).abs() < 1e-12, "droop xPmax' {}", d[3]);
+    // VSM (… xTp, Δωm at 8): Pf 0.1 below Pref → 2H Δωm' = 0.1 with H = 0.5 s → 0.1 /s.
+    let d = rates_with("vsm", 0, |p| p - 0.1);
+    assert!((d[8] - 0.1).abs() < 1e-9, "vsm Δωm' {}", d[8]);
+    // Hybrid (Pg, Qg, Vf, xPLL, δPLL, Δωm at 5): the VSM branch's P 0.1 above its zero command
+    // → Δωm' = −0.1/(2·0.8) = −0.0625 /s.
+    let d = rates_with("hybrid", 0, |p| p + 0.1);
+    assert!((d[5] + 0.0625).abs() < 1e-9, "hybrid Δωm' {}", d[5]);
+}

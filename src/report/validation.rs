@@ -114,15 +114,13 @@ fn figure(m: &ModelResult, v: &Validation) -> Result<String> {
         return Ok(String::new());
     }
     let x = (-5.0, 100.0);
+    // `decimate` takes seconds and the x range in ms, and returns ms.
     let series: Vec<Vec<(f64, f64)>> = m
         .trajectories
         .iter()
         .map(|t| {
             let t_s: Vec<f64> = t.t_ms.iter().map(|x| x * 1e-3).collect();
-            decimate(&t_s, &t.p_poi_pu, (x.0 * 1e-3, x.1 * 1e-3))
-                .into_iter()
-                .map(|(a, b)| (a * 1e3, b))
-                .collect()
+            decimate(&t_s, &t.p_poi_pu, x)
         })
         .collect();
     let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);

@@ -63,7 +63,7 @@ pub struct Drive {
 }
 
 /// A state beyond this magnitude means the run diverged (per-unit states are O(1)).
-const DIVERGED: f64 = 1e6;
+pub const DIVERGED: f64 = 1e6;
 
 /// Time settings of a run (s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -1,6 +1,7 @@
 //! A simulated run as a trace file and the conditions file `check` reads beside it. The
 //! trace holds P_poi per eq. (vmeas), Q_poi, |v_poi|, |i2|, the POI phase voltages and
-//! grid-side phase currents (instantaneous, pu peak) and the limiter flag; with a filter,
+//! grid-side phase currents (instantaneous, pu peak), the controller's grid-side current
+//! reference after its limiter and the limiter flag; with a filter,
 //! P_poi and Q_poi are passed through the first-order low-pass the paper's tests use (then
 //! the conditions declare `vendor_filtered = true`). This module writes nothing itself.
 
@@ -38,6 +39,7 @@ pub fn to_trace(rec: &Record, filter_ms: Option<f64>) -> Trace {
             pu("IA", ia),
             pu("IB", ib),
             pu("IC", ic),
+            pu("I_REF", rec.i_ref_pu.clone()),
             ("LIMITED".to_string(), String::new(), rec.limited.clone()),
         ],
     )
