@@ -447,3 +447,55 @@ fn plots_show_data_grid_legend_outside_and_envelope_in_chromium() {
     assert!(marked > 100, "{marked} pixels of the out-of-band markers");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn validation_page_shows_the_table_and_one_plot_per_model_in_chromium() {
+    let Some(bin) = chromium() else { return };
+    let dir =
+        std::env::temp_dir().join(format!("gfmcheck-browser-validate-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("v");
+    let run = Command::new(env!("CARGO_BIN_EXE_gfmcheck"))
+        .args([
+            "validate",
+            "--models",
+            "droop,hybrid",
+            "--i-step",
+            "0.2",
+            "--bracket",
+            "0.05",
+        ])
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let url = format!("file://{}", out.join("validation.html").display());
+    let dom = headless(&bin, &dir.join("p1"), &["--dump-dom"], &url);
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    assert_eq!(dom.matches("<svg").count(), 2, "one figure per model");
+    // Four I_max curves per figure, each a polyline.
+    assert!(
+        dom.matches("<polyline").count() >= 8,
+        "the trajectories are drawn"
+    );
+    let table = &dom[dom.find("<table id=\"table\"").expect("the table")..];
+    let body = &table[..table.find("</table>").unwrap()];
+    assert_eq!(
+        body.matches("<tr>").count(),
+        1 + 1 + 2,
+        "header, the bound, two models"
+    );
+    let (buf, samples) = screenshot(&bin, &dir.join("p2"), &dir.join("validation.png"), &url);
+    // The first trajectory colour of the plots (I_max = 1.2 pu) is painted (near it: the
+    // lines are anti-aliased).
+    let near = buf
+        .chunks(samples)
+        .filter(|p| p[0] > 170 && p[0] < 225 && p[1] < 80 && p[2] < 80)
+        .count();
+    assert!(near > 100, "the curves are painted ({near} pixels)");
+}

@@ -365,6 +365,15 @@ fn initial_current(x: &Inputs) -> Consistency {
             (mp + at(dt) * p, pp + p * p)
         });
     let scale = mp / pp;
+    if scale <= 0.0 && (scale * pred).abs() <= 2.0 * noise {
+        // A current that does not move within Phase 1 (a slow, e.g. cycle-RMS, meter) says
+        // nothing about the sign.
+        return c.not_evaluated(format!(
+            "|i2| does not move within the first {} ms (a slow current measurement?): the sign \
+             of Δθ is not checked on it",
+            short(x.phase1_current.last().map_or(0.0, |p| p.0) * 1e3)
+        ));
+    }
     let mut c = c.compare(pred, scale * pred, f64::INFINITY, "");
     c.tolerance = None;
     c.outcome = if scale > 0.0 {
