@@ -299,52 +299,36 @@ pub struct ValidateArgs {
     /// Search flags of the bound's I_mono.
     #[command(flatten)]
     pub search: SearchArgs,
-    /// First I_max of the models' grid (pu) [default: 1.1]
-    #[arg(
-        long = "i-lo",
-        id = "i_lo_pu",
-        value_name = "PU",
-        help_heading = "Sweep"
-    )]
-    pub i_lo_pu: Option<f64>,
-    /// Last I_max of the models' grid (pu) [default: 3.0]
-    #[arg(
-        long = "i-hi",
-        id = "i_hi_pu",
-        value_name = "PU",
-        help_heading = "Sweep"
-    )]
-    pub i_hi_pu: Option<f64>,
-    /// Grid step (pu) [default: 0.05]
-    #[arg(
-        long = "i-step",
-        id = "i_step_pu",
-        value_name = "PU",
-        help_heading = "Sweep"
-    )]
-    pub i_step_pu: Option<f64>,
-    /// Width of each model's final bracket (pu) [default: 0.005]
-    #[arg(
-        long = "bracket",
-        id = "bracket_pu",
-        value_name = "PU",
-        help_heading = "Sweep"
-    )]
-    pub bracket_pu: Option<f64>,
-    /// First-order filter of P_poi on both sides of the table (ms; 0 = raw) [default: 1]
-    #[arg(
-        long = "filter-ms",
-        id = "filter_ms",
-        value_name = "MS",
-        help_heading = "Sweep"
-    )]
-    pub filter_ms: Option<f64>,
+    /// The models' sweep.
+    #[command(flatten)]
+    pub sweep: ValidateSweep,
     /// Output format of the table.
     #[arg(long, value_enum, default_value_t = Format::Text, help_heading = IO)]
     pub format: Format,
     /// Also write trajectories.csv, validation.html and validation.json into this folder
     #[arg(short = 'o', long = "out", value_name = "DIR", help_heading = IO)]
     pub out: Option<PathBuf>,
+}
+
+/// The models' sweep of `gfmcheck validate`.
+#[derive(Debug, Args)]
+#[command(next_help_heading = "Sweep")]
+pub struct ValidateSweep {
+    /// First I_max of the models' grid (pu) [default: 1.1]
+    #[arg(long = "i-lo", id = "i_lo_pu", value_name = "PU")]
+    pub i_lo_pu: Option<f64>,
+    /// Last I_max of the models' grid (pu) [default: 3.0]
+    #[arg(long = "i-hi", id = "i_hi_pu", value_name = "PU")]
+    pub i_hi_pu: Option<f64>,
+    /// Grid step (pu) [default: 0.05]
+    #[arg(long = "i-step", id = "i_step_pu", value_name = "PU")]
+    pub i_step_pu: Option<f64>,
+    /// Width of each model's final bracket (pu) [default: 0.005]
+    #[arg(long = "bracket", id = "bracket_pu", value_name = "PU")]
+    pub bracket_pu: Option<f64>,
+    /// First-order filter of P_poi on both sides of the table (ms; 0 = raw) [default: 1]
+    #[arg(long = "filter-ms", id = "filter_ms", value_name = "MS")]
+    pub filter_ms: Option<f64>,
 }
 
 /// The shells `gfmcheck completions` writes for.

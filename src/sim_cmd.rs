@@ -122,11 +122,11 @@ pub fn validate(a: &ValidateArgs) -> Result<(String, u8)> {
     let mono = a.search.resolve();
     let d = ValidateSettings::default();
     let vs = ValidateSettings {
-        i_lo_pu: a.i_lo_pu.unwrap_or(d.i_lo_pu),
-        i_hi_pu: a.i_hi_pu.unwrap_or(d.i_hi_pu),
-        i_step_pu: a.i_step_pu.unwrap_or(d.i_step_pu),
-        bracket_pu: a.bracket_pu.unwrap_or(d.bracket_pu),
-        filter_ms: match a.filter_ms {
+        i_lo_pu: a.sweep.i_lo_pu.unwrap_or(d.i_lo_pu),
+        i_hi_pu: a.sweep.i_hi_pu.unwrap_or(d.i_hi_pu),
+        i_step_pu: a.sweep.i_step_pu.unwrap_or(d.i_step_pu),
+        bracket_pu: a.sweep.bracket_pu.unwrap_or(d.bracket_pu),
+        filter_ms: match a.sweep.filter_ms {
             Some(0.0) => None,
             Some(m) => Some(m),
             None => d.filter_ms,
