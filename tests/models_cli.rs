@@ -157,3 +157,51 @@ fn simulate_refuses_bad_requests_with_exit_2() {
         assert!(err.contains(want), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn every_output_format_reads_back_through_check_alike() {
+    // The same run written as CSV, PSCAD, COMTRADE and MCAP: `check` reads each with the
+    // conditions written beside it and gives one class and one equivalent current.
+    let dir = temp_dir("models-formats");
+    let mut seen = Vec::new();
+    for ext in ["csv", "inf", "cfg", "mcap"] {
+        let out = dir.join(format!("run.{ext}"));
+        let st = bin()
+            .args([
+                "simulate",
+                "--model",
+                "droop",
+                "--i-max",
+                "1.4",
+                "--duration",
+                "0.6",
+            ])
+            .args(["--output-step", "1e-4", "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            st.status.success(),
+            "{ext}: {}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+        let r = bin()
+            .arg("check")
+            .arg(&out)
+            .arg("--conditions")
+            .arg(out.with_extension("toml"))
+            .args(["--format", "json"])
+            .output()
+            .unwrap();
+        let j: serde_json::Value = serde_json::from_slice(&r.stdout)
+            .unwrap_or_else(|e| panic!("{ext}: {e}: {}", String::from_utf8_lossy(&r.stderr)));
+        seen.push((ext, j["class"].clone(), j["i_max_equivalent_pu"].as_f64()));
+    }
+    let (_, class, i_eq) = seen[0].clone();
+    assert_eq!(class, "insufficient_margin", "{seen:?}");
+    for (ext, c, i) in &seen {
+        assert_eq!(c, &class, "{ext}: {seen:?}");
+        // COMTRADE stores FLOAT32 samples: the same I_eq to 1e-4 pu.
+        assert!((i.unwrap() - i_eq.unwrap()).abs() < 1e-4, "{ext}: {seen:?}");
+    }
+}
