@@ -3,6 +3,13 @@
 //! detection on an angle channel and the non-opposing excursion. They know nothing of
 //! channels, units or packs; callers pass plain slices.
 
+/// `max − min` of `v` over the samples with `from ≤ t < to` (≤ 0 when there are none).
+pub fn ripple(time: &[f64], v: &[f64], from: f64, to: f64) -> f64 {
+    let w = &v[idx_at(time, from)..idx_at(time, to).max(idx_at(time, from))];
+    w.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        - w.iter().copied().fold(f64::INFINITY, f64::min)
+}
+
 /// First index with `time[k] ≥ t` (`time.len()` when none).
 pub fn idx_at(time: &[f64], t: f64) -> usize {
     time.partition_point(|&x| x < t)

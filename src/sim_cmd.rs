@@ -142,7 +142,7 @@ pub fn validate(a: &ValidateArgs) -> Result<(String, u8)> {
         };
         put(
             "trajectories.csv",
-            &gfmcheck::report::validation::trajectories_csv(&v),
+            &gfmcheck::report::validation::trajectories_csv(&v)?,
         )?;
         put("validation.html", &gfmcheck::report::validation::html(&v)?)?;
         put(
@@ -152,7 +152,7 @@ pub fn validate(a: &ValidateArgs) -> Result<(String, u8)> {
     }
     let out = match a.format {
         Format::Json => gfmcheck::numfmt::to_json_pretty(&v)? + "\n",
-        Format::Csv => table_csv(&v),
+        Format::Csv => table_csv(&v)?,
         Format::Text => table_text(&v),
     };
     Ok((out, 0))
@@ -214,30 +214,33 @@ fn table_text(v: &validate::Validation) -> String {
     s
 }
 
-fn table_csv(v: &validate::Validation) -> String {
-    let mut s = String::from("row,status,i_mono_pu,gap_pct,paper_i_mono_pu,paper_gap_pct\n");
+fn table_csv(v: &validate::Validation) -> Result<String> {
     let num = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v}"));
-    s += &format!(
-        "bound,{},{},,{},\n",
-        v.bound_status.as_str(),
+    let header = [
+        "row",
+        "status",
+        "i_mono_pu",
+        "gap_pct",
+        "paper_i_mono_pu",
+        "paper_gap_pct",
+    ];
+    let mut body = vec![vec![
+        "bound".into(),
+        v.bound_status.as_str().into(),
         num(v.bound_i_mono_pu),
-        v.paper_bound_pu
-    );
+        String::new(),
+        num(Some(v.paper_bound_pu)),
+        String::new(),
+    ]];
     for m in &v.models {
-        let name = if m.model.contains([',', '"', '\n']) {
-            format!("\"{}\"", m.model.replace('"', "\"\""))
-        } else {
-            m.model.clone()
-        };
-        s += &format!(
-            "{},{},{},{},{},{}\n",
-            name,
-            m.status,
+        body.push(vec![
+            m.model.clone(),
+            m.status.clone(),
             num(m.i_mono_pu),
             num(m.gap_pct),
             num(m.paper_i_mono_pu),
-            num(paper_gap(v, m.paper_i_mono_pu))
-        );
+            num(paper_gap(v, m.paper_i_mono_pu)),
+        ]);
     }
-    s
+    Ok(crate::table::csv_text(&header.map(String::from), &body)?)
 }

@@ -136,7 +136,7 @@ fn render(e: impl std::fmt::Display) -> Error {
 }
 
 /// CSV text of a header and rows (RFC 4180 quoting by the csv crate).
-fn csv_text(header: &[String], body: &[Vec<String>]) -> Result<String> {
+pub fn csv_text(header: &[String], body: &[Vec<String>]) -> Result<String> {
     let mut w = csv::Writer::from_writer(Vec::new());
     for rec in std::iter::once(header).chain(body.iter().map(Vec::as_slice)) {
         w.write_record(rec).map_err(render)?;

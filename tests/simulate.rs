@@ -215,7 +215,7 @@ fn the_validation_page_and_csv_hold_the_table_and_the_trajectories() {
     assert_eq!(html.matches("<svg").count(), 1, "one figure per model");
     assert!(html.contains("I_max = 1.300 pu") && html.contains("I_max = 2.000 pu"));
     assert!(html.contains("droop (REGFM_A1-like)") && html.contains("1.420"));
-    let csv = gfmcheck::report::validation::trajectories_csv(&v);
+    let csv = gfmcheck::report::validation::trajectories_csv(&v).unwrap();
     assert!(csv.starts_with("model,i_max_pu,t_ms,p_poi_pu\n"));
     let rows = csv
         .lines()

@@ -340,12 +340,7 @@ fn initial_current(x: &Inputs) -> Consistency {
     let Some(i_pre) = pre_mean(t, i2, x.t0_s) else {
         return c.not_evaluated("no pre-jump samples of |i2|");
     };
-    let ripple = {
-        let (a, b) = (idx_at(t, x.t0_s - 0.1), idx_at(t, x.t0_s));
-        let w = &i2[a..b.max(a)];
-        w.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-            - w.iter().copied().fold(f64::INFINITY, f64::min)
-    };
+    let ripple = crate::series::ripple(t, i2, x.t0_s - 0.1, x.t0_s);
     let noise = x.noise_pu.max(ripple.max(0.0));
     let Some(&(t_star, pred)) = x
         .phase1_current

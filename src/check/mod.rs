@@ -26,7 +26,7 @@ use crate::mono::{self, MonoSettings, MonoStatus};
 use crate::numfmt::short;
 use crate::plant::Plant;
 use crate::rules::{Context, CriterionResult, RulePack};
-use crate::series::{excursion, idx_at, low_pass};
+use crate::series::{excursion, idx_at, low_pass, ripple};
 use crate::trace::{self, ReadOptions};
 pub use crate::variation::VariationKind;
 use crate::verdict::{classify, Class, Evidence, Finding, Verdict};
@@ -232,11 +232,12 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     // A declared source impedance lengthens the geometric dip (eq. vmeas behind L2 + Xs):
     // it is predicted on the plant behind the source, and the measured Phase-2 window starts
     // no earlier than that dip's end as the trace's filter shows it.
-    let geo_plant = match conditions.behind_source() {
-        Some(c) => Plant::new(&c)?,
+    let behind_source = conditions.behind_source();
+    let geo_plant = match &behind_source {
+        Some(c) => Plant::new(c)?,
         None => plant.clone(),
     };
-    let window = if conditions.behind_source().is_some() {
+    let window = if behind_source.is_some() {
         let end = filtered_geometric_end(&geo_plant, &measured.time_s, t0, reading.filter_ms());
         (window.0.max(end), window.1)
     } else {
@@ -362,7 +363,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     // Behind a declared source impedance the frozen-voltage prediction leaves the inverter's
     // inner loops out: a residue after the predicted dip no larger than the prediction's own
     // miss of the initial excursion is that miss, not a Phase-2 dip.
-    let noise = if conditions.behind_source().is_some() {
+    let noise = if behind_source.is_some() {
         noise.max((geometric_measured - geometric_predicted).abs())
     } else {
         noise
@@ -533,16 +534,8 @@ fn operating_point(input: &CheckInput, measured: &Measured, t0: f64) -> (TestCon
 
 /// The trace's pre-jump ripple (max − min of P_poi in the pre-window), at least `dip_tol_pu`.
 fn noise_pu(measured: &Measured, t0: f64, pre_window_s: f64, dip_tol_pu: f64) -> f64 {
-    let pre: Vec<f64> = measured
-        .time_s
-        .iter()
-        .zip(&measured.p_poi_pu)
-        .filter(|(&t, _)| t < t0 && t >= t0 - pre_window_s)
-        .map(|(_, &p)| p)
-        .collect();
-    let ripple = pre.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-        - pre.iter().copied().fold(f64::INFINITY, f64::min);
-    dip_tol_pu.max(ripple.max(0.0))
+    let r = ripple(&measured.time_s, &measured.p_poi_pu, t0 - pre_window_s, t0);
+    dip_tol_pu.max(r.max(0.0))
 }
 
 fn traceability(

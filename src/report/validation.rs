@@ -87,26 +87,21 @@ pub fn html(v: &Validation) -> Result<String> {
     template.render(ctx).map_err(render_err)
 }
 
-/// The kept trajectories as CSV: `model,i_max_pu,t_ms,p_poi_pu`.
-pub fn trajectories_csv(v: &Validation) -> String {
-    let mut out = String::from("model,i_max_pu,t_ms,p_poi_pu\n");
+/// The kept trajectories as CSV: `model,i_max_pu,t_ms,p_poi_pu` (quoting by the csv crate).
+pub fn trajectories_csv(v: &Validation) -> Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["model", "i_max_pu", "t_ms", "p_poi_pu"])
+        .map_err(render_err)?;
     for m in &v.models {
         for t in &m.trajectories {
             for (x, p) in t.t_ms.iter().zip(&t.p_poi_pu) {
-                out.push_str(&format!("{},{},{x},{p}\n", csv_cell(&m.model), t.i_max_pu));
+                let i = t.i_max_pu.to_string();
+                w.write_record([m.model.as_str(), &i, &x.to_string(), &p.to_string()])
+                    .map_err(render_err)?;
             }
         }
     }
-    out
-}
-
-/// A CSV cell, quoted when it holds a separator, a quote or a line break.
-fn csv_cell(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
+    String::from_utf8(w.into_inner().map_err(render_err)?).map_err(render_err)
 }
 
 fn figure(m: &ModelResult, v: &Validation) -> Result<String> {

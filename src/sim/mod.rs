@@ -89,7 +89,36 @@ impl Default for SimSettings {
     }
 }
 
+/// The integration grid of a run: step, number of steps, the jump's step, recording stride.
+struct Grid {
+    h: f64,
+    steps: usize,
+    k0: usize,
+    every: usize,
+}
+
 impl SimSettings {
+    fn grid(&self) -> Grid {
+        let h = self.step_s;
+        Grid {
+            h,
+            steps: (self.duration_s / h).round() as usize,
+            k0: (self.t0_s / h).round() as usize,
+            every: ((self.output_step_s / h).round() as usize).max(1),
+        }
+    }
+
+    /// The sample instants a run records and its jump instant (s), exactly as [`run`]
+    /// computes them.
+    pub fn recorded_times(&self) -> (Vec<f64>, f64) {
+        let g = self.grid();
+        let t = (0..=g.steps)
+            .step_by(g.every)
+            .map(|k| k as f64 * g.h)
+            .collect();
+        (t, g.k0 as f64 * g.h)
+    }
+
     /// Checks the ranges: step in `[1 µs, 50 µs]`, `0 < t0 < duration`, at most
     /// [`MAX_STEPS`] steps and [`MAX_SAMPLES`] samples, recording step between the step and a
     /// tenth of the duration.
@@ -197,10 +226,12 @@ pub fn run(plant: &Plant, source: &dyn Source, x0: &[f64], s: &SimSettings) -> R
             reason: format!("expected {} values", nn + nc),
         });
     }
-    let h = s.step_s;
-    let steps = (s.duration_s / h).round() as usize;
-    let k0 = (s.t0_s / h).round() as usize;
-    let every = ((s.output_step_s / h).round() as usize).max(1);
+    let Grid {
+        h,
+        steps,
+        k0,
+        every,
+    } = s.grid();
     let dtheta = plant.conditions.dtheta_rad;
     let omega0 = plant.omega_b_rad_s;
     let mut rec = Record::with_capacity(k0 as f64 * h, steps / every + 1);

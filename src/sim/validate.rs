@@ -310,11 +310,12 @@ pub fn run(
     vs.validate()?;
     let plant = Plant::new(conditions)?;
     let s = &vs.sim;
-    let h = s.step_s * ((s.output_step_s / s.step_s).round()).max(1.0);
-    let n = (s.duration_s / h).floor() as usize + 1;
-    let t0 = (s.t0_s / s.step_s).round() * s.step_s;
-    let times: Arc<Vec<f64>> = Arc::new((0..n).map(|k| k as f64 * h).collect());
-    let curve = DipCurve::new(&plant, bound, Reading::new(vs.filter_ms, times, t0));
+    let (times, t0) = s.recorded_times();
+    let curve = DipCurve::new(
+        &plant,
+        bound,
+        Reading::new(vs.filter_ms, Arc::new(times), t0),
+    );
     let measured = curve.i_mono_measured(mono)?;
     let raw = curve.i_mono(mono)?;
     let probe = measured.i_mono_pu.or(raw.i_mono_pu).unwrap_or(vs.i_hi_pu);
