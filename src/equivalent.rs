@@ -326,15 +326,23 @@ impl<'a> DipCurve<'a> {
     }
 
     /// The equivalent current of a trace whose Phase-2 dip is `dip_measured_pu` with noise
-    /// `noise_pu`, given this curve's measured I_mono search and the pack's tolerance, to a
-    /// bracket of `precision_pu`. A `hint` (where I_eq is expected) is tried first.
+    /// `noise_pu`, given this curve's measured I_mono search and the pack's tolerance. A
+    /// `hint` (where I_eq is expected) is tried first.
+    ///
+    /// Inside the curve the optimum is solved only on the grid `I_th + k·grid_pu` (and at the
+    /// points the searches solved): false position picks the grid point nearest its trial, down
+    /// to a bracket with no grid point inside, in which I_eq is interpolated linearly. The grid
+    /// is the same for every trace under the same conditions, so a campaign's traces share
+    /// their solves (a trial anywhere would give each trace its own); the interpolation error,
+    /// `≈ grid_pu²/8 · |dip''/dip'|`, is below 1e-4 pu for a 5e-3 pu grid on the paper's case
+    /// (`tests`: against a 1e-4 pu grid).
     pub fn equivalent(
         &self,
         dip_measured_pu: f64,
         noise_pu: f64,
         measured: &Mono,
         tol_pu: f64,
-        (hint, precision_pu): (Option<f64>, f64),
+        (hint, grid_pu): (Option<f64>, f64),
     ) -> Result<Equivalent> {
         let i_th = self.settings.i_th_pu;
         let out = |status, i: Option<f64>, slope: Option<f64>| Equivalent {
@@ -361,19 +369,13 @@ impl<'a> DipCurve<'a> {
             // Every limit searched dips deeper than the trace: I_eq is above the range.
             return Ok(out(EquivalentStatus::AtLeastMono, Some(hi), None));
         }
-        // A hint: solve there (or at a point already solved within 5e-3 pu of it), then
-        // 0.02 pu towards the root, so that one step brackets it.
-        let near = |h: f64| {
-            self.points()
-                .into_iter()
-                .map(|p| p.i_max_pu)
-                .find(|i| (i - h).abs() < 5e-3)
-                .unwrap_or(h)
-        };
-        if let Some(h) = hint.map(near).filter(|&h| h > i_th && h < b) {
+        // A hint: solve at the grid point nearest it, then at the one nearest 0.02 pu towards
+        // the root, so that one step brackets it.
+        let grid = Grid::new(i_th, grid_pu);
+        if let Some(h) = hint.and_then(|h| grid.inside(i_th, b, h)) {
             let next = if g(h)?.0 < 0.0 { h + 0.02 } else { h - 0.02 };
-            if next > i_th && next < b {
-                g(next)?;
+            if let Some(n) = grid.inside(i_th, b, next).filter(|&n| n != h) {
+                g(n)?;
             }
         }
         // The tightest bracket among the points solved so far: g(lo) < 0 ≤ g(up).
@@ -398,7 +400,8 @@ impl<'a> DipCurve<'a> {
             }
         };
         let mut f = |i: f64| g(i);
-        let (a, c) = mono::bracket_root((lo.0, lo.1, ()), (up.0, up.1, ()), precision_pu, &mut f)?;
+        let trial = |a: f64, c: f64, x: f64| grid.inside(a, c, x);
+        let (a, c) = mono::bracket_root((lo.0, lo.1, ()), (up.0, up.1, ()), &trial, &mut f)?;
         let i_eq = a.0 + (c.0 - a.0) * (-a.1) / (c.1 - a.1);
         let slope = self.slope_at(a.0, c.0)?;
         Ok(out(EquivalentStatus::Found, Some(i_eq), slope))
@@ -414,5 +417,37 @@ impl<'a> DipCurve<'a> {
             self.dip_seen(&*self.solve(b)?),
         );
         Ok(Some(((da - db) / (b - a)).abs()))
+    }
+}
+
+/// The points `origin + k·step` (the same bits whoever asks).
+struct Grid {
+    origin: f64,
+    step: f64,
+}
+
+impl Grid {
+    fn new(origin: f64, step: f64) -> Self {
+        Self { origin, step }
+    }
+
+    /// The grid point nearest `x` among those inside `(a, b)` (either order) by more than a
+    /// quarter step from both ends, so that no solve falls next to one already made; `None`
+    /// when there is none.
+    fn inside(&self, a: f64, b: f64, x: f64) -> Option<f64> {
+        let (a, b) = (a.min(b), a.max(b));
+        let margin = 0.25 * self.step;
+        let index = |v: f64| (v - self.origin) / self.step;
+        let (first, last) = (index(a + margin).ceil(), index(b - margin).floor());
+        if first.is_nan() || last.is_nan() || first > last {
+            return None;
+        }
+        let k = index(x).round();
+        let k = if k.is_nan() {
+            first
+        } else {
+            k.clamp(first, last)
+        };
+        Some(self.origin + k * self.step)
     }
 }

@@ -327,7 +327,12 @@ fn refine(
         let e = eval(solve, p_min, dip_tol_pu, i, log)?;
         Ok((e.margin, e))
     };
-    let (lo, hi) = bracket_root((a.i_max, a.margin, a), (b.i_max, b.margin, b), tol, &mut f)?;
+    let (lo, hi) = bracket_root(
+        (a.i_max, a.margin, a),
+        (b.i_max, b.margin, b),
+        &within(tol),
+        &mut f,
+    )?;
     Ok((hi.2, lo.0))
 }
 
@@ -337,18 +342,19 @@ pub(crate) type End<T> = (f64, f64, T);
 /// The root of a function known at a bracket's ends, `lo` where it is negative and `hi`
 /// where it is ≥ 0: false position with the Illinois modification, safeguarded by a
 /// bisection step whenever two steps have not halved the bracket (a function flat on one
-/// side, like the no-dip margin, would otherwise creep), the trial kept strictly inside.
-/// Stops when the bracket is narrower than `tol`; returns it.
+/// side, like the no-dip margin, would otherwise creep). `trial(lo, hi, x)` turns the
+/// proposed point `x` into the point evaluated, or `None` to stop ([`within`]: kept strictly
+/// inside until the bracket is narrower than a tolerance). Returns the final bracket.
 pub(crate) fn bracket_root<T>(
     mut lo: End<T>,
     mut hi: End<T>,
-    tol: f64,
+    trial: &dyn Fn(f64, f64, f64) -> Option<f64>,
     f: &mut dyn FnMut(f64) -> Result<(f64, T)>,
 ) -> Result<(End<T>, End<T>)> {
     let (mut flo, mut fhi) = (lo.1, hi.1);
     let mut side = 0i8;
     let mut widths = [f64::INFINITY; 2];
-    while (hi.0 - lo.0).abs() > tol {
+    loop {
         let width = hi.0 - lo.0;
         let secant = (lo.0 * fhi - hi.0 * flo) / (fhi - flo);
         let slow = width.abs() > 0.5 * widths[0];
@@ -358,11 +364,8 @@ pub(crate) fn bracket_root<T>(
         } else {
             lo.0 + 0.5 * width
         };
-        let guard = 0.1 * tol * width.signum();
-        let x = if width > 0.0 {
-            x.clamp(lo.0 + guard, hi.0 - guard)
-        } else {
-            x.clamp(hi.0 - guard, lo.0 + guard)
+        let Some(x) = trial(lo.0, hi.0, x) else {
+            break;
         };
         let (fx, t) = f(x)?;
         if fx >= 0.0 {
@@ -382,4 +385,20 @@ pub(crate) fn bracket_root<T>(
         }
     }
     Ok((lo, hi))
+}
+
+/// The trial rule of a bracket refined to `tol`: `x` kept a tenth of `tol` inside the
+/// bracket `(a, b)` (either order); `None` once `|b − a| ≤ tol`.
+pub(crate) fn within(tol: f64) -> impl Fn(f64, f64, f64) -> Option<f64> {
+    move |a, b, x| {
+        let width = b - a;
+        (width.abs() > tol).then(|| {
+            let guard = 0.1 * tol * width.signum();
+            if width > 0.0 {
+                x.clamp(a + guard, b - guard)
+            } else {
+                x.clamp(b - guard, a + guard)
+            }
+        })
+    }
 }

@@ -186,6 +186,11 @@ fn load_conditions(p: &Path) -> Result<(Declaration, String)> {
 /// response (the `initial_excursion` cross-check), s.
 const PHASE1_MAX_S: f64 = 1e-3;
 
+/// Grid of the declared case's I_eq inversion (pu; see [`DipCurve::equivalent`]): linear
+/// interpolation in a 5e-3 pu cell is within 1e-4 pu of the root on the paper's case, two
+/// hundred times finer than the 0.02 pu the classes compare I_eq with.
+const EQUIVALENT_GRID_PU: f64 = 5e-3;
+
 /// Runs one check.
 pub fn run(input: &CheckInput) -> Result<CheckReport> {
     run_sharing(input, &BoundCache::new())
@@ -383,7 +388,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
             noise,
             &o.measured,
             input.pack.consistency().i_eq_pu,
-            (None, 1e-3),
+            (None, EQUIVALENT_GRID_PU),
         ) {
             Ok(e) => (Some(e), bound_error),
             Err(e @ Error::Solver { .. }) => (None, Some(e.to_string())),
@@ -438,6 +443,16 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         measured: &measured,
         t0,
         reading: &reading,
+        top_pu: opt.as_ref().and_then(|o| {
+            let used = if evidence.filtered {
+                &o.measured
+            } else {
+                &o.mono
+            };
+            (used.status == MonoStatus::NoneInRange)
+                .then_some(used.i_dip_pu)
+                .flatten()
+        }),
         measured_op: measured.q_poi_pu.is_some(),
         store,
     });

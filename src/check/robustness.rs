@@ -9,6 +9,11 @@ use crate::variation::{summarise, BandRow, VariationKind};
 /// hundredths and the classes compare I_eq with a 0.02 pu tolerance, so no more is needed.
 const STUDY_TOL_PU: f64 = 6e-3;
 
+/// Grid of the study's I_eq inversion (pu; see [`DipCurve::equivalent`]): linear
+/// interpolation in a 0.02 pu cell is within ~1e-3 pu of the root on the paper's case, well
+/// inside the 0.02 pu the classes compare I_eq with, and the study's traces share cells.
+const STUDY_GRID_PU: f64 = 0.02;
+
 /// What the robustness study holds fixed: the declared test, the base evidence and the
 /// trace's readings.
 pub(super) struct Study<'a> {
@@ -22,6 +27,9 @@ pub(super) struct Study<'a> {
     pub(super) measured: &'a Measured,
     pub(super) t0: f64,
     pub(super) reading: &'a Reading,
+    /// The top of the declared case's I_mono climb when that search (the one the class
+    /// uses) found none in range: every limit up to it dips.
+    pub(super) top_pu: Option<f64>,
     /// The operating point was measured (Q mapped): no P/Q reference to vary.
     pub(super) measured_op: bool,
     /// The solves shared with other checks.
@@ -79,10 +87,12 @@ fn variation(st: &Study, kind: VariationKind) -> Variation {
         let curve = DipCurve::new(&plant, &s, st.reading.clone()).sharing(st.store);
         // Warm-started near the declared case's I_mono on a 0.02 pu grid (doubling), to a
         // STUDY_TOL_PU bracket: the band and the class need no more, and the study stays within
-        // its time budget. Without the declared case's I_mono there is nothing to start near:
-        // the search climbs from I_th on the declared case's own grid (a 0.02 pu climb to the
-        // ceiling took ~280 solves per variation at −60°, SCR 10).
-        let start_pu = st.base.i_mono_used();
+        // its time budget. When the declared case has none in range, near the top of its climb
+        // (where the limiter stopped acting or the ceiling): the search steps down from there
+        // if the variation stops dipping, up (doubling) if it still dips. A climb from I_th
+        // instead took ~55 solves per variation at −60°, SCR 10, P_pre 1 (the limiter acts up
+        // to 6.6 pu there); from the top it takes a few.
+        let start_pu = st.base.i_mono_used().or(st.top_pu);
         let ms = MonoSettings {
             grid_step_pu: match start_pu {
                 Some(_) => st.input.mono.grid_step_pu.min(0.02),
@@ -118,7 +128,7 @@ fn variation(st: &Study, kind: VariationKind) -> Variation {
                     .equivalent
                     .as_ref()
                     .and_then(|q| q.i_max_equivalent_pu);
-                let eq = (hint, STUDY_TOL_PU);
+                let eq = (hint, STUDY_GRID_PU);
                 Some(curve.equivalent(e.dip_measured_pu, e.noise_pu, &o.measured, tol, eq)?)
             }
             false => None,
