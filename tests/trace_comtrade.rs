@@ -480,6 +480,32 @@ fn missing_samples_are_errors_naming_channel_and_record() {
     assert!(e.message.contains("'test/out1' has a NaN"), "{e}");
 }
 
+#[test]
+fn infinite_binary_samples_are_errors_naming_channel_record_and_byte() {
+    // FLOAT32: +inf in record 5 (checked as decoded, not after).
+    let mut cff = bytes("dparrini-python-comtrade/sample_float32.cff");
+    let at = cff.len() - 4214 + 4 * 14 + 8;
+    cff[at..at + 4].copy_from_slice(&f32::INFINITY.to_le_bytes());
+    let e = comtrade::parse_cff("f.cff", &cff, &ReadOptions::default()).unwrap_err();
+    assert_eq!(e.location, Some(Location::Record(5)));
+    assert!(
+        e.message.contains("'test/out1' decodes to inf at byte"),
+        "{e}"
+    );
+    // BINARY32: a finite sample that the cfg's scale overflows (a = 1e308, sample 2^30).
+    let cfg5 = String::from_utf8(bytes("wisp-comtrade-relay-recordings/5.cfg")).unwrap();
+    let mut b32 = bytes("wisp-comtrade-relay-recordings/5.dat");
+    b32[8..12].copy_from_slice(&(1i32 << 30).to_le_bytes());
+    let line = cfg5.lines().nth(2).unwrap();
+    let mut fields: Vec<&str> = line.split(',').collect();
+    fields[5] = "1e308";
+    let huge = cfg5.replacen(line, &fields.join(","), 1);
+    let e = comtrade::parse("5.cfg", huge.as_bytes(), &b32, &ReadOptions::default()).unwrap_err();
+    assert_eq!(e.location, Some(Location::Record(1)));
+    assert!(e.message.contains("'Ia' decodes to inf"), "{e}");
+    assert!(e.message.contains("overflows"), "{e}");
+}
+
 /// A minimal 1991 cfg: no revision field, 10-field analog lines, no timemult line.
 const CFG_1991: &str = "ST,DEV\n1,1A,0D\n1,V1,A,,kV,0.5,1,0,-32767,32767\n50\n1\n1000,3\n\
                         01/01/91,00:00:00.000000\n01/01/91,00:00:00.001000\nASCII\n";

@@ -12,6 +12,7 @@
 //! [`InputError`] naming the file, the place (line, record, byte or channel) and the fix, and
 //! never a shortened or silently repaired trace.
 
+mod buffer;
 pub mod comtrade;
 pub mod delimited;
 pub mod mcap;
@@ -212,11 +213,33 @@ impl Trace {
 /// selection. `place(k)` turns a 0-based sample index into a location for messages.
 pub fn finish(
     file: &str,
+    time_s: Vec<f64>,
+    channels: Vec<Channel>,
+    meta: TraceMeta,
+    opts: &ReadOptions,
+    place: impl Fn(usize) -> Location,
+) -> InputResult<Trace> {
+    finish_values(file, time_s, channels, meta, opts, place, Values::Unchecked)
+}
+
+/// What a reader already knows of its channel values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Values {
+    /// Not checked: [`finish`] scans them for NaN and infinities.
+    Unchecked,
+    /// Every value is finite (checked as it was decoded, while in cache).
+    Finite,
+}
+
+/// [`finish`], told what the reader already checked.
+pub(crate) fn finish_values(
+    file: &str,
     mut time_s: Vec<f64>,
     mut channels: Vec<Channel>,
     mut meta: TraceMeta,
     opts: &ReadOptions,
     place: impl Fn(usize) -> Location,
+    values: Values,
 ) -> InputResult<Trace> {
     if time_s.len() < 2 {
         return Err(InputError::new(
@@ -226,7 +249,18 @@ pub fn finish(
             "check that the export contains data rows",
         ));
     }
-    for c in &channels {
+    // The finiteness scan reads every value once more: one channel per thread.
+    let non_finite: Vec<Option<usize>> = {
+        use rayon::prelude::*;
+        channels
+            .par_iter()
+            .map(|c| match values {
+                Values::Unchecked => c.values.iter().position(|v| !v.is_finite()),
+                Values::Finite => None,
+            })
+            .collect()
+    };
+    for (c, non_finite) in channels.iter().zip(non_finite) {
         if c.values.len() != time_s.len() {
             return Err(InputError::new(
                 file,
@@ -239,7 +273,7 @@ pub fn finish(
                 "the file is truncated or its columns are misaligned; re-export it",
             ));
         }
-        if let Some(k) = c.values.iter().position(|v| !v.is_finite()) {
+        if let Some(k) = non_finite {
             return Err(InputError::new(
                 file,
                 Some(place(k)),

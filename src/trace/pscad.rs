@@ -12,6 +12,7 @@
 //! saved as `.out`, a row with the wrong column count, or time columns that disagree between
 //! files are errors naming the file and line. `.psout` is closed binary: convert it first.
 
+use super::buffer::column;
 use super::source::{load, Stream};
 use super::{
     finish, sanitize, Channel, InputError, InputResult, KeepSet, Location, ReadOptions, Trace,
@@ -367,8 +368,8 @@ pub fn parse_out(
     };
     read(&mut input, &mut line, 1)?;
     let guess = (len / (cols as u64 * 20).max(1)) as usize + 16;
-    let mut time = Vec::with_capacity(guess);
-    let mut values: Vec<Vec<f64>> = vec![Vec::with_capacity(guess); wanted.len()];
+    let mut time = column(guess);
+    let mut values: Vec<Vec<f64>> = wanted.iter().map(|_| column(guess)).collect();
     let mut row = vec![0.0; cols];
     let mut n_line = 1;
     while read(&mut input, &mut line, n_line + 1)? > 0 {

@@ -12,6 +12,8 @@
 
 use super::cfg::{clean, finite};
 use super::{Cfg, DatFormat, Decoded, Src};
+use crate::trace::buffer::column;
+use crate::trace::Values;
 use crate::trace::{sanitize, InputError, InputResult, Location};
 use rayon::prelude::*;
 
@@ -73,6 +75,7 @@ pub(super) fn decode_ascii(
     Ok(Decoded {
         stamps,
         columns,
+        values: Values::Unchecked,
         extra: (extra > 0).then(|| {
             format!(
                 "{extra} record line(s) past endsamp {need} in the .dat ignored (the cfg declares \
@@ -208,7 +211,14 @@ pub(super) fn decode_binary(
             f64::from(f32::from_le_bytes(b))
         }),
     }
-    .map_err(|(k, j)| binary_missing(src, cfg, &names[kept[j]], k, k * rec + cols[j].off))?;
+    .map_err(|(k, j, v)| {
+        let (name, byte) = (&names[kept[j]], k * rec + cols[j].off);
+        if v.is_nan() {
+            binary_missing(src, cfg, name, k, byte)
+        } else {
+            binary_infinite(src, &cfg.analogs[kept[j]], name, (k, byte), v)
+        }
+    })?;
     let stamps = match binary_stamps(src, body, rec) {
         Ok(s) => Some(s),
         Err(e) if cfg.by_stamp() => return Err(e),
@@ -218,6 +228,7 @@ pub(super) fn decode_binary(
     Ok(Decoded {
         stamps,
         columns,
+        values: Values::Finite,
         extra: (extra > 0).then(|| {
             format!(
                 "{extra} byte(s) past endsamp {need} in the .dat ignored ({} whole record(s) of \
@@ -234,8 +245,8 @@ pub(super) fn decode_binary(
 }
 
 /// Decodes the kept channels; `raw` returns NaN for a missing-value code (and FLOAT32 NaN
-/// stays NaN), which is reported as the 0-based record and the index in `cols` (the first in
-/// file order, blocks before channels). The channels are split into one group per thread
+/// stays NaN). The first value that is not finite is reported as the 0-based record, the
+/// index in `cols` and the value (the first in file order, blocks before channels). The channels are split into one group per thread
 /// (rayon); each group walks the data in blocks that stay in cache, channel by channel within
 /// a block, so each output column is written sequentially.
 fn columns<const W: usize>(
@@ -251,18 +262,19 @@ fn columns<const W: usize>(
         .par_chunks(group)
         .enumerate()
         .map(|(g, part)| {
-            decode_group(body, rec, per_block, part, &raw).map_err(|(k, j)| (k, g * group + j))
+            decode_group(body, rec, per_block, part, &raw)
+                .map_err(|(k, j, v)| (k, g * group + j, v))
         })
         .collect();
     let mut out = Vec::with_capacity(cols.len());
-    let mut first: Option<(usize, usize)> = None;
+    let mut first: Option<(usize, usize, f64)> = None;
     for result in groups {
         match result {
             Ok(part) => out.extend(part),
-            Err((k, j)) => {
-                let key = |(k, j): (usize, usize)| (k / per_block, j);
-                if first.is_none_or(|f| key((k, j)) < key(f)) {
-                    first = Some((k, j));
+            Err((k, j, v)) => {
+                let key = |k: usize, j: usize| (k / per_block, j);
+                if first.is_none_or(|f| key(k, j) < key(f.0, f.1)) {
+                    first = Some((k, j, v));
                 }
             }
         }
@@ -270,14 +282,17 @@ fn columns<const W: usize>(
     first.map_or(Ok(out), Err)
 }
 
-/// Decoded columns, or the first missing value as `(record, column index)`.
-type Decode = Result<Vec<Vec<f64>>, (usize, usize)>;
+/// Decoded columns, or the first value that is not finite as `(record, column index,
+/// value)`: NaN for a missing-value code, ±inf for an infinite FLOAT32 sample or a scale
+/// that overflows.
+type Decode = Result<Vec<Vec<f64>>, (usize, usize, f64)>;
 
 /// Bytes of records decoded at a time by one thread (stays in its L2 cache).
 const DECODE_BLOCK_BYTES: usize = 1 << 16;
 
-/// The columns `cols` of every record, block by block; the first missing value as
-/// `(record, index in cols)`.
+/// The columns `cols` of every record, block by block, each block checked for values that
+/// are not finite while it is in cache (so the trace's final checks need not read the columns
+/// again); the first such value as `(record, index in cols, value)`.
 fn decode_group<const W: usize>(
     body: &[u8],
     rec: usize,
@@ -286,7 +301,7 @@ fn decode_group<const W: usize>(
     raw: &impl Fn([u8; W]) -> f64,
 ) -> Decode {
     let n = body.len() / rec;
-    let mut out: Vec<Vec<f64>> = cols.iter().map(|_| Vec::with_capacity(n)).collect();
+    let mut out: Vec<Vec<f64>> = cols.iter().map(|_| column(n)).collect();
     for (b, block) in body.chunks(per_block * rec).enumerate() {
         for (j, (col, c)) in out.iter_mut().zip(cols).enumerate() {
             let start = col.len();
@@ -297,8 +312,8 @@ fn decode_group<const W: usize>(
                     .map_or(f64::NAN, raw);
                 (c.a * x + c.b) * c.ratio
             }));
-            if let Some(i) = col[start..].iter().position(|v| v.is_nan()) {
-                return Err((b * per_block + i, j));
+            if let Some(i) = col[start..].iter().position(|v| !v.is_finite()) {
+                return Err((b * per_block + i, j, col[start + i]));
             }
         }
     }
@@ -307,28 +322,28 @@ fn decode_group<const W: usize>(
 
 /// The u32 timestamps of the records; the missing-value code 0xFFFFFFFF is an error.
 fn binary_stamps(src: &Src, body: &[u8], rec: usize) -> InputResult<Vec<f64>> {
-    body.chunks_exact(rec)
-        .enumerate()
-        .map(|(k, r)| {
-            r.get(4..8)
-                .and_then(|b| <[u8; 4]>::try_from(b).ok())
-                .map(u32::from_le_bytes)
-                .filter(|&t| t != u32::MAX)
-                .map(f64::from)
-                .ok_or_else(|| {
-                    InputError::new(
-                        &src.dat,
-                        Some(Location::Record(k + 1)),
-                        format!(
-                            "timestamp is the missing-value code 0xFFFFFFFF (byte {})",
-                            k * rec + 4
-                        ),
-                        "time comes from the timestamps here (nrates = 0 or samp = 0); fix the \
-                         export or declare the sample rate in the cfg",
-                    )
-                })
-        })
-        .collect()
+    let mut out = column(body.len() / rec);
+    for (k, r) in body.chunks_exact(rec).enumerate() {
+        let stamp = r
+            .get(4..8)
+            .and_then(|b| <[u8; 4]>::try_from(b).ok())
+            .map(u32::from_le_bytes)
+            .filter(|&t| t != u32::MAX)
+            .ok_or_else(|| {
+                InputError::new(
+                    &src.dat,
+                    Some(Location::Record(k + 1)),
+                    format!(
+                        "timestamp is the missing-value code 0xFFFFFFFF (byte {})",
+                        k * rec + 4
+                    ),
+                    "time comes from the timestamps here (nrates = 0 or samp = 0); fix the \
+                     export or declare the sample rate in the cfg",
+                )
+            })?;
+        out.push(f64::from(stamp));
+    }
+    Ok(out)
 }
 
 fn binary_truncated(src: &Src, cfg: &Cfg, rec: usize, len: usize) -> InputError {
@@ -351,6 +366,27 @@ fn binary_truncated(src: &Src, cfg: &Cfg, rec: usize, len: usize) -> InputError 
             cfg.format.width(),
             cfg.digitals.div_ceil(16)
         ),
+    )
+}
+
+fn binary_infinite(
+    src: &Src,
+    analog: &super::Analog,
+    name: &str,
+    (k, byte): (usize, usize),
+    v: f64,
+) -> InputError {
+    InputError::new(
+        &src.dat,
+        Some(Location::Record(k + 1)),
+        format!(
+            "channel '{}' decodes to {v} at byte {byte} (the sample is infinite, or the cfg's \
+             scale a = {}, b = {} overflows it)",
+            sanitize(name),
+            analog.a,
+            analog.b
+        ),
+        "fix the channel's a and b in the cfg, or cut the trace before this record",
     )
 }
 

@@ -50,7 +50,7 @@ mod time;
 mod write;
 
 use super::source::Loaded;
-use super::{finish, Channel, InputError, InputResult, Location, ReadOptions, Trace};
+use super::{finish_values, Channel, InputError, InputResult, Location, ReadOptions, Trace};
 use cff::split_cff;
 use cfg::{kept_channels, line_error, parse_cfg, unique_names};
 use dat::{decode_ascii, decode_binary};
@@ -289,6 +289,8 @@ struct Decoded {
     /// time comes from the rates).
     stamps: Option<Vec<f64>>,
     columns: Vec<Vec<f64>>,
+    /// Whether the decoder checked every value finite.
+    values: crate::trace::Values,
     /// Warning about records past `endsamp`.
     extra: Option<String>,
 }
@@ -341,9 +343,8 @@ fn decode(
             values,
         })
         .collect();
-    finish(&src.dat, time, channels, meta, opts, |k| {
-        Location::Record(k + 1)
-    })
+    let place = |k| Location::Record(k + 1);
+    finish_values(&src.dat, time, channels, meta, opts, place, decoded.values)
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -66,7 +66,7 @@ fn segments(rates: &[Rate], n: usize) -> Vec<Segment> {
 /// Time from the rates: samples of a segment are `1/samp` apart, and its first sample comes
 /// `1/samp` after the last of the previous segment, unless `starts` places it (a pause).
 fn rate_time(segments: &[Segment], starts: &[Option<f64>], n: usize) -> Vec<f64> {
-    let mut time: Vec<f64> = Vec::with_capacity(n);
+    let mut time: Vec<f64> = crate::trace::buffer::column(n);
     for (i, seg) in segments.iter().enumerate() {
         let step = 1.0 / seg.samp;
         let base = match (starts.get(i).copied().flatten(), time.last()) {

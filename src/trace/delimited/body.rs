@@ -9,6 +9,7 @@
 //! a quoted field cannot span lines. It does not detect the dialect or read the header.
 
 use super::{sanitize, Dialect, Header, InputError, InputResult, Location, MAX_LINE_BYTES};
+use crate::trace::buffer::column;
 use rayon::prelude::*;
 use std::io::{BufRead, Read};
 
@@ -69,7 +70,7 @@ impl Body<'_> {
         mut input: impl BufRead + Send,
         rows_hint: usize,
     ) -> InputResult<(Vec<Vec<f64>>, Lines)> {
-        let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(rows_hint); self.kept.len()];
+        let mut cols: Vec<Vec<f64>> = self.kept.iter().map(|_| column(rows_hint)).collect();
         let mut lines = Lines(Vec::new());
         let (mut line, mut samples) = (self.first_line, 0);
         // Buffers are reused from batch to batch (fresh memory costs a page fault per page).
