@@ -13,7 +13,8 @@
 //!   dip, so it is ≤ the paper's I_mono (eq. Imono, on the raw trajectory).
 //! - `i_max_equivalent_pu` ([`DipCurve::equivalent`]): the I_max at which the optimum, seen
 //!   the same way, dips exactly as deep as the trace, `dip_seen(I_eq) = dip_measured`, found
-//!   by Illinois false position between I_th and `i_mono_measured_pu`. Its tolerance is the
+//!   by Illinois false position between I_th and `i_mono_measured_pu`, on a grid of limits
+//!   shared by every trace under the same conditions. Its tolerance is the
 //!   pack's `i_eq_tol_pu` widened by the trace's noise through the curve's slope,
 //!   `tol = i_eq_tol_pu + noise/|d dip_seen/dI|`.
 //!
@@ -334,8 +335,9 @@ impl<'a> DipCurve<'a> {
     /// to a bracket with no grid point inside, in which I_eq is interpolated linearly. The grid
     /// is the same for every trace under the same conditions, so a campaign's traces share
     /// their solves (a trial anywhere would give each trace its own); the interpolation error,
-    /// `≈ grid_pu²/8 · |dip''/dip'|`, is below 1e-4 pu for a 5e-3 pu grid on the paper's case
-    /// (`tests`: against a 1e-4 pu grid).
+    /// `≈ grid_pu²/8 · |dip''/dip'|`, is below 1e-4 pu for a 5e-3 pu grid and 1e-3 pu for a
+    /// 0.02 pu grid on the paper's case (`tests/equivalent.rs`: the dip of the optimum at a
+    /// known limit off the grid inverts back to that limit).
     pub fn equivalent(
         &self,
         dip_measured_pu: f64,
