@@ -1,9 +1,9 @@
-//! Comparing a measured trace with the band ([`check`]), by **gfmcheck's own** pass rule: DyCoV
+//! Comparing a measured trace with the band ([`check()`]), by **gfmcheck's own** pass rule: DyCoV
 //! defines none (reference note §4).
 
 use super::*;
 
-/// Outcome of [`check`].
+/// Outcome of [`check()`].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EnvelopeCheck {
     /// `true` when at least one sample was checked and none violated the band.

@@ -7,7 +7,7 @@
 //! from it the way RTE's DyCoV tool does (reference note `envelopes-rte-dycov.md` §1): the min
 //! and max of five curves (nominal, the `(D·r, H/r)` pairs for `r` = RatioMin and RatioMax, and
 //! two margin curves), widened by a time tunnel, offset by `P0` with the sign of `Δθ` and
-//! clipped. [`check`] then compares a measured trace with the band, using **gfmcheck's own**
+//! clipped. [`check()`] then compares a measured trace with the band, using **gfmcheck's own**
 //! pass rule: DyCoV defines none (note §4).
 //!
 //! Two modes ([`Compat`]):

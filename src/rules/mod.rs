@@ -10,7 +10,7 @@
 //! Unknown keys, metrics, units or schema versions are load errors ([`InputError`], naming the
 //! file, the key and the line), never silently ignored.
 //!
-//! Inputs: pack text (a file, or a pack shipped inside the binary: [`builtin`]) and, for
+//! Inputs: pack text (a file, or a pack shipped inside the binary: [`builtin()`]) and, for
 //! [`RulePack::evaluate`], a [`Context`]: the [`Measurements`] of one trace (src/measure.rs,
 //! whose definitions every metric uses), the declared test and the OCP bound's dip.
 //! Output: one [`CriterionResult`] per criterion, in pack order, with the source status printed

@@ -2,7 +2,7 @@
 //! specification's block order: measurement lags of P, Q, |v| → P-overload PI limiters →
 //! P–f droop → angle integrator; Q–V droop (with the Q-overload PIs) → voltage PI → E
 //! limits → EMF `E∠δ` behind the virtual impedance `Rv + jXv` → the shared output stage of
-//! [`super::stage`] (circular current clamp = switched virtual impedance, inner current
+//! [`super::stage`](mod@super::stage) (circular current clamp = switched virtual impedance, inner current
 //! loop). P, Q and |v| are measured at the inverter terminal (the filter capacitor node).
 //!
 //! States (after the network's): `Pf, Qf, Vf, xPmax, xPmin, xQmax, xQmin, δ, xv, iv_d, iv_q`.

@@ -2,7 +2,7 @@
 //! samples) and written once, front to back. On Linux with transparent huge pages in `madvise`
 //! mode (the default of most distributions, and of these machines), each 4 KiB page of a fresh
 //! buffer costs a page fault on its first write: about 40 % of a COMTRADE FLOAT32 decode of
-//! 1 M × 10 channels (69 ms; 41 ms with huge pages, `benches/readers.rs`). [`column`] asks the
+//! 1 M × 10 channels (69 ms; 41 ms with huge pages, `benches/readers.rs`). [`column()`] asks the
 //! kernel to back a large buffer with huge pages (`madvise(MADV_HUGEPAGE)`, 512 times fewer
 //! faults).
 //!

@@ -19,7 +19,7 @@ const LOG_TIME_NOTE: &str = "no time field given (--mcap-time-field): time is th
 /// The numeric fields of one topic, column by column.
 pub(super) struct Table {
     pub(super) topic: String,
-    /// The encoding in words (see [`Decoder::label`]).
+    /// The encoding in words (see [`super::Decoder::label`]).
     encoding: String,
     /// Whether the channels are arrays (batches of samples per message).
     batched: bool,
