@@ -3,7 +3,9 @@
 
 Writes one file of 500,000 rows x 10 float columns (time first, then 9 signals), every value
 written "%.8e" (~77 MB), then times, best of --repeat runs each on a warm page cache:
-  * `gfmcheck inspect FILE` as a whole process (read, parse every column, hash, report),
+  * `gfmcheck inspect FILE` as a whole process (read, parse every column, report; inspect
+    reports no hash and computes none, while check and audit hash every file they read:
+    SHA-256 at about 1.5 GB/s, some 50 ms of CPU on this file),
   * polars.read_csv with 2 threads and with 1 (if polars is installed),
   * pandas.read_csv, C engine (pandas 3 parses floats round-trip by default) (if pandas is installed),
 and prints each time and the ratio gfmcheck / peer (below 1: gfmcheck is faster). The

@@ -107,7 +107,11 @@ fn run_simple(cmd: &Command) -> Result<String> {
             read,
             format,
         } => {
-            let mut opts = gfmcheck::trace::ReadOptions::default();
+            // `inspect` reports no hash, so it computes none (check and audit do).
+            let mut opts = gfmcheck::trace::ReadOptions {
+                skip_sha256: true,
+                ..Default::default()
+            };
             read.apply(&mut opts);
             inspect(files, &opts, *format)
         }

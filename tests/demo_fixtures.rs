@@ -181,7 +181,10 @@ fn each_demo_case_gets_its_class() {
             pack_source: pack_arg,
             conditions_files: vec![(
                 cond_path.clone(),
-                gfmcheck::trace::source::load(&cond_path).unwrap().sha256,
+                gfmcheck::trace::source::load(&cond_path)
+                    .unwrap()
+                    .sha256
+                    .unwrap(),
             )],
             unit: Default::default(),
             measurement_point: None,

@@ -153,12 +153,13 @@ proptest! {
     }
 }
 
-/// A file of several blocks and batches (the body is parsed in 1 MiB blocks, four at a time):
+/// A file of several blocks and batches (the body is parsed in 256 KiB blocks, two in the first
+/// batch, then sixteen at a time; a block after a comment line moves its rows up):
 /// every value read, the line of an error in a late block exact, and blank and comment lines
 /// between blocks counted.
 #[test]
 fn large_files_are_read_across_blocks_with_exact_lines() {
-    let rows = 120_000; // ~6 MB: six blocks, two batches
+    let rows = 120_000; // ~6 MB: about 24 blocks, three batches
     let mut text = String::from("time,a,b\n");
     for k in 0..rows {
         if k == 50_000 {
@@ -230,6 +231,100 @@ proptest! {
         let got = &t.channel("x").unwrap().values;
         for (g, e) in got.iter().zip(&expect) {
             prop_assert_eq!(g.to_bits(), e.to_bits());
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    /// Rows are read alike whatever their layout: plain rows (parsed straight from the block)
+    /// and rows with CRLF, padding, quoted numbers, a quoted separator in an unkept text column,
+    /// or comment and blank lines before them (split line by line) give the same values, and a
+    /// bad value after them is still reported on its own line.
+    #[test]
+    fn every_row_layout_reads_the_same(
+        rows in prop::collection::vec((any::<f64>().prop_filter("finite", |v| v.is_finite()), 0u8..6), 1..50),
+        bad in any::<bool>(),
+    ) {
+        // The first data row is plain: the header detection needs a row of numbers.
+        let mut text = String::from("t,x,label\n-1,0,0\n");
+        let mut line = 2;
+        for (k, &(v, layout)) in rows.iter().enumerate() {
+            let row = match layout {
+                0 => format!("{k},{v:e},7\n"),
+                1 => format!("{k},{v:e},7\r\n"),
+                2 => format!("{k}, {v:e} ,7\n"),
+                3 => format!("{k},\"{v:e}\",7\n"),
+                4 => format!("{k},{v:e},\"a,b\"\n"),
+                _ => {
+                    line += 2;
+                    format!("# note\n\n{k},{v:e},7\n")
+                }
+            };
+            line += 1;
+            text.push_str(&row);
+        }
+        if bad {
+            text.push_str(&format!("{},1e,7\n", rows.len()));
+        }
+        let opts = ReadOptions { keep: Some(vec!["x".into()]), ..ReadOptions::default() };
+        let got = delimited::parse_bytes("layouts.csv", text.as_bytes(), &opts);
+        if bad {
+            let e = got.unwrap_err();
+            prop_assert_eq!(&e.location, &Some(Location::Line(line + 1)), "{}", e);
+        } else {
+            let t = got.unwrap();
+            let want: Vec<u64> = std::iter::once(0.0).chain(rows.iter().map(|&(v, _)| format!("{v:e}").parse::<f64>().unwrap())).map(f64::to_bits).collect();
+            let got: Vec<u64> = t.channel("x").unwrap().values.iter().map(|v| v.to_bits()).collect();
+            prop_assert_eq!(got, want);
+            let time: Vec<f64> = (-1..rows.len() as i64).map(|k| k as f64).collect();
+            prop_assert_eq!(&t.time_s, &time);
+        }
+    }
+}
+
+/// Every file a trace is read from is hashed unless the caller asks not to (`inspect`, which
+/// reports no hash): the same samples either way, the SHA-256 of each file's bytes by default,
+/// none with `skip_sha256`. CSV, COMTRADE (`.cfg` + `.dat`), PSCAD (`.inf` + `.out`) and MCAP.
+#[test]
+fn files_are_hashed_unless_the_caller_skips_it() {
+    use gfmcheck::trace::source::sha256_hex;
+    for (rel, keep, time) in [
+        ("demo/insufficient_margin.csv", None, None),
+        ("models/droop-1.4.cfg", None, None),
+        // A partial output set: the channel kept is in one of the .out files present.
+        (
+            "external/wangziwei-pnnl39-3ibr-partial/3IBR.inf",
+            Some(vec!["Erc_1".to_string()]),
+            None,
+        ),
+        ("models/hybrid-1.3.mcap", None, Some("t".to_string())),
+    ] {
+        let path = fixture(rel);
+        let hashed_opts = ReadOptions {
+            keep,
+            mcap_time_field: time,
+            ..ReadOptions::default()
+        };
+        let hashed = gfmcheck::trace::read(&path, &hashed_opts).unwrap();
+        let want: Vec<String> = hashed
+            .meta
+            .files
+            .iter()
+            .map(|f| sha256_hex(&std::fs::read(f).unwrap()))
+            .collect();
+        assert_eq!(hashed.meta.sha256, want, "{rel}");
+        let opts = ReadOptions {
+            skip_sha256: true,
+            ..hashed_opts
+        };
+        let bare = gfmcheck::trace::read(&path, &opts).unwrap();
+        assert!(bare.meta.sha256.is_empty(), "{rel}");
+        assert_eq!(bare.meta.files, hashed.meta.files, "{rel}");
+        assert_eq!(bare.time_s, hashed.time_s, "{rel}");
+        for (a, b) in bare.channels.iter().zip(&hashed.channels) {
+            assert_eq!(a.values, b.values, "{rel}");
         }
     }
 }

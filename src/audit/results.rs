@@ -107,7 +107,9 @@ fn read_rows(path: &Path) -> std::io::Result<Vec<Row>> {
 fn file_sha(path: &Path) -> String {
     Stream::open(path)
         .and_then(Stream::finish)
-        .unwrap_or_else(|_| "missing".into())
+        .ok()
+        .flatten()
+        .unwrap_or_else(|| "missing".into())
 }
 
 /// The pack a test uses and the SHA-256 of its text (a file's bytes, a built-in's text).

@@ -179,7 +179,11 @@ fn load_conditions(p: &Path) -> Result<(Declaration, String)> {
             "a conditions file is TOML text in UTF-8",
         )
     })?;
-    Ok((Declaration::parse(&name, &text)?, loaded.sha256))
+    // `load` hashes, so the hash is always there.
+    Ok((
+        Declaration::parse(&name, &text)?,
+        loaded.sha256.unwrap_or_default(),
+    ))
 }
 
 /// Longest stretch after the jump over which the trace is compared with the frozen-voltage

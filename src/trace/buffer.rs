@@ -22,6 +22,15 @@ pub(crate) fn column<T>(capacity: usize) -> Vec<T> {
     v
 }
 
+/// `len` zeros, backed by huge pages when they span at least two: freshly mapped memory, so
+/// a page is first touched (and faulted in) by whoever writes it first, and pages never
+/// written (an estimate too large) cost no memory.
+pub(crate) fn zeroed_column(len: usize) -> Vec<f64> {
+    let v = vec![0.0; len];
+    advise_huge(&v);
+    v
+}
+
 #[cfg(target_os = "linux")]
 fn advise_huge<T>(v: &Vec<T>) {
     let bytes = v.capacity().saturating_mul(std::mem::size_of::<T>());
@@ -49,7 +58,7 @@ fn advise_huge<T>(_: &Vec<T>) {}
 
 #[cfg(test)]
 mod tests {
-    use super::column;
+    use super::{column, zeroed_column};
 
     #[test]
     fn a_column_is_an_ordinary_empty_vec_with_the_capacity_asked() {
@@ -59,6 +68,15 @@ mod tests {
             v.extend((0..n).map(|k| k as f64));
             assert_eq!(v.len(), n);
             assert!(v.iter().enumerate().all(|(k, &x)| x == k as f64));
+        }
+    }
+
+    #[test]
+    fn a_zeroed_column_is_that_many_zeros() {
+        for n in [0, 1, 1000, 3 << 20] {
+            let v = zeroed_column(n);
+            assert_eq!(v.len(), n);
+            assert!(v.iter().all(|&x| x.to_bits() == 0));
         }
     }
 }

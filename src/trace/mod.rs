@@ -96,6 +96,9 @@ pub struct ReadOptions {
     pub mcap_time_field: Option<String>,
     /// On repeated time stamps keep the last sample instead of failing.
     pub dedupe_time: bool,
+    /// Do not hash the files read ([`TraceMeta::sha256`] is then empty): for a caller that
+    /// reports no hash (`inspect`). Default `false`: every file read is hashed.
+    pub skip_sha256: bool,
 }
 
 /// Detects the format of `path` from its extension, then its first bytes.
@@ -132,10 +135,11 @@ fn looks_textual(head: &[u8]) -> bool {
 /// `.cfg` or `.cff`). CSV, PSCAD and MCAP are streamed, so only the kept channels stay in
 /// memory.
 /// Every file read is listed in [`TraceMeta::files`] with the SHA-256 of the bytes parsed
-/// ([`TraceMeta::sha256`]); `path` itself is opened once (see [`source`]).
+/// ([`TraceMeta::sha256`], unless [`ReadOptions::skip_sha256`]); `path` itself is opened once
+/// (see [`source`]).
 pub fn read(path: &Path, opts: &ReadOptions) -> InputResult<Trace> {
     let file = path.display().to_string();
-    let mut stream = source::Stream::open(path)?;
+    let mut stream = source::Stream::open_with(path, !opts.skip_sha256)?;
     let format = match opts.format {
         Some(f) => f,
         None => detect(path, stream.head()?)?,
@@ -158,9 +162,10 @@ pub fn read(path: &Path, opts: &ReadOptions) -> InputResult<Trace> {
     })
 }
 
-/// `trace` with `files` (path, SHA-256) as the files read.
-fn with_files(mut trace: Trace, files: Vec<(PathBuf, String)>) -> Trace {
-    (trace.meta.files, trace.meta.sha256) = files.into_iter().unzip();
+/// `trace` with `files` (path, SHA-256 if hashed) as the files read.
+fn with_files(mut trace: Trace, files: Vec<(PathBuf, Option<String>)>) -> Trace {
+    trace.meta.sha256 = files.iter().filter_map(|(_, h)| h.clone()).collect();
+    trace.meta.files = files.into_iter().map(|(p, _)| p).collect();
     trace
 }
 

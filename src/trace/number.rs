@@ -52,50 +52,30 @@ fn eight_value(v: u64) -> u64 {
 }
 
 /// The number at the start of `s` and the bytes it spans, when the fast path applies.
+#[inline(always)]
 pub(crate) fn prefix(s: &[u8]) -> Option<(f64, usize)> {
-    let mut i = 0;
-    let neg = match s.first() {
-        Some(b'-') => {
-            i = 1;
-            true
-        }
-        Some(b'+') => {
-            i = 1;
-            false
-        }
-        _ => false,
-    };
+    let first = *s.first()?;
+    let neg = first == b'-';
+    let mut i = usize::from(neg | (first == b'+'));
     let mut mant: u64 = 0;
-    let mut digits = 0u32;
-    let mut exp: i32 = 0;
     let int_start = i;
-    let n = digits_at(s, &mut i, &mut mant);
-    digits += n;
+    let mut digits = digits_at(s, &mut i, &mut mant);
     let mut any = i > int_start;
+    let mut exp: i32 = 0;
     if s.get(i) == Some(&b'.') {
         i += 1;
-        let frac_start = i;
         let n = digits_at(s, &mut i, &mut mant);
         digits += n;
         exp -= n as i32;
-        any |= i > frac_start;
+        any |= n > 0;
     }
     if !any || digits > 19 {
         return None;
     }
     if matches!(s.get(i), Some(b'e' | b'E')) {
-        i += 1;
-        let eneg = match s.get(i) {
-            Some(b'-') => {
-                i += 1;
-                true
-            }
-            Some(b'+') => {
-                i += 1;
-                false
-            }
-            _ => false,
-        };
+        let sign = s.get(i + 1).copied().unwrap_or(0);
+        let eneg = sign == b'-';
+        i += 1 + usize::from(eneg | (sign == b'+'));
         let e_start = i;
         let mut e: i32 = 0;
         while let Some(&b) = s.get(i).filter(|b| b.is_ascii_digit()) {
@@ -110,15 +90,19 @@ pub(crate) fn prefix(s: &[u8]) -> Option<(f64, usize)> {
         }
         exp += if eneg { -e } else { e };
     }
-    let v = if mant == 0 {
-        0.0
-    } else if mant > 1 << 53 || !(-22..=22).contains(&exp) {
-        return None;
-    } else if exp < 0 {
-        mant as f64 / POW10[exp.unsigned_abs() as usize]
+    if mant > 1 << 53 || !(-22..=22).contains(&exp) {
+        return (mant == 0).then_some((if neg { -0.0 } else { 0.0 }, i));
+    }
+    // One of the two powers is 10^0, so the result is rounded once (Clinger), and the sign of
+    // the exponent selects a table entry instead of a branch (data signs are random: a branch
+    // on them mispredicts about every other number).
+    let up = POW10[if exp > 0 { exp as usize } else { 0 }];
+    let down = POW10[if exp < 0 {
+        exp.unsigned_abs() as usize
     } else {
-        mant as f64 * POW10[exp as usize]
-    };
+        0
+    }];
+    let v = mant as f64 * up / down;
     Some((if neg { -v } else { v }, i))
 }
 

@@ -13,7 +13,7 @@
 //! files are errors naming the file and line. `.psout` is closed binary: convert it first.
 
 use super::buffer::column;
-use super::source::{load, Stream};
+use super::source::{load_with, Stream};
 use super::{
     finish, sanitize, Channel, InputError, InputResult, KeepSet, Location, ReadOptions, Trace,
     TraceMeta,
@@ -47,7 +47,7 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
     let inf_file = inf_path.display().to_string();
     let inf = if is_out {
         drop(given);
-        load(&inf_path).map_err(|e| {
+        load_with(&inf_path, !opts.skip_sha256).map_err(|e| {
             InputError::new(
                 &path.display().to_string(),
                 None,
@@ -69,7 +69,7 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
     let mut time: Option<(String, Vec<f64>)> = None;
     let mut channels = Vec::new();
     let mut files = vec![inf_path.clone()];
-    let mut sha256 = vec![inf.sha256];
+    let mut sha256: Vec<String> = inf.sha256.into_iter().collect();
     for k in needed_files(&chans, keep.as_ref()) {
         let p = out_path(&stem, k);
         let single = stem.with_extension("out");
@@ -78,14 +78,14 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
         } else {
             p
         };
-        let mut out = Stream::open(&p).map_err(|e| {
+        let mut out = Stream::open_with(&p, !opts.skip_sha256).map_err(|e| {
             let names: Vec<String> = in_file(&chans, k).iter().map(|c| sanitize(&c.name)).collect();
             InputError::new(&e.file, None, format!("declared by {} but {}; it holds {}", sanitize(&inf_file), e.message, names.join(", ")), "copy the whole output set, or pass `map`/`keep` with channels from the files that are present")
         })?;
         let name = p.display().to_string();
         let len = out.len;
         let (t, mut chs) = read_out(&name, &mut out.reader, len, k, &chans, keep.as_ref())?;
-        sha256.push(out.finish()?);
+        sha256.extend(out.finish()?);
         merge_time(&mut time, &name, t)?;
         channels.append(&mut chs);
         files.push(p);

@@ -4,7 +4,8 @@
 //! A regular file is either loaded whole ([`load`]) or streamed ([`Stream`]); in both cases
 //! its SHA-256 is computed from the very bytes that are parsed, so the traceability hash in a
 //! report can never describe other bytes than the verdict does (a pipe reopened, a file
-//! replaced between two reads). A pipe or FIFO (`<(cat trace.csv)`, `mkfifo`) is read fully
+//! replaced between two reads). A caller that reports no hash (`inspect`) can open a stream
+//! without one ([`Stream::open_with`]), which saves about a third of a CSV read's CPU. A pipe or FIFO (`<(cat trace.csv)`, `mkfifo`) is read fully
 //! into memory up to [`PIPE_CAP_BYTES`] and refused beyond, with the reason. Directories,
 //! devices (`/dev/zero`, `/dev/stdin` of a terminal) and sockets are refused before a byte
 //! is read, so an endless source cannot exhaust memory. Symbolic links are followed.
@@ -88,14 +89,14 @@ fn kind(path: &Path) -> InputResult<Kind> {
 pub struct Loaded {
     /// The bytes read.
     pub bytes: Vec<u8>,
-    /// Their SHA-256, lowercase hex.
-    pub sha256: String,
+    /// Their SHA-256, lowercase hex (`None` only from a stream opened without hashing).
+    pub sha256: Option<String>,
 }
 
 impl From<Vec<u8>> for Loaded {
     /// Bytes already in memory (a test, an embedded file), hashed here.
     fn from(bytes: Vec<u8>) -> Self {
-        let sha256 = sha256_hex(&bytes);
+        let sha256 = Some(sha256_hex(&bytes));
         Self { bytes, sha256 }
     }
 }
@@ -105,27 +106,36 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     format!("{:x}", Sha256::digest(bytes))
 }
 
-/// Reads the whole of `path` (a regular file, or a pipe up to [`PIPE_CAP_BYTES`]).
+/// Reads the whole of `path` (a regular file, or a pipe up to [`PIPE_CAP_BYTES`]), hashed.
 pub fn load(path: &Path) -> InputResult<Loaded> {
-    Stream::open(path)?.into_loaded()
+    load_with(path, true)
 }
 
-/// A reader that hashes every byte it passes on (the inside of a [`Stream`]).
+/// [`load`], hashed only when `sha256` is set.
+pub fn load_with(path: &Path, sha256: bool) -> InputResult<Loaded> {
+    Stream::open_with(path, sha256)?.into_loaded()
+}
+
+/// A reader that hashes every byte it passes on, when it has a hasher (the inside of a
+/// [`Stream`]).
 pub struct Hashing {
     inner: Box<dyn Read + Send>,
-    hasher: Sha256,
+    hasher: Option<Sha256>,
 }
 
 impl Read for Hashing {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
         let n = self.inner.read(buf)?;
-        self.hasher.update(&buf[..n]);
+        if let Some(h) = &mut self.hasher {
+            h.update(&buf[..n]);
+        }
         Ok(n)
     }
 }
 
-/// An input read front to back, hashed as it is read. Parse from [`Stream::reader`], then
-/// call [`Stream::finish`] for the hash (it reads and hashes whatever the parser left).
+/// An input read front to back, hashed as it is read (unless opened without). Parse from
+/// [`Stream::reader`], then call [`Stream::finish`] for the hash (it reads and hashes
+/// whatever the parser left).
 pub struct Stream {
     /// Buffered reader over the input; every byte it yields is hashed once.
     pub reader: BufReader<Hashing>,
@@ -137,9 +147,14 @@ pub struct Stream {
 }
 
 impl Stream {
-    /// Opens `path` for streaming: a regular file directly, a pipe after reading it into
-    /// memory (refused beyond [`PIPE_CAP_BYTES`]).
+    /// Opens `path` for streaming, hashed: a regular file directly, a pipe after reading it
+    /// into memory (refused beyond [`PIPE_CAP_BYTES`]).
     pub fn open(path: &Path) -> InputResult<Stream> {
+        Self::open_with(path, true)
+    }
+
+    /// [`Stream::open`], hashed only when `sha256` is set.
+    pub fn open_with(path: &Path, sha256: bool) -> InputResult<Stream> {
         let open = || std::fs::File::open(path).map_err(|e| cannot_read(path, e));
         let (inner, len, piped): (Box<dyn Read + Send>, u64, bool) = match kind(path)? {
             Kind::File(len) => (Box::new(open()?), len, false),
@@ -170,7 +185,7 @@ impl Stream {
                 1 << 16,
                 Hashing {
                     inner,
-                    hasher: Sha256::new(),
+                    hasher: sha256.then(Sha256::new),
                 },
             ),
             len,
@@ -185,11 +200,16 @@ impl Stream {
         self.reader.fill_buf().map_err(|e| cannot_read(&path, e))
     }
 
-    /// Reads the rest of the input (hashing it) and returns the SHA-256 of all its bytes.
-    pub fn finish(mut self) -> InputResult<String> {
+    /// Reads the rest of the input (hashing it) and returns the SHA-256 of all its bytes
+    /// (`None` when opened without hashing; then nothing more is read).
+    pub fn finish(mut self) -> InputResult<Option<String>> {
+        if self.reader.get_ref().hasher.is_none() {
+            return Ok(None);
+        }
         std::io::copy(&mut self.reader, &mut std::io::sink())
             .map_err(|e| cannot_read(&self.path, e))?;
-        Ok(format!("{:x}", self.reader.into_inner().hasher.finalize()))
+        let hasher = self.reader.into_inner().hasher;
+        Ok(hasher.map(|h| format!("{:x}", h.finalize())))
     }
 
     /// The whole input in memory with its hash (for formats parsed from bytes).

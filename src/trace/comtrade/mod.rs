@@ -120,12 +120,12 @@ pub fn read(path: &Path, main: &Loaded, opts: &ReadOptions) -> InputResult<Trace
     if is_cff(path, bytes) {
         let mut trace = parse_cff(&path.display().to_string(), bytes, opts)?;
         trace.meta.files = vec![path.to_path_buf()];
-        trace.meta.sha256 = vec![main.sha256.clone()];
+        trace.meta.sha256 = main.sha256.iter().cloned().collect();
         return Ok(trace);
     }
     let given_dat = has_extension(path, "dat");
     let other_path = companion(path, if given_dat { "cfg" } else { "dat" })?;
-    let other = super::source::load(&other_path)?;
+    let other = super::source::load_with(&other_path, !opts.skip_sha256)?;
     let ((cfg_path, cfg), (dat_path, dat)) = if given_dat {
         ((other_path, &other), (path.to_path_buf(), main))
     } else {
@@ -135,7 +135,7 @@ pub fn read(path: &Path, main: &Loaded, opts: &ReadOptions) -> InputResult<Trace
         cfg: cfg_path.display().to_string(),
         dat: dat_path.display().to_string(),
         files: vec![cfg_path, dat_path],
-        sha256: vec![cfg.sha256.clone(), dat.sha256.clone()],
+        sha256: [cfg, dat].iter().filter_map(|f| f.sha256.clone()).collect(),
         cff: false,
     };
     decode(&src, &cfg.bytes, 1, &dat.bytes, None, opts)
