@@ -205,3 +205,47 @@ proptest! {
         let _ = pscad::parse_out("f.out", &out[..], out.len() as u64, cols, &[]);
     }
 }
+
+/// A `.out` of several blocks and batches (rows are parsed in 256 KiB blocks in parallel):
+/// every value read across a blank line, the line of a bad value in a late block exact (and
+/// not taken for a text report), and a line without end refused instead of buffered.
+#[test]
+fn large_out_files_are_read_across_blocks_with_exact_lines() {
+    let rows = 30_000; // ~2 MB: about 8 blocks, two batches
+    let mut text = String::from(" PSCAD title line\n");
+    for k in 0..rows {
+        if k == 12_345 {
+            text.push('\n');
+        }
+        let t = k as f64 * 5e-5;
+        text.push_str(&format!(
+            "  {:.12E}  {:.10E}  {:.10E}\n",
+            t,
+            t.sin(),
+            (k as f64).sqrt()
+        ));
+    }
+    let (t, v) = pscad::parse_out("big.out", text.as_bytes(), text.len() as u64, 3, &[2]).unwrap();
+    assert_eq!(t.len(), rows);
+    assert_eq!(v[0].len(), rows);
+    let k = 20_000;
+    let want: f64 = format!("{:.10E}", (k as f64).sqrt()).parse().unwrap();
+    assert_eq!(v[0][k].to_bits(), want.to_bits());
+    assert_eq!(
+        t[rows - 1],
+        format!("{:.12E}", (rows - 1) as f64 * 5e-5)
+            .parse::<f64>()
+            .unwrap()
+    );
+    // Row k is on line k + 2, plus 1 after the blank line.
+    let bad = 25_000;
+    let needle = format!("  {:.12E}  ", bad as f64 * 5e-5);
+    let broken = text.replacen(&needle, &format!("{needle}x"), 1);
+    let e = pscad::parse_out("big.out", broken.as_bytes(), 0, 3, &[2]).unwrap_err();
+    assert_eq!(e.location, Some(Location::Line(bad + 3)), "{e}");
+    assert!(!e.message.contains("text report"), "{e}");
+    let endless = format!("title\n 0.0 1.0 2.0\n{}", " 1.0".repeat(5 << 20));
+    let e = pscad::parse_out("endless.out", endless.as_bytes(), 0, 3, &[2]).unwrap_err();
+    assert!(e.message.contains("line longer than 16 MiB"), "{e}");
+    assert_eq!(e.location, Some(Location::Line(3)), "{e}");
+}

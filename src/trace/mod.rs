@@ -19,6 +19,7 @@ pub mod mcap;
 pub mod names;
 mod number;
 pub mod pscad;
+mod rows;
 pub mod save;
 pub mod source;
 

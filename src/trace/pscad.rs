@@ -12,13 +12,14 @@
 //! saved as `.out`, a row with the wrong column count, or time columns that disagree between
 //! files are errors naming the file and line. `.psout` is closed binary: convert it first.
 
-use super::buffer::column;
+use super::delimited::MAX_LINE_BYTES;
+use super::rows::{self, Block, RowParser};
 use super::source::{load_with, Stream};
 use super::{
     finish, sanitize, Channel, InputError, InputResult, KeepSet, Location, ReadOptions, Trace,
     TraceMeta,
 };
-use std::io::BufRead;
+use std::io::{BufRead, Read};
 use std::path::Path;
 
 /// One `.inf` line.
@@ -109,7 +110,7 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
 /// Reads `.out` number `k` and returns its time column and the requested channels in it.
 fn read_out(
     name: &str,
-    input: impl BufRead,
+    input: impl BufRead + Send,
     len: u64,
     k: usize,
     chans: &[InfChannel],
@@ -346,75 +347,127 @@ pub fn parse(
 }
 
 /// Parses one `.out` from `input` (streamed; `len` sizes the columns): skips the title line,
-/// checks `cols` numbers per row, returns time and the requested columns.
+/// checks `cols` numbers per row, returns time and the requested columns. The rows are read
+/// in blocks parsed in parallel ([`super::rows`]); a line longer than
+/// [`super::delimited::MAX_LINE_BYTES`] is refused.
 pub fn parse_out(
     file: &str,
-    mut input: impl BufRead,
+    mut input: impl BufRead + Send,
     len: u64,
     cols: usize,
     wanted: &[usize],
 ) -> InputResult<(Vec<f64>, Vec<Vec<f64>>)> {
-    let mut line = Vec::new();
-    let read = |input: &mut dyn BufRead, line: &mut Vec<u8>, n: usize| {
-        line.clear();
-        input.read_until(b'\n', line).map_err(|e| {
+    let rows = OutRows { file, cols, wanted };
+    let mut title = Vec::new();
+    let got = (&mut input)
+        .take(MAX_LINE_BYTES + 1)
+        .read_until(b'\n', &mut title)
+        .map_err(|e| {
             InputError::new(
                 file,
-                Some(Location::Line(n)),
-                format!("read error: {e}"),
+                Some(Location::Line(1)),
+                format!("read error: {}", sanitize(&e.to_string())),
                 "check the file",
             )
-        })
-    };
-    read(&mut input, &mut line, 1)?;
-    let guess = (len / (cols as u64 * 20).max(1)) as usize + 16;
-    let mut time = column(guess);
-    let mut values: Vec<Vec<f64>> = wanted.iter().map(|_| column(guess)).collect();
-    let mut row = vec![0.0; cols];
-    let mut n_line = 1;
-    while read(&mut input, &mut line, n_line + 1)? > 0 {
-        n_line += 1;
-        let text = std::str::from_utf8(&line).map_err(|e| {
-            InputError::new(
-                file,
-                Some(Location::Line(n_line)),
-                format!(
-                    "not text at column {}: a PSCAD .out is ASCII numbers",
-                    e.valid_up_to() + 1
-                ),
-                "this file is binary or damaged; use the .inf/.out set PSCAD wrote",
-            )
         })?;
-        let mut n = 0;
-        for tok in text.split_ascii_whitespace() {
-            let v = fortran_f64(tok).ok_or_else(|| {
-                let report = time.is_empty();
-                InputError::new(file, Some(Location::Line(n_line)), format!("'{}' is not a number{}", sanitize(&tok.chars().take(30).collect::<String>()), if report { " (this looks like a text report, not PSCAD channel data)" } else { "" }), if report { "point to the run's data files (name_01.out …); other .out files in the folder may be reports" } else { "the file is damaged; re-export it" })
-            })?;
-            if n < cols {
-                row[n] = v;
-            }
-            n += 1;
-        }
-        if n == 0 {
-            continue;
-        }
-        if n != cols {
-            return Err(InputError::new(
-                file,
-                Some(Location::Line(n_line)),
-                format!("{n} numbers where the .inf implies {cols} (time + channels)"),
-                "the file is truncated or does not belong to this .inf",
-            ));
-        }
-        time.push(row[0]);
-        for (slot, &c) in values.iter_mut().zip(wanted) {
-            slot.push(row[c]);
-        }
+    if got as u64 > MAX_LINE_BYTES {
+        return Err(rows.long_line(1));
     }
-    time.shrink_to_fit();
-    values.iter_mut().for_each(|v| v.shrink_to_fit());
-    Ok((time, values))
+    let src = rows::Input {
+        file,
+        first_line: 2,
+        len_hint: len,
+        columns: 1 + wanted.len(),
+    };
+    let guess = (len / (cols as u64 * 20).max(1)) as usize + 16;
+    let (mut out, _) = rows::read(&src, input, guess, &rows)?;
+    let time = out.remove(0);
+    Ok((time, out))
+}
+
+/// The rows of one `.out`: `cols` whitespace-separated numbers (time first), of which time
+/// and the `wanted` columns are kept.
+struct OutRows<'a> {
+    file: &'a str,
+    cols: usize,
+    wanted: &'a [usize],
+}
+
+impl RowParser for OutRows<'_> {
+    fn parse_block(&self, b: &[u8], dst: &mut [&mut [f64]], first: bool) -> Block {
+        let mut block = Block::new();
+        let mut row = vec![0.0; self.cols];
+        let mut pos = 0;
+        while pos < b.len() {
+            let end = memchr::memchr(b'\n', &b[pos..]).map_or(b.len(), |i| pos + i + 1);
+            let line = &b[pos..end];
+            pos = end;
+            let text = match std::str::from_utf8(line) {
+                Ok(t) => t,
+                Err(e) => {
+                    return block.fail(
+                        format!(
+                            "not text at column {}: a PSCAD .out is ASCII numbers",
+                            e.valid_up_to() + 1
+                        ),
+                        "this file is binary or damaged; use the .inf/.out set PSCAD wrote",
+                    )
+                }
+            };
+            let mut n = 0;
+            for tok in text.split_ascii_whitespace() {
+                let Some(v) = fortran_f64(tok) else {
+                    // Nothing read yet: the file may be one of PSCAD's text reports.
+                    let report = first && block.rows == 0;
+                    let cell = sanitize(&tok.chars().take(30).collect::<String>());
+                    return if report {
+                        block.fail(format!("'{cell}' is not a number (this looks like a text report, not PSCAD channel data)"), "point to the run's data files (name_01.out …); other .out files in the folder may be reports")
+                    } else {
+                        block.fail(
+                            format!("'{cell}' is not a number"),
+                            "the file is damaged; re-export it",
+                        )
+                    };
+                };
+                if n < self.cols {
+                    row[n] = v;
+                }
+                n += 1;
+            }
+            if n == 0 {
+                block.skip();
+                continue;
+            }
+            if n != self.cols {
+                return block.fail(
+                    format!(
+                        "{n} numbers where the .inf implies {} (time + channels)",
+                        self.cols
+                    ),
+                    "the file is truncated or does not belong to this .inf",
+                );
+            }
+            let r = block.rows;
+            dst[0][r] = row[0];
+            for (out, &c) in dst[1..].iter_mut().zip(self.wanted) {
+                out[r] = row[c];
+            }
+            block.row();
+        }
+        block
+    }
+
+    fn long_line(&self, line: usize) -> InputError {
+        InputError::new(
+            self.file,
+            Some(Location::Line(line)),
+            format!(
+                "line longer than {} MiB: a PSCAD .out has one sample per line",
+                MAX_LINE_BYTES >> 20
+            ),
+            "this file is binary or damaged; use the .inf/.out set PSCAD wrote",
+        )
+    }
 }
 
 /// Fortran-formatted number: also `1.0D+03` and the exponent-letter-less `0.123-104`.

@@ -9,6 +9,7 @@
 //! not unique); units come from a units row, a `[unit]`/`(unit)` suffix or PowerFactory's
 //! ` in unit` suffix. It does not guess what a channel means (see [`crate::mapping`]).
 
+use super::rows;
 use super::{
     finish, sanitize, Channel, InputError, InputResult, Location, ReadOptions, Trace, TraceMeta,
 };
@@ -86,14 +87,18 @@ pub fn parse(
     let body_input = std::io::Cursor::new(head.rest.into_bytes()).chain(input);
     let body = Body {
         file,
-        first_line: *first_data_line,
         d: dialect,
         width,
         kept: &kept,
         header: &header,
-        len_hint,
     };
-    let (mut cols, lines) = body.read(body_input, rows_hint + rows_hint / 20 + 16)?;
+    let src = rows::Input {
+        file,
+        first_line: *first_data_line,
+        len_hint,
+        columns: kept.len(),
+    };
+    let (mut cols, lines) = rows::read(&src, body_input, rows_hint + rows_hint / 20 + 16, &body)?;
     let time_pos = kept.iter().position(|&c| c == time_col).unwrap_or(0);
     let scale = header.time_scale(time_col);
     let mut meta = TraceMeta {
