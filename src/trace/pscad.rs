@@ -348,7 +348,7 @@ pub fn parse(
 
 /// Parses one `.out` from `input` (streamed; `len` sizes the columns): skips the title line,
 /// checks `cols` numbers per row, returns time and the requested columns. The rows are read
-/// in blocks parsed in parallel ([`super::rows`]); a line longer than
+/// in blocks parsed in parallel (the crate's `trace::rows`); a line longer than
 /// [`super::delimited::MAX_LINE_BYTES`] is refused.
 pub fn parse_out(
     file: &str,
