@@ -249,3 +249,70 @@ fn large_out_files_are_read_across_blocks_with_exact_lines() {
     assert!(e.message.contains("line longer than 16 MiB"), "{e}");
     assert_eq!(e.location, Some(Location::Line(3)), "{e}");
 }
+
+/// An error in a set's values names the `.out` that holds them and its exact line (blank
+/// lines counted), not the `.inf`: time going backwards (time is read from the first `.out`),
+/// a NaN in a kept channel (an unkept one is not read), and a second file whose time column
+/// differs from the first.
+#[test]
+fn value_errors_name_the_out_file_and_its_line() {
+    let inf: String = (1..=11)
+        .map(|n| format!("PGB({n}) Output Desc=\"c{n}\" Group=\"G\" Units=\"pu\"\n"))
+        .collect();
+    let chans = pscad::parse_inf("s.inf", inf.as_bytes()).unwrap();
+    let row = |t: f64, v: &str| format!(" {t:.4E}{}\n", format!(" {v}").repeat(10));
+    let first = format!(
+        "title\n{}{}\n{}",
+        row(0.0, "1.0"),
+        row(0.2, "1.0"),
+        row(0.1, "1.0")
+    );
+    let opts = ReadOptions::default();
+    let e = pscad::parse("s.inf", &chans, &[("s_01.out", 1, first.as_bytes())], &opts).unwrap_err();
+    assert_eq!(
+        (e.file.as_str(), &e.location),
+        ("s_01.out", &Some(Location::Line(5))),
+        "{e}"
+    );
+    assert!(e.message.contains("backwards"), "{e}");
+
+    // Channel c1 (the line's second number) is NaN on line 3.
+    let nan = format!(
+        "title\n{} 1.0000E-1 NaN{}\n",
+        row(0.0, "1.0"),
+        " 1.0".repeat(9)
+    );
+    let e = pscad::parse("s.inf", &chans, &[("s_01.out", 1, nan.as_bytes())], &opts).unwrap_err();
+    assert_eq!(
+        (e.file.as_str(), &e.location),
+        ("s_01.out", &Some(Location::Line(3))),
+        "{e}"
+    );
+    assert!(e.message.contains("number 2 on the line is NaN"), "{e}");
+    let only_c2 = ReadOptions {
+        keep: Some(vec!["G:c2".into()]),
+        ..ReadOptions::default()
+    };
+    let t = pscad::parse(
+        "s.inf",
+        &chans,
+        &[("s_01.out", 1, nan.as_bytes())],
+        &only_c2,
+    )
+    .unwrap();
+    assert_eq!(t.channel("G:c2").unwrap().values, vec![1.0, 1.0]);
+
+    let one = format!("title\n{}{}", row(0.0, "1.0"), row(0.1, "1.0"));
+    let two = "title\n 0.0 1.0\n\n 0.2 1.0\n";
+    let outs: [(&str, usize, &[u8]); 2] = [
+        ("s_01.out", 1, one.as_bytes()),
+        ("s_02.out", 2, two.as_bytes()),
+    ];
+    let e = pscad::parse("s.inf", &chans, &outs, &opts).unwrap_err();
+    assert_eq!(
+        (e.file.as_str(), &e.location),
+        ("s_02.out", &Some(Location::Line(4))),
+        "{e}"
+    );
+    assert!(e.message.contains("differs from s_01.out"), "{e}");
+}

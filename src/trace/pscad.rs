@@ -16,8 +16,8 @@ use super::delimited::MAX_LINE_BYTES;
 use super::rows::{self, Block, RowParser};
 use super::source::{load_with, Stream};
 use super::{
-    finish, sanitize, Channel, InputError, InputResult, KeepSet, Location, ReadOptions, Trace,
-    TraceMeta,
+    finish_values, sanitize, Channel, InputError, InputResult, KeepSet, Location, ReadOptions,
+    Trace, TraceMeta, Values,
 };
 use std::io::{BufRead, Read};
 use std::path::Path;
@@ -67,7 +67,7 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
     let chans = parse_inf(&inf_file, &inf_bytes)?;
     let keep = super::resolve_keep(&inf_file, opts, chans.iter().map(|c| c.name.as_str()))?;
     let stem = inf_path.with_extension("");
-    let mut time: Option<(String, Vec<f64>)> = None;
+    let mut time: Option<Time> = None;
     let mut channels = Vec::new();
     let mut files = vec![inf_path.clone()];
     let mut sha256: Vec<String> = inf.sha256.into_iter().collect();
@@ -87,11 +87,10 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
         let len = out.len;
         let (t, mut chs) = read_out(&name, &mut out.reader, len, k, &chans, keep.as_ref())?;
         sha256.extend(out.finish()?);
-        merge_time(&mut time, &name, t)?;
+        merge_time(&mut time, t)?;
         channels.append(&mut chs);
         files.push(p);
     }
-    let time_s = time.map(|(_, t)| t).unwrap_or_default();
     let meta = TraceMeta {
         revision: format!(
             "PSCAD .inf/.out ({} channels declared, {} file(s) read)",
@@ -102,9 +101,47 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
         sha256,
         ..TraceMeta::default()
     };
-    finish(&inf_file, time_s, channels, meta, opts, |k| {
-        Location::Line(k + 2)
-    })
+    assemble(&inf_file, time, channels, meta, opts)
+}
+
+/// The time column of a set: from its first `.out` (`file`), with the line of each row.
+struct Time {
+    file: String,
+    t: Vec<f64>,
+    lines: rows::Lines,
+}
+
+/// The trace of a set: its time and channel values were checked finite as they were parsed,
+/// so what is left (time order, length) is reported on the line of the first `.out`, where
+/// the time column is read (the `.inf` when no `.out` was read).
+fn assemble(
+    inf_file: &str,
+    time: Option<Time>,
+    channels: Vec<Channel>,
+    meta: TraceMeta,
+    opts: &ReadOptions,
+) -> InputResult<Trace> {
+    let Some(time) = time else {
+        return finish_values(
+            inf_file,
+            Vec::new(),
+            channels,
+            meta,
+            opts,
+            |_| Location::Line(1),
+            Values::Finite,
+        );
+    };
+    let lines = time.lines;
+    finish_values(
+        &time.file,
+        time.t,
+        channels,
+        meta,
+        opts,
+        |k| Location::Line(lines.line_of(k)),
+        Values::Finite,
+    )
 }
 
 /// Reads `.out` number `k` and returns its time column and the requested channels in it.
@@ -115,7 +152,7 @@ fn read_out(
     k: usize,
     chans: &[InfChannel],
     keep: Option<&KeepSet>,
-) -> InputResult<(Vec<f64>, Vec<Channel>)> {
+) -> InputResult<(Time, Vec<Channel>)> {
     let in_file = in_file(chans, k);
     let cols = 1 + in_file.iter().map(|c| column_of(c.pgb)).max().unwrap_or(0);
     let wanted: Vec<&InfChannel> = in_file
@@ -123,7 +160,7 @@ fn read_out(
         .filter(|c| keep.is_none_or(|k| k.contains(c.name.as_str())))
         .collect();
     let columns: Vec<usize> = wanted.iter().map(|c| column_of(c.pgb)).collect();
-    let (t, values) = parse_out(name, input, len, cols, &columns)?;
+    let (t, values, lines) = read_rows(name, input, len, cols, &columns)?;
     let chs = wanted
         .iter()
         .zip(values)
@@ -133,7 +170,12 @@ fn read_out(
             values: v,
         })
         .collect();
-    Ok((t, chs))
+    let time = Time {
+        file: name.to_string(),
+        t,
+        lines,
+    };
+    Ok((time, chs))
 }
 
 /// The channels of file `k`: a slice, since `chans` is sorted by PGB index ([`parse_inf`]).
@@ -149,17 +191,18 @@ fn column_of(pgb: usize) -> usize {
 }
 
 /// Keeps the first file's time column and checks every later one against it.
-fn merge_time(time: &mut Option<(String, Vec<f64>)>, name: &str, t: Vec<f64>) -> InputResult<()> {
+fn merge_time(time: &mut Option<Time>, next: Time) -> InputResult<()> {
     match time {
-        None => *time = Some((name.to_string(), t)),
-        Some((first, t0)) => {
+        None => *time = Some(next),
+        Some(first) => {
+            let (t0, t) = (&first.t, &next.t);
             if let Some(i) = (0..t0.len().max(t.len())).find(|&i| t0.get(i) != t.get(i)) {
                 return Err(InputError::new(
-                    name,
-                    Some(Location::Line(i + 2)),
+                    &next.file,
+                    Some(Location::Line(next.lines.line_of(i))),
                     format!(
                         "time column differs from {} ({} vs {} rows)",
-                        sanitize(first),
+                        sanitize(&first.file),
                         t.len(),
                         t0.len()
                     ),
@@ -329,10 +372,9 @@ pub fn parse(
     let keep = super::resolve_keep(inf_file, opts, chans.iter().map(|c| c.name.as_str()))?;
     for &(name, k, bytes) in outs {
         let (t, mut chs) = read_out(name, bytes, bytes.len() as u64, k, chans, keep.as_ref())?;
-        merge_time(&mut time, name, t)?;
+        merge_time(&mut time, t)?;
         channels.append(&mut chs);
     }
-    let time_s = time.map(|(_, t)| t).unwrap_or_default();
     let meta = TraceMeta {
         revision: format!(
             "PSCAD .inf/.out ({} channels declared, {} file(s) read)",
@@ -341,22 +383,31 @@ pub fn parse(
         ),
         ..TraceMeta::default()
     };
-    finish(inf_file, time_s, channels, meta, opts, |k| {
-        Location::Line(k + 2)
-    })
+    assemble(inf_file, time, channels, meta, opts)
 }
 
 /// Parses one `.out` from `input` (streamed; `len` sizes the columns): skips the title line,
-/// checks `cols` numbers per row, returns time and the requested columns. The rows are read
-/// in blocks parsed in parallel (the crate's `trace::rows`); a line longer than
-/// [`super::delimited::MAX_LINE_BYTES`] is refused.
+/// checks `cols` numbers per row, every kept one finite, returns time and the requested
+/// columns. The rows are read in blocks parsed in parallel (the crate's `trace::rows`); a
+/// line longer than [`super::delimited::MAX_LINE_BYTES`] is refused.
 pub fn parse_out(
+    file: &str,
+    input: impl BufRead + Send,
+    len: u64,
+    cols: usize,
+    wanted: &[usize],
+) -> InputResult<(Vec<f64>, Vec<Vec<f64>>)> {
+    read_rows(file, input, len, cols, wanted).map(|(t, v, _)| (t, v))
+}
+
+/// [`parse_out`], with the line of each row.
+fn read_rows(
     file: &str,
     mut input: impl BufRead + Send,
     len: u64,
     cols: usize,
     wanted: &[usize],
-) -> InputResult<(Vec<f64>, Vec<Vec<f64>>)> {
+) -> InputResult<(Vec<f64>, Vec<Vec<f64>>, rows::Lines)> {
     let rows = OutRows { file, cols, wanted };
     let mut title = Vec::new();
     let got = (&mut input)
@@ -380,9 +431,9 @@ pub fn parse_out(
         columns: 1 + wanted.len(),
     };
     let guess = (len / (cols as u64 * 20).max(1)) as usize + 16;
-    let (mut out, _) = rows::read(&src, input, guess, &rows)?;
+    let (mut out, lines) = rows::read(&src, input, guess, &rows)?;
     let time = out.remove(0);
-    Ok((time, out))
+    Ok((time, out, lines))
 }
 
 /// The rows of one `.out`: `cols` whitespace-separated numbers (time first), of which time
@@ -447,9 +498,20 @@ impl RowParser for OutRows<'_> {
                     "the file is truncated or does not belong to this .inf",
                 );
             }
+            let kept = std::iter::once(0).chain(self.wanted.iter().copied());
+            if let Some(c) = kept.clone().find(|&c| !row[c].is_finite()) {
+                let what = if c == 0 {
+                    "time (the line's first number)".to_string()
+                } else {
+                    format!("number {} on the line", c + 1)
+                };
+                return block.fail(
+                    format!("{what} is {}: every value kept must be finite", row[c]),
+                    "the export holds NaN/inf values; fix the source or cut the trace",
+                );
+            }
             let r = block.rows;
-            dst[0][r] = row[0];
-            for (out, &c) in dst[1..].iter_mut().zip(self.wanted) {
+            for (out, c) in dst.iter_mut().zip(kept) {
                 out[r] = row[c];
             }
             block.row();
