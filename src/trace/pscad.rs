@@ -9,8 +9,9 @@
 //! (`name_r00001.inf`) follow the same rule with their own stem.
 //!
 //! Only the `.out` files holding requested channels are read. A missing `.out`, a text report
-//! saved as `.out`, a row with the wrong column count, or time columns that disagree between
-//! files are errors naming the file and line. `.psout` is closed binary: convert it first.
+//! saved as `.out`, a row with the wrong column count, a kept value that is not finite, time
+//! that does not increase, or time columns that disagree between files are errors naming the
+//! `.out` and its line. `.psout` is closed binary: convert it first.
 
 use super::delimited::MAX_LINE_BYTES;
 use super::rows::{self, Block, RowParser};
