@@ -122,27 +122,12 @@ fn assemble(
     meta: TraceMeta,
     opts: &ReadOptions,
 ) -> InputResult<Trace> {
-    let Some(time) = time else {
-        return finish_values(
-            inf_file,
-            Vec::new(),
-            channels,
-            meta,
-            opts,
-            |_| Location::Line(1),
-            Values::Finite,
-        );
+    let (file, t, lines) = match time {
+        Some(time) => (time.file, time.t, Some(time.lines)),
+        None => (inf_file.to_string(), Vec::new(), None),
     };
-    let lines = time.lines;
-    finish_values(
-        &time.file,
-        time.t,
-        channels,
-        meta,
-        opts,
-        |k| Location::Line(lines.line_of(k)),
-        Values::Finite,
-    )
+    let place = |k| Location::Line(lines.as_ref().map_or(1, |l| l.line_of(k)));
+    finish_values(&file, t, channels, meta, opts, place, Values::Finite)
 }
 
 /// Reads `.out` number `k` and returns its time column and the requested channels in it.
@@ -521,13 +506,10 @@ impl RowParser for OutRows<'_> {
     }
 
     fn long_line(&self, line: usize) -> InputError {
-        InputError::new(
+        rows::long_line(
             self.file,
-            Some(Location::Line(line)),
-            format!(
-                "line longer than {} MiB: a PSCAD .out has one sample per line",
-                MAX_LINE_BYTES >> 20
-            ),
+            line,
+            "a PSCAD .out",
             "this file is binary or damaged; use the .inf/.out set PSCAD wrote",
         )
     }

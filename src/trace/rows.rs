@@ -33,6 +33,20 @@ pub(crate) trait RowParser: Sync {
     fn long_line(&self, line: usize) -> InputError;
 }
 
+/// The error for a line of `file` longer than [`MAX_LINE_BYTES`] at (1-based) `line`, in a
+/// format (`what`, "a PSCAD .out") that has one sample per line.
+pub(crate) fn long_line(file: &str, line: usize, what: &str, fix: &'static str) -> InputError {
+    InputError::new(
+        file,
+        Some(Location::Line(line)),
+        format!(
+            "line longer than {} MiB: {what} has one sample per line",
+            MAX_LINE_BYTES >> 20
+        ),
+        fix,
+    )
+}
+
 /// The input of [`read`]: the file it names, where it starts, how large it is.
 pub(crate) struct Input<'a> {
     pub(crate) file: &'a str,

@@ -5,10 +5,11 @@
 //! its SHA-256 is computed from the very bytes that are parsed, so the traceability hash in a
 //! report can never describe other bytes than the verdict does (a pipe reopened, a file
 //! replaced between two reads). A caller that reports no hash (`inspect`) can open a stream
-//! without one ([`Stream::open_with`]), which saves about a third of a CSV read's CPU. A pipe or FIFO (`<(cat trace.csv)`, `mkfifo`) is read fully
-//! into memory up to [`PIPE_CAP_BYTES`] and refused beyond, with the reason. Directories,
-//! devices (`/dev/zero`, `/dev/stdin` of a terminal) and sockets are refused before a byte
-//! is read, so an endless source cannot exhaust memory. Symbolic links are followed.
+//! without one ([`Stream::open_with`]), which saves about a third of a CSV read's CPU. A pipe
+//! or FIFO (`<(cat trace.csv)`, `mkfifo`) is read fully into memory up to [`PIPE_CAP_BYTES`]
+//! and refused beyond, with the reason. Directories, devices (`/dev/zero`, `/dev/stdin` of a
+//! terminal) and sockets are refused before a byte is read, so an endless source cannot
+//! exhaust memory. Symbolic links are followed.
 //!
 //! It does not detect formats or parse (that is [`super::read`] and the readers), and it
 //! never writes.
@@ -208,8 +209,11 @@ impl Stream {
         }
         std::io::copy(&mut self.reader, &mut std::io::sink())
             .map_err(|e| cannot_read(&self.path, e))?;
-        let hasher = self.reader.into_inner().hasher;
-        Ok(hasher.map(|h| format!("{:x}", h.finalize())))
+        Ok(self
+            .reader
+            .into_inner()
+            .hasher
+            .map(|h| format!("{:x}", h.finalize())))
     }
 
     /// The whole input in memory with its hash (for formats parsed from bytes).

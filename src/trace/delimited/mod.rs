@@ -152,13 +152,10 @@ pub fn parse(
 pub const MAX_LINE_BYTES: u64 = 16 << 20;
 
 pub(super) fn long_line(file: &str, line: usize) -> InputError {
-    InputError::new(
+    rows::long_line(
         file,
-        Some(Location::Line(line)),
-        format!(
-            "line longer than {} MiB: a delimited trace has one sample per line",
-            MAX_LINE_BYTES >> 20
-        ),
+        line,
+        "a delimited trace",
         "check that the file is delimited text with line breaks (or choose --input-format)",
     )
 }
