@@ -191,13 +191,66 @@ fn the_bound_holds_and_direct_current_enforcement_comes_close() {
             "{k}: {i} vs bound {bound}"
         );
     }
-    let vsm = row("vsm");
+    // Every run was read on its model's own geometric end: the unlimited reference ran (a
+    // failed one would leave the window at the bound's start and count the tail of the
+    // model's longer Proposition-1 dip behind its virtual impedance as a Phase-2 dip).
+    for m in &v.models {
+        assert!(m.notes.is_empty(), "{}: {:?}", m.model, m.notes);
+        for r in &m.runs {
+            let w = r.window_start_ms.expect("read on a window");
+            assert!(
+                w >= v.window_ms.unwrap().0 && w < 1e3 / 60.0,
+                "{}: {w}",
+                m.model
+            );
+        }
+    }
+}
+
+/// The VSM's steady-state limit ImaxSS bounds its angle across Xe (asin(Xe·ImaxSS)) at the
+/// PLL's speed: following the run's I_max it limits current almost directly and comes
+/// close to the bound; held below the bound's I_mono it caps the recovery power at every
+/// I_max, so no fast clamp makes it monotonic (a control deficiency, not a current one).
+#[test]
+fn the_vsm_steady_state_limit_decides_whether_it_can_recover() {
+    let held = Model::parse(
+        "held.toml",
+        "schema = \"gfmcheck.model/1\"\nkind = \"vsm\"\n\
+         [vsm]\nimax_ss_follows_i_max = false\nimax_ss_pu = 1.2\n",
+    )
+    .unwrap();
+    let models = vec![
+        ("vsm".to_string(), Model::resolve("vsm").unwrap()),
+        ("held".to_string(), held),
+    ];
+    let vs = ValidateSettings {
+        i_lo_pu: 1.3,
+        i_hi_pu: 2.1,
+        i_step_pu: 0.1,
+        bracket_pu: 0.01,
+        plot_i_max_pu: vec![],
+        ..ValidateSettings::default()
+    };
+    let c = TestConditions::new();
+    let v = validate::run(&models, &c, &Default::default(), &Default::default(), &vs).unwrap();
+    let bound = v.bound_i_mono_pu.unwrap();
+    let i = v.models[0]
+        .i_mono_pu
+        .expect("the VSM recovers within the range");
     assert!(
-        vsm.i_mono_pu.is_none_or(|i| i >= 1.2 * bound),
-        "vsm: {:?} ({}) vs bound {bound}",
-        vsm.i_mono_pu,
-        vsm.status
+        i >= bound - vs.bracket_pu && i <= 1.1 * bound,
+        "{i} vs {bound}"
     );
+    assert_eq!(
+        v.models[1].status, "none_in_range",
+        "{:?}",
+        v.models[1].runs
+    );
+    // More current does not remove its dip (0.1 pu and more, growing above 1.4 pu): current
+    // is not what it lacks.
+    let dips: Vec<f64> = v.models[1].runs.iter().filter_map(|r| r.dip_pu).collect();
+    assert!(dips.iter().all(|d| *d >= 0.1), "{dips:?}");
+    assert!(dips.last() >= dips.get(1), "{dips:?}");
 }
 
 #[test]

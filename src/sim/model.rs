@@ -222,6 +222,19 @@ impl Model {
         }
     }
 
+    /// The model as it runs at `i_max_pu`, with every parameter that follows the run's I_max
+    /// (the VSM's `imax_ss_follows_i_max`) pinned to that value: the same controller at any
+    /// other clamp, as `validate`'s unlimited reference needs. Unchanged for a model without
+    /// such a parameter.
+    pub fn pinned_at(&self, i_max_pu: f64) -> Model {
+        let mut m = self.clone();
+        if let Some(p) = m.vsm.as_mut().filter(|p| p.imax_ss_follows_i_max) {
+            p.imax_ss_pu = i_max_pu;
+            p.imax_ss_follows_i_max = false;
+        }
+        m
+    }
+
     /// The conditions the model runs on: the declared ones, with the model's LC filter when
     /// they declare none (the reference models drive a bridge behind an LC filter).
     pub fn conditions(&self, c: &TestConditions) -> TestConditions {

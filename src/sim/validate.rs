@@ -149,6 +149,9 @@ pub struct ModelRun {
     pub recovered: bool,
     /// Largest |i2| after the jump (pu).
     pub i2_max_pu: Option<f64>,
+    /// Start of the Phase-2 window this run was read on (ms after the jump): the end of the
+    /// model's own geometric dip, never before the bound's start.
+    pub window_start_ms: Option<f64>,
     /// Why the run failed (it then counts as not monotonic).
     pub error: Option<String>,
 }
@@ -181,6 +184,8 @@ pub struct ModelResult {
     pub paper_i_mono_pu: Option<f64>,
     /// Every run, by current.
     pub runs: Vec<ModelRun>,
+    /// What the reader of this row must know (a failed reference run).
+    pub notes: Vec<String>,
     /// Trajectories for the plots.
     #[serde(skip)]
     pub trajectories: Vec<Trajectory>,
@@ -217,7 +222,8 @@ pub struct Validation {
 struct Reader {
     /// The bound's window (s after the jump).
     window_s: (f64, f64),
-
+    /// The bound's t_lim (s after the jump): no window starts before it.
+    t_lim_s: f64,
     filter_ms: Option<f64>,
     dip_tol_pu: f64,
     recovery_s: f64,
@@ -225,7 +231,16 @@ struct Reader {
 }
 
 impl Reader {
-    fn read(&self, i_max_pu: f64, run: Result<(Plant, Record)>) -> (ModelRun, Option<Trajectory>) {
+    /// Reads a run on the window that starts at the model's own geometric end `geo_end_s`
+    /// (`None`: the bound's start).
+    fn read(
+        &self,
+        i_max_pu: f64,
+        run: Result<(Plant, Record)>,
+        geo_end_s: Option<f64>,
+    ) -> (ModelRun, Option<Trajectory>) {
+        let (w0, w1) = self.window_s;
+        let w0 = geo_end_s.unwrap_or(w0).max(self.t_lim_s).max(w0);
         let (_, rec) = match run {
             Ok(r) => r,
             Err(e) => {
@@ -237,6 +252,7 @@ impl Reader {
                     p_at_recovery_pu: None,
                     recovered: false,
                     i2_max_pu: None,
+                    window_start_ms: None,
                     error: Some(e.to_string()),
                 };
                 return (failed, None);
@@ -266,7 +282,6 @@ impl Reader {
                 .map(|x| x.1)
                 .fold(f64::INFINITY, f64::min)
         };
-        let (w0, w1) = self.window_s;
         let dip = (p_pre - min_in(w0, w1)).max(0.0);
         let half_cycle = 0.5 / 60.0;
         let at_rec = after
@@ -293,6 +308,7 @@ impl Reader {
             p_at_recovery_pu: at_rec,
             recovered: at_rec.is_some_and(|x| x >= p_pre - self.band_pu),
             i2_max_pu: Some(i2_max),
+            window_start_ms: Some(w0 * 1e3),
             error: None,
         };
         (run, Some(traj))
@@ -325,9 +341,9 @@ pub fn run(
     let results: Vec<ModelResult> = models
         .par_iter()
         .map(|(asked, m)| {
-            let start = geometric_end_s(conditions, m, vs).unwrap_or(window_s.0);
             let reader = Reader {
-                window_s: (start.max(t_lim_s).max(window_s.0), window_s.1),
+                window_s,
+                t_lim_s,
                 filter_ms: vs.filter_ms,
                 dip_tol_pu: bound.dip_tol_pu,
                 recovery_s: vs.recovery_s,
@@ -336,7 +352,7 @@ pub fn run(
             sweep(asked, m, conditions, vs, &reader, measured.i_mono_pu)
         })
         .collect();
-    let mut notes = Vec::new();
+    let mut notes: Vec<String> = results.iter().flat_map(|r| r.notes.clone()).collect();
     for r in &results {
         if let (Some(i), Some(bnd)) = (r.i_mono_pu, measured.i_mono_pu) {
             if i < bnd - vs.bracket_pu {
@@ -364,7 +380,9 @@ pub fn run(
             }
         }
     }
-    if !is_paper_case(conditions) {
+    if is_paper_case(conditions) {
+        notes.extend(results.iter().filter_map(paper_difference));
+    } else {
         notes.push(
             "these conditions are not the paper's base case; its column is shown for reference only"
                 .into(),
@@ -388,22 +406,77 @@ pub fn run(
 /// A current limit no run reaches: the model's unlimited response.
 const UNLIMITED_PU: f64 = 50.0;
 
-/// End of a model's own geometric dip (s after the jump): the first time its *unlimited*
-/// run, read through the filter, is back at P_pre. A source behind a virtual impedance has
-/// a longer Proposition-1 dip than a stiff terminal (eq. vmeas with `L2 + Xv` for L2, plus
-/// its inner loops); exempting exactly that, and nothing its limiter causes, is the Phase-2
-/// criterion applied to the model. `None` when the unlimited run does not recover.
-pub fn geometric_end_s(c: &TestConditions, m: &Model, vs: &ValidateSettings) -> Option<f64> {
-    let (_, rec) = m.simulate(c, UNLIMITED_PU, &vs.sim).ok()?;
+/// End of a model's own geometric dip at `i_max_pu` (s after the jump): the first time the
+/// same controller ([`Model::pinned_at`] `i_max_pu`) with its current clamp lifted, read
+/// through the filter, is back at P_pre. A source behind a virtual impedance has a longer
+/// Proposition-1 dip than a stiff terminal (eq. vmeas with `L2 + Xv` for L2, plus its inner
+/// loops); exempting exactly that, and nothing its limiter causes, is the Phase-2 criterion
+/// applied to the model. `Ok(None)` when the unlimited run does not recover; an error when
+/// it cannot run (the caller then reads on the bound's window and says so).
+pub fn geometric_end_s(
+    c: &TestConditions,
+    m: &Model,
+    i_max_pu: f64,
+    vs: &ValidateSettings,
+) -> Result<Option<f64>> {
+    let (_, rec) = m.pinned_at(i_max_pu).simulate(c, UNLIMITED_PU, &vs.sim)?;
     let mut p = rec.p_poi_pu.clone();
     if let Some(ms) = vs.filter_ms.filter(|m| *m > 0.0) {
         low_pass(&rec.t_s, &mut p, ms * 1e-3);
     }
-    let k0 = rec.t_s.iter().position(|t| *t >= rec.t0_s)?;
+    let Some(k0) = rec.t_s.iter().position(|t| *t >= rec.t0_s) else {
+        return Ok(None);
+    };
     let p_pre = p[k0.saturating_sub(1)];
-    (k0..p.len())
+    Ok((k0..p.len())
         .find(|&k| p[k] >= p_pre)
-        .map(|k| rec.t_s[k] - rec.t0_s)
+        .map(|k| rec.t_s[k] - rec.t0_s))
+}
+
+/// Gaps to the bound (percentage points) that differ from the paper's by more than this are
+/// pointed out.
+const GAP_DIFFERENCE_PTS: f64 = 10.0;
+
+/// A note when a row's gap to the bound differs from the paper's by more than
+/// [`GAP_DIFFERENCE_PTS`], or when the paper found a figure and we found none.
+fn paper_difference(r: &ModelResult) -> Option<String> {
+    let paper = r.paper_i_mono_pu?;
+    let paper_gap = (paper - PAPER_BOUND_PU) / PAPER_BOUND_PU * 100.0;
+    let ours = match (r.i_mono_pu, r.gap_pct) {
+        (Some(i), Some(g)) if (g - paper_gap).abs() > GAP_DIFFERENCE_PTS => {
+            format!("{i:.3} pu, {g:+.1} % from our bound")
+        }
+        (Some(_), _) => return None,
+        (None, _) => format!("no monotonic run in the range ({})", r.status),
+    };
+    Some(format!(
+        "{}: {ours}, where the paper's PNNL model needs {paper:.2} pu ({paper_gap:+.1} %); \
+         docs/models.md says why the open re-implementation differs",
+        r.name
+    ))
+}
+
+/// One note per distinct failure of the unlimited reference run, with the limits it hit.
+fn reference_notes(name: &str, mut failed: Vec<(f64, String)>) -> Vec<String> {
+    failed.sort_by(|a, b| a.1.cmp(&b.1).then(a.0.total_cmp(&b.0)));
+    let mut notes: Vec<(String, Vec<String>)> = Vec::new();
+    for (i, e) in failed {
+        match notes.last_mut() {
+            Some((last, at)) if *last == e => at.push(format!("{i:.3}")),
+            _ => notes.push((e, vec![format!("{i:.3}")])),
+        }
+    }
+    notes
+        .into_iter()
+        .map(|(e, at)| {
+            format!(
+                "{name}: its unlimited reference run failed at I_max {} pu ({e}), so its own \
+                 geometric dip could not be exempted there and those runs were read on the \
+                 bound's window (stricter)",
+                at.join(", ")
+            )
+        })
+        .collect()
 }
 
 fn is_paper_case(c: &TestConditions) -> bool {
@@ -424,7 +497,23 @@ fn sweep(
     reader: &Reader,
     bound_pu: Option<f64>,
 ) -> ModelResult {
-    let one = |i: f64| reader.read(i, model.simulate(c, i, &vs.sim));
+    // The unlimited reference is one run unless a parameter follows I_max.
+    let fixed = model.pinned_at(1.0) == model.pinned_at(2.0);
+    let reference = |i: f64| geometric_end_s(c, model, i, vs).map_err(|e| e.to_string());
+    let shared = fixed.then(|| reference(1.0));
+    let failed = std::cell::RefCell::new(Vec::new());
+    let one = |i: f64| {
+        let run = model.simulate(c, i, &vs.sim);
+        let geo = match run {
+            Ok(_) => shared.clone().unwrap_or_else(|| reference(i)),
+            Err(_) => Ok(None),
+        };
+        let geo = geo.unwrap_or_else(|e| {
+            failed.borrow_mut().push((i, e));
+            None
+        });
+        reader.read(i, run, geo)
+    };
     let mut runs = Vec::new();
     let mut trajectories = Vec::new();
     let mut keep = |run: ModelRun, traj: Option<Trajectory>, runs: &mut Vec<ModelRun>| {
@@ -490,6 +579,7 @@ fn sweep(
         }
     }
     runs.sort_by(|a, b| a.i_max_pu.total_cmp(&b.i_max_pu));
+    let notes = reference_notes(&model.name, failed.into_inner());
     trajectories.sort_by(|a, b| a.i_max_pu.total_cmp(&b.i_max_pu));
     ModelResult {
         model: asked.to_string(),
@@ -502,6 +592,27 @@ fn sweep(
             .find(|(k, _)| *k == model.kind)
             .map(|x| x.1),
         runs,
+        notes,
         trajectories,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::reference_notes;
+
+    #[test]
+    fn reference_failures_are_one_note_per_cause_with_their_limits() {
+        let failed = vec![
+            (1.3, "b".to_string()),
+            (1.1, "a".to_string()),
+            (1.2, "a".to_string()),
+        ];
+        let notes = reference_notes("m", failed);
+        assert_eq!(notes.len(), 2);
+        assert!(notes[0]
+            .starts_with("m: its unlimited reference run failed at I_max 1.100, 1.200 pu (a)"));
+        assert!(notes[1].contains("at I_max 1.300 pu (b)"));
+        assert!(reference_notes("m", Vec::new()).is_empty());
     }
 }

@@ -2,13 +2,15 @@
 //! specification's block order: measurement lags (P, Q, |v|, and the current in the PLL
 //! frame) → PLL as an observer → P–f droop → swing equation with damping `D1` and washout
 //! damping `D2·s/(s+ωD)` → relative angle `δIT` (between the VSM and the PLL) bounded by the
-//! slow integral current limits `δITmax`, `δITmin` → Q–V droop → voltage PI with the moving
+//! steady-state angle limits `δITmax`, `δITmin` → Q–V droop → voltage PI with the moving
 //! `Emin`/`Emax` → EMF `E∠(δPLL + δIT)` behind `Re + jXe` → the shared output stage (the
 //! fast `ImaxF` circular clamp and the inner current loop).
 //!
-//! The steady-state limit acts only through the `kI`-rate integrators, so the VSM limits its
-//! current indirectly: the fast clamp is its only instantaneous protection (the paper's
-//! "limiting-loop lag"). States: `Pf, Qf, Vf, Idf, Iqf, xPLL, δPLL, xTp, Δωm, xD, δIT,
+//! The steady-state limit acts on the angle `δIT`, not on the current: its outer bound
+//! `asin(Xe·ImaxSS)` is static (it binds at once, as fast as the PLL moves), and only its
+//! tightening below that, while the active current exceeds `kf·ImaxSS`, is the slow
+//! `kI`-rate integral (the paper's "limiting-loop lag"). The fast clamp is the only limit on
+//! the current itself. States: `Pf, Qf, Vf, Idf, Iqf, xPLL, δPLL, xTp, Δωm, xD, δIT,
 //! δITmax, δITmin, xv, iv_d, iv_q` (δ in the plant frame, rad; Δω in pu of ω0).
 
 use super::blocks::{bounded_rate, lag_out, lag_rate, to_frame, Pll};
@@ -226,7 +228,7 @@ impl Source for Vsm {
         dx[XD] = p.wd_rad_s * (dwm - x[XD]);
         let accel = (p_cmd - pf - p.d1 * dwm - p_d2) / (2.0 * p.h_s);
         dx[DWM] = bounded_rate(dwm, accel, p.dw_min_pu, p.dw_max_pu);
-        // Relative angle and its slow integral limits.
+        // Relative angle and its limits: static at ±δmax, tightened by the slow integrals.
         let dmax = p.delta_max();
         let id_max = p.kf * p.imax_ss_pu;
         dx[DITMAX] = bounded_rate(x[DITMAX], p.ki_lim * (id_max - idf), 0.0, dmax);
