@@ -138,7 +138,24 @@ impl Default for TestConditions {
     }
 }
 
+/// The opposing direction `−sign(Δθ)` of a phase jump: `+1` for a negative jump (P must
+/// rise), `−1` for a positive one (P must fall). The opposing deviation of P is
+/// `dir·(P − P_pre)`; its negative part is the non-opposing excursion, which for a negative
+/// jump is the paper's dip below P_pre and for a positive one the rise above it.
+pub fn opposing_sign(dtheta_rad: f64) -> f64 {
+    if dtheta_rad < 0.0 {
+        1.0
+    } else {
+        -1.0
+    }
+}
+
 impl TestConditions {
+    /// [`opposing_sign`] of this test's jump.
+    pub fn opposing_sign(&self) -> f64 {
+        opposing_sign(self.dtheta_rad)
+    }
+
     /// The paper's base case (sec. VI-A): −25°, SCR 3, X/R 6, L2 0.15 pu, P_pre 1, Q_pre 0 at
     /// the POI, `Lg = 1/SCR`, 60 Hz, no LC filter.
     pub fn new() -> Self {

@@ -251,7 +251,7 @@ impl<'a> DipCurve<'a> {
                     .map(|(i, b, seen)| CurvePoint {
                         i_max_pu: *i,
                         p_min_ph2_pu: b.p_min_ph2_pu,
-                        dip_seen_pu: (b.p_pre_pu - seen).max(0.0),
+                        dip_seen_pu: (b.opposing_sign * (b.p_pre_pu - seen)).max(0.0),
                     })
                     .collect()
             })
@@ -260,7 +260,8 @@ impl<'a> DipCurve<'a> {
         pts
     }
 
-    /// The optimum's smallest P_poi in its Phase-2 window as the trace would show it: through
+    /// The optimum's non-opposing extreme of P_poi in its Phase-2 window (its smallest P_poi
+    /// after a negative jump, its largest after a positive one) as the trace would show it: through
     /// the trace's filter, at the trace's sample instants in the window (the window's own
     /// fine samples when the trace has none there).
     pub fn p_min_seen(&self, b: &Bound) -> f64 {
@@ -282,22 +283,30 @@ impl<'a> DipCurve<'a> {
         let xy: Vec<(f64, f64)> = t.into_iter().zip(p).collect();
         let inside = |x: &&f64| **x >= w0 && **x <= w1;
         let t0 = self.reading.t0_s;
-        let at_samples = self
-            .reading
-            .sample_t_s
-            .iter()
-            .map(|&t| t - t0)
-            .filter(|x| inside(&x))
-            .map(|x| interp(&xy, x))
-            .fold(f64::INFINITY, f64::min);
+        // The non-opposing extreme: the minimum after a negative jump, the maximum after a
+        // positive one (`dir·P` is minimised).
+        let dir = b.opposing_sign;
+        let extreme = |it: &mut dyn Iterator<Item = f64>| {
+            it.map(|v| dir * v).fold(f64::INFINITY, f64::min) * dir
+        };
+        let at_samples = extreme(
+            &mut self
+                .reading
+                .sample_t_s
+                .iter()
+                .map(|&t| t - t0)
+                .filter(|x| inside(&x))
+                .map(|x| interp(&xy, x)),
+        );
         if at_samples.is_finite() {
             return at_samples;
         }
-        let fine = xy
-            .iter()
-            .filter(|(x, _)| *x >= w0 && *x <= w1)
-            .map(|&(_, v)| v)
-            .fold(f64::INFINITY, f64::min);
+        let fine = extreme(
+            &mut xy
+                .iter()
+                .filter(|(x, _)| *x >= w0 && *x <= w1)
+                .map(|&(_, v)| v),
+        );
         if fine.is_finite() {
             fine
         } else {
@@ -305,9 +314,10 @@ impl<'a> DipCurve<'a> {
         }
     }
 
-    /// The optimum's Phase-2 dip as the trace would show it (pu, ≥ 0).
+    /// The optimum's Phase-2 dip as the trace would show it (pu, ≥ 0): its non-opposing
+    /// excursion `dir·(P_pre − P_min seen)`.
     pub fn dip_seen(&self, b: &Bound) -> f64 {
-        (b.p_pre_pu - self.p_min_seen(b)).max(0.0)
+        (b.opposing_sign * (b.p_pre_pu - self.p_min_seen(b))).max(0.0)
     }
 
     /// The paper's I_mono (eq. Imono) on the raw optimum, sharing this curve's solves.

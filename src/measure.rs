@@ -10,8 +10,8 @@
 //! |---|---|
 //! | `initial_excursion_pu` | `max(0, −min d(t))` over `[t0, t0 + initial_window]`: the non-opposing excursion right after the jump (Proposition 1 predicts it) |
 //! | `t_lim_s` | first `t ≥ t0` with `|i2| ≥ I_th` |
-//! | `p_min_window_pu` | `min P(t)` over the Phase-2 window `[t0 + w_start, t0 + w_end]` (the bound's window) |
-//! | `dip_window_pu` | `max(0, P_pre − p_min_window_pu)` |
+//! | `p_min_window_pu` | the non-opposing extreme of P over the Phase-2 window `[t0 + w_start, t0 + w_end]` (the bound's window): `min P(t)` after a negative jump, `max P(t)` after a positive one (where `d` is smallest) |
+//! | `dip_window_pu` | `max(0, dir·(P_pre − p_min_window_pu))` = `max(0, −min d(t))` over the window: the Phase-2 dip, in the non-opposing direction |
 //! | `i2_max_pu` | `max |i2|` over `t ≥ t0` |
 //! | `peak_opposing_change_pu` | `max d(t)` over `[t0, t0 + peak_window]`, at `t_peak_s` |
 //! | `initial_change_pu` | the first local maximum of `d` after `t0 + exempt` (or the peak if `d` rises monotonically) |
@@ -65,7 +65,8 @@ pub struct Measurements {
     pub initial_excursion_pu: f64,
     /// Measured limiter engagement (s after t0).
     pub t_lim_s: Option<f64>,
-    /// Minimum P_poi in the Phase-2 window (pu).
+    /// Non-opposing extreme of P_poi in the Phase-2 window (pu): its minimum after a
+    /// negative jump, its maximum after a positive one.
     pub p_min_window_pu: f64,
     /// Phase-2 dip depth below P_pre (pu, ≥ 0).
     pub dip_window_pu: f64,
@@ -157,7 +158,7 @@ pub fn measure(
         )));
     }
     let p_pre = p_pu[i_pre..i0].iter().sum::<f64>() / (i0 - i_pre) as f64;
-    let dir = if s.dtheta_rad < 0.0 { 1.0 } else { -1.0 };
+    let dir = crate::conditions::opposing_sign(s.dtheta_rad);
     let d = |k: usize| dir * (p_pu[k] - p_pre);
     let range = |a: f64, b: f64| {
         idx_at(time_s, t0_s + a)
@@ -178,7 +179,7 @@ pub fn measure(
             .map(|k| time_s[k] - t0_s)
     });
     let window = range(s.window_start_s, s.window_end_s);
-    let p_min_window = window.map(|k| p_pu[k]).fold(f64::INFINITY, f64::min);
+    let p_min_window = dir * window.map(|k| dir * p_pu[k]).fold(f64::INFINITY, f64::min);
     let i2_max = i2_pu.map(|i| i[i0..].iter().copied().fold(0.0, f64::max));
     let peak_range = range(0.0, s.peak_window_s);
     let (k_peak, peak) =
@@ -215,7 +216,7 @@ pub fn measure(
         initial_excursion_pu: initial_excursion,
         t_lim_s: t_lim,
         p_min_window_pu: p_min_window,
-        dip_window_pu: (p_pre - p_min_window).max(0.0),
+        dip_window_pu: (dir * (p_pre - p_min_window)).max(0.0),
         i2_max_pu: i2_max,
         peak_opposing_change_pu: peak,
         t_peak_s: time_s[k_peak] - t0_s,

@@ -12,7 +12,8 @@
 //! 3. The bracket around the first crossing is refined by Illinois false position until it is
 //!    narrower than `tol_pu`; `I_mono` is its upper (dip-free) end.
 //!
-//! A dip is `P_min^ph2 < P_poi(0−) − dip_tol_pu` (see [`crate::bound::BoundSettings`]).
+//! A dip is `dir·(P_poi(0−) − P_min^ph2) > dip_tol_pu`, `dir` the jump's opposing sign (a
+//! negative jump: `P_min^ph2 < P_poi(0−) − dip_tol_pu`; see [`crate::bound::BoundSettings`]).
 
 use crate::bound::{self, Bound, BoundOutcome, BoundSettings};
 use crate::error::{Error, Result};
@@ -199,7 +200,7 @@ fn eval(
     log.push((i_max, p));
     Ok(Eval {
         i_max,
-        margin: p - (bound.p_pre_pu - dip_tol_pu),
+        margin: bound.opposing_sign * (p - bound.p_pre_pu) + dip_tol_pu,
         bound,
     })
 }

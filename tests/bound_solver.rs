@@ -247,3 +247,54 @@ proptest::proptest! {
         }
     }
 }
+
+/// After a positive jump P must fall, so the Phase-2 quantity is the largest P_poi in the
+/// window (the excursion against the opposing direction), and the geometric excursion ends
+/// when P falls back to P_pre. Checked on the samples of the solved trajectory.
+#[test]
+fn a_positive_jump_reads_its_non_opposing_extreme() {
+    let c = gfmcheck::conditions::TestConditions::new().with_dtheta_deg(60.0);
+    let p = Plant::new(&c).unwrap();
+    let s = coarse();
+    let BoundOutcome::Limited(b) = bound::compute(&p, &s, Some(1.5)).unwrap() else {
+        panic!("+60° limits the current");
+    };
+    assert_eq!(b.opposing_sign, -1.0);
+    let in_window = b
+        .trajectory
+        .iter()
+        .filter(|x| x.t_s >= b.window_start_s && x.t_s <= b.window_end_s);
+    let (lo, hi) = in_window.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+        (lo.min(x.p_poi_pu), hi.max(x.p_poi_pu))
+    });
+    assert!(hi - lo > 0.05, "the window holds a response");
+    assert!(
+        b.p_min_ph2_pu >= hi - 1e-9,
+        "{} vs max {hi}",
+        b.p_min_ph2_pu
+    );
+    assert_eq!(b.dip, b.p_min_ph2_pu > b.p_pre_pu + s.dip_tol_pu);
+    // The geometric excursion ends when the frozen-voltage P_poi first falls to P_pre: at
+    // +60° it is below P_pre from 0+ on (Proposition 1: the POI step is a drop here), at +25°
+    // it first rises.
+    // `(t, P_pre, P(0), P(t/2), P(t))` of the frozen-voltage response.
+    let ideal = |c: &gfmcheck::conditions::TestConditions| {
+        let p = Plant::new(c).unwrap();
+        let b = match bound::compute(&p, &s, None).unwrap() {
+            BoundOutcome::Limited(b) => b,
+            BoundOutcome::NoLimitingPhase { .. } => return None,
+        };
+        let f = gfmcheck::ideal::IdealResponse::new(&p);
+        let t = b.ideal_recovery_s.unwrap();
+        let at = |x: f64| f.powers_at(x).p_poi_pu;
+        Some((t, b.p_pre_pu, at(0.0), at(0.5 * t), at(t)))
+    };
+    let (t, p_pre, p0, _, _) = ideal(&c).unwrap();
+    assert_eq!(t, 0.0);
+    assert!(p0 < p_pre);
+    let mut c25 = c.clone().with_dtheta_deg(25.0);
+    c25.p_pre_pu = -1.0;
+    let (t, p_pre, _, p_half, p_t) = ideal(&c25).expect("charging at −1 pu, +25° limits");
+    assert!(t > 0.0 && p_half > p_pre, "{t}: {p_half} vs {p_pre}");
+    assert!((p_t - p_pre).abs() < 1e-6);
+}

@@ -37,13 +37,13 @@ fn check(trace: &str, extra: &[&str]) -> serde_json::Value {
 
 #[test]
 fn every_model_trace_gets_its_documented_class() {
-    let cases: [(&str, &[&str], &str); 11] = [
+    let cases: [(&str, &[&str], &str); 13] = [
         ("droop-2.0.cfg", &[], "compliant"),
         ("droop-1.4.cfg", &[], "insufficient_margin"),
         ("vsm-1.4.cfg", &[], "insufficient_margin"),
         ("vsm-2.0.cfg", &[], "compliant"),
-        // With its steady-state limit held at 1.2 pu, the VSM's slow angle limit, not the
-        // current, makes it dip: a control deficiency (I_eq ≈ 1.37 pu < I_max 1.4 pu).
+        // With its steady-state limit held at 1.2 pu, the VSM's angle bound asin(Xe·1.2), not
+        // the current, makes it dip: a control deficiency (I_eq ≈ 1.37 pu < I_max 1.4 pu).
         ("vsm-ss1.2-1.4.cfg", &[], "control_deficiency"),
         ("vsm-2.0.cfg", &["--dtheta", "-10"], "data_inconsistent"),
         // The wrong sign: the POI power dips alike for ±25°, the current does not.
@@ -51,6 +51,10 @@ fn every_model_trace_gets_its_documented_class() {
         ("hybrid-2.0.cfg", &[], "compliant"),
         ("hybrid-2.0-short.cfg", &[], "inconclusive"),
         ("hybrid-1.3.mcap", &[], "control_deficiency"),
+        // A positive jump: P must fall, so its fall is no dip, and |i2| settling back at its
+        // pre-jump value is no limiter plateau.
+        ("droop-pos25.cfg", &[], "compliant"),
+        ("droop-pos25.cfg", &["--dtheta", "-25"], "data_inconsistent"),
         (
             "droop-10deg.cfg",
             &[

@@ -21,8 +21,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
-/// First bytes of a disk entry (format version 1).
-const MAGIC: &[u8; 8] = b"GFMBND01";
+/// First bytes of a disk entry (format version 2: `opposing_sign`, and P_min^ph2 as the
+/// non-opposing extreme for positive jumps).
+const MAGIC: &[u8; 8] = b"GFMBND02";
 
 /// Bytes per trajectory sample on disk: five `f64` and the phase byte.
 const SAMPLE_BYTES: usize = 5 * 8 + 1;

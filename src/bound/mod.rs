@@ -34,8 +34,8 @@ use zoh::GridSide;
 /// Result of a bound computation that needed no solver failure to be reported.
 #[derive(Debug, Clone)]
 pub enum BoundOutcome {
-    /// The frozen-voltage current never reaches I_th: there is no Phase 2 (positive or small
-    /// jumps). No P_min^ph2 exists.
+    /// The frozen-voltage current never reaches I_th: there is no Phase 2 (small jumps, and
+    /// positive ones that lower the current). No P_min^ph2 exists.
     NoLimitingPhase {
         /// Peak of the frozen-voltage current (pu).
         i_max_ideal_pu: f64,
@@ -70,7 +70,10 @@ pub struct Bound {
     pub intervals: usize,
     /// P_poi(0−), the pre-disturbance reference of eq. (Imono) (pu).
     pub p_pre_pu: f64,
-    /// P_min^ph2 over the window (pu).
+    /// P_min^ph2 over the window (pu): eq. (Pmin) for a negative jump. For a positive jump
+    /// the same quantity in the opposing frame, the *largest* P_poi (the non-opposing
+    /// extreme; the paper treats negative jumps only, this is the convention gfmcheck
+    /// extends it by, [`crate::conditions::opposing_sign`]).
     pub p_min_ph2_pu: f64,
     /// Time of P_min^ph2 after the jump (s).
     pub t_p_min_s: f64,
@@ -85,7 +88,11 @@ pub struct Bound {
     /// Whether t_lim comes before `ideal_recovery_s`: the geometric and Phase-2 dips overlap
     /// and P_min^ph2 is convention-sensitive (see the note).
     pub limits_during_geometric_dip: bool,
-    /// Whether P_min^ph2 < P_pre − dip_tol (a Phase-2 dip).
+    /// The jump's opposing direction `dir` ([`crate::conditions::opposing_sign`]): `+1` for a
+    /// negative jump, `−1` for a positive one.
+    pub opposing_sign: f64,
+    /// Whether `dir·(P_pre − P_min^ph2) > dip_tol` (a Phase-2 dip: below P_pre after a
+    /// negative jump, above it after a positive one).
     pub dip: bool,
     /// Accepted solver status.
     pub solver_status: SolveStatus,
@@ -254,14 +261,14 @@ pub fn compute(
     let window_end_s = t_lim + settings.horizon() - settings.window_tail_s;
     let edges = [window_start_s, window_end_s]
         .map(|t| trajectory::phase2_at(plant, &prob, &out.x, t_lim, t));
+    let dir = plant.conditions.opposing_sign();
     let (p_min, t_p_min) =
-        trajectory::window_min(ph2.iter().chain(&edges), window_start_s, window_end_s).ok_or(
-            Error::Settings {
+        trajectory::window_extreme(ph2.iter().chain(&edges), window_start_s, window_end_s, dir)
+            .ok_or(Error::Settings {
                 field: "window_tail_s",
                 value: settings.window_tail_s,
                 reason: "leaves an empty P_min window; shorten it or lengthen `horizon_s`".into(),
-            },
-        )?;
+            })?;
     let residuals = residuals(&prob, &out.x);
     let i2_peak_pu = ph2.iter().map(|s| s.i2_mag_pu).fold(0.0, f64::max);
     let v_max_active = ph2.iter().any(|s| s.vc_mag_pu > settings.v_max_pu - 1e-6);
@@ -281,7 +288,8 @@ pub fn compute(
         recovery_s,
         ideal_recovery_s,
         limits_during_geometric_dip,
-        dip: p_min < p_pre - settings.dip_tol_pu,
+        opposing_sign: dir,
+        dip: dir * (p_pre - p_min) > settings.dip_tol_pu,
         solver_status: out.status,
         iterations: out.iterations,
         solve_time_s: out.solve_time_s,

@@ -107,15 +107,20 @@ pub fn phase2_at(
     )
 }
 
-/// First time after the jump at which P_poi is back at `p_pre_pu`; Phase 1 is searched on
-/// its closed form (bisection to 1e-12 s), Phase 2 on its samples (linear interpolation).
+/// First time after the jump at which P_poi is back at `p_pre_pu` in the opposing direction
+/// `dir` ([`crate::conditions::opposing_sign`]): `dir·(P − P_pre) ≥ 0`, the end of the
+/// non-opposing geometric excursion. Phase 1 is searched on its closed form (bisection to
+/// 1e-12 s), Phase 2 on its samples (linear interpolation).
 pub fn recovery_time(
     ideal: &IdealResponse,
     p_pre_pu: f64,
     t_lim_s: f64,
     phase2: &[Sample],
 ) -> Option<f64> {
-    let p = |t: f64| ideal.powers_at(t).p_poi_pu;
+    let dir = ideal.plant().conditions.opposing_sign();
+    // In the opposing frame `dir·P` the geometric excursion is always a dip below `dir·P_pre`.
+    let p_pre_pu = dir * p_pre_pu;
+    let p = |t: f64| dir * ideal.powers_at(t).p_poi_pu;
     if p(0.0) >= p_pre_pu {
         return Some(0.0);
     }
@@ -139,27 +144,30 @@ pub fn recovery_time(
         }
     }
     phase2.windows(2).find_map(|w| {
-        let (a, b) = (w[0], w[1]);
-        (b.p_poi_pu >= p_pre_pu).then(|| {
-            let span = b.p_poi_pu - a.p_poi_pu;
-            if a.p_poi_pu >= p_pre_pu || span <= 0.0 {
-                a.t_s
+        let (a, b) = (dir * w[0].p_poi_pu, dir * w[1].p_poi_pu);
+        (b >= p_pre_pu).then(|| {
+            let span = b - a;
+            if a >= p_pre_pu || span <= 0.0 {
+                w[0].t_s
             } else {
-                a.t_s + (b.t_s - a.t_s) * (p_pre_pu - a.p_poi_pu) / span
+                w[0].t_s + (w[1].t_s - w[0].t_s) * (p_pre_pu - a) / span
             }
         })
     })
 }
 
-/// Minimum of P_poi over samples with `start_s ≤ t ≤ end_s`: `(P_min, t at P_min)`.
-pub fn window_min<'s>(
+/// The non-opposing extreme of P_poi over samples with `start_s ≤ t ≤ end_s`, `(P, t)`:
+/// the minimum for `dir = +1` (a negative jump, the paper's P_min^ph2), the maximum for
+/// `dir = −1` (a positive jump).
+pub fn window_extreme<'s>(
     samples: impl IntoIterator<Item = &'s Sample>,
     start_s: f64,
     end_s: f64,
+    dir: f64,
 ) -> Option<(f64, f64)> {
     samples
         .into_iter()
         .filter(|s| s.t_s >= start_s - 1e-15 && s.t_s <= end_s + 1e-15)
         .map(|s| (s.p_poi_pu, s.t_s))
-        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .min_by(|a, b| (dir * a.0).total_cmp(&(dir * b.0)))
 }

@@ -499,7 +499,11 @@ fn i_max_plateau(x: &Inputs) -> Consistency {
     };
     let tol = x.tol.i_max_pu;
     let dips = m.dip_window_pu > x.noise_pu;
-    let flat = plateau(&x.measured.time_s, i2, x.t0_s, top);
+    // A limiter holds a current raised by the jump; the pre-jump current held again once the
+    // unit has settled (after a jump that lowers the current) is no plateau.
+    let k0 = idx_at(&x.measured.time_s, x.t0_s).saturating_sub(1);
+    let raised = i2.get(k0).is_some_and(|&pre| top > pre + tol);
+    let flat = raised && plateau(&x.measured.time_s, i2, x.t0_s, top);
     let c = Consistency {
         declared: Some(x.i_max_pu),
         measured: Some(top),

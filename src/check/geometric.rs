@@ -3,6 +3,7 @@
 //! Physics, never a failure: this module predicts; the verdict and the cross-checks compare.
 
 use super::*;
+use crate::conditions::opposing_sign;
 
 /// The predicted deviation `P_pred − P_pre` (signed, pu) after the declared filter at the
 /// trace's samples in `[t0, t0 + window_s]`, as `(t − t0, deviation)`: the frozen-voltage
@@ -66,7 +67,7 @@ pub(super) fn filtered_geometric_end(
     filter_ms: Option<f64>,
 ) -> f64 {
     let cycle = 1.0 / plant.conditions.f_nom_hz;
-    let dir = direction(plant.conditions.dtheta_rad);
+    let dir = plant.conditions.opposing_sign();
     predicted_deviation(plant, time_s, t0, cycle, filter_ms)
         .into_iter()
         .find(|&(t, d)| t > 0.0 && dir * d >= 0.0)
@@ -76,21 +77,12 @@ pub(super) fn filtered_geometric_end(
 /// The non-opposing part of a predicted deviation (≥ 0): `max(0, −min dir·d)`, `dir =
 /// −sign(Δθ)`.
 pub(super) fn non_opposing(deviation: &[(f64, f64)], dtheta_rad: f64) -> f64 {
-    let dir = direction(dtheta_rad);
+    let dir = opposing_sign(dtheta_rad);
     deviation
         .iter()
         .map(|&(_, d)| dir * d)
         .fold(0.0, f64::min)
         .abs()
-}
-
-/// The opposing direction `−sign(Δθ)`: a negative jump must raise P.
-pub(super) fn direction(dtheta_rad: f64) -> f64 {
-    if dtheta_rad < 0.0 {
-        1.0
-    } else {
-        -1.0
-    }
 }
 
 /// When the frozen-voltage P_poi is back at P_pre in the opposing direction (s after the
@@ -101,7 +93,7 @@ pub(super) fn direction(dtheta_rad: f64) -> f64 {
 pub(super) fn geometric_end(plant: &Plant) -> f64 {
     let ideal = IdealResponse::new(plant);
     let p_pre = plant.p_poi_pu(plant.steady.vc_pu, plant.steady.i2_pu, plant.steady.vg_pu);
-    let dir = direction(plant.conditions.dtheta_rad);
+    let dir = plant.conditions.opposing_sign();
     let back = |t: f64| dir * (ideal.powers_at(t).p_poi_pu - p_pre) >= 0.0;
     let cycle = 1.0 / plant.conditions.f_nom_hz;
     let n = 2000;

@@ -360,7 +360,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
             return Ok(report);
         }
     };
-    let dir = direction(conditions.dtheta_rad);
+    let dir = conditions.opposing_sign();
     let geometric_measured = excursion(
         &measured.time_s,
         &measured.p_poi_pu,

@@ -182,6 +182,8 @@ fn curve_figure(r: &CheckReport) -> Result<String> {
         return Ok(String::new());
     };
     let p_pre = r.bound.as_ref().map_or(1.0, |b| b.p_pre_pu);
+    // A dip is below P_pre after a negative jump, above it after a positive one.
+    let dir = r.conditions.opposing_sign();
     let mut marks = vec![("I_max declared", r.i_max_declared_pu, BLACK)];
     marks.extend(r.i_max_equivalent_pu.map(|i| ("I_eq", i, MEASURED)));
     marks.extend(r.i_mono_pu.map(|i| ("I_mono", i, BOUND)));
@@ -195,7 +197,7 @@ fn curve_figure(r: &CheckReport) -> Result<String> {
             Curve::solid(
                 "optimum read like the trace",
                 pts.iter()
-                    .map(|p| (p.i_max_pu, p_pre - p.dip_seen_pu))
+                    .map(|p| (p.i_max_pu, p_pre - dir * p.dip_seen_pu))
                     .collect(),
                 MEASURED,
             ),
@@ -208,7 +210,7 @@ fn curve_figure(r: &CheckReport) -> Result<String> {
         envelope: None,
         levels: r
             .dip_measured_pu
-            .map(|d| ("trace's P_pre − dip", p_pre - d, PHASE2))
+            .map(|d| ("trace's P_pre − dip", p_pre - dir * d, PHASE2))
             .into_iter()
             .collect(),
         marks,

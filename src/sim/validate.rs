@@ -141,7 +141,7 @@ pub struct ModelRun {
     pub dip_pu: Option<f64>,
     /// Whether P_poi recovers monotonically (dip within the bound's tolerance).
     pub monotonic: bool,
-    /// Smallest P_poi after the jump's first half cycle (pu).
+    /// Smallest P_poi after the jump's first half cycle (pu); the largest after a positive jump.
     pub p_min_pu: Option<f64>,
     /// P_poi at the recovery horizon (pu).
     pub p_at_recovery_pu: Option<f64>,
@@ -224,6 +224,11 @@ struct Reader {
     window_s: (f64, f64),
     /// The bound's t_lim (s after the jump): no window starts before it.
     t_lim_s: f64,
+    /// The jump's opposing sign: a dip is below P_pre after a negative jump, above after a
+    /// positive one.
+    dir: f64,
+    /// Half a cycle of the nominal frequency (s).
+    half_cycle_s: f64,
     filter_ms: Option<f64>,
     dip_tol_pu: f64,
     recovery_s: f64,
@@ -275,15 +280,17 @@ impl Reader {
             .map(|x| x.1)
             .collect();
         let p_pre = pre.iter().sum::<f64>() / pre.len().max(1) as f64;
+        let dir = self.dir;
+        // The non-opposing extreme: the smallest P after a negative jump, the largest after a
+        // positive one.
         let min_in = |a: f64, b: f64| {
-            after
+            dir * after
                 .iter()
                 .filter(|(t, _)| *t >= a && *t <= b)
-                .map(|x| x.1)
+                .map(|x| dir * x.1)
                 .fold(f64::INFINITY, f64::min)
         };
-        let dip = (p_pre - min_in(w0, w1)).max(0.0);
-        let half_cycle = 0.5 / 60.0;
+        let dip = (dir * (p_pre - min_in(w0, w1))).max(0.0);
         let at_rec = after
             .iter()
             .find(|(t, _)| *t >= self.recovery_s)
@@ -304,9 +311,9 @@ impl Reader {
             i_max_pu,
             dip_pu: Some(dip),
             monotonic: dip <= self.dip_tol_pu,
-            p_min_pu: Some(min_in(half_cycle, f64::INFINITY)),
+            p_min_pu: Some(min_in(self.half_cycle_s, f64::INFINITY)),
             p_at_recovery_pu: at_rec,
-            recovered: at_rec.is_some_and(|x| x >= p_pre - self.band_pu),
+            recovered: at_rec.is_some_and(|x| dir * (x - p_pre) >= -self.band_pu),
             i2_max_pu: Some(i2_max),
             window_start_ms: Some(w0 * 1e3),
             error: None,
@@ -344,6 +351,8 @@ pub fn run(
             let reader = Reader {
                 window_s,
                 t_lim_s,
+                dir: conditions.opposing_sign(),
+                half_cycle_s: 0.5 / conditions.f_nom_hz,
                 filter_ms: vs.filter_ms,
                 dip_tol_pu: bound.dip_tol_pu,
                 recovery_s: vs.recovery_s,
@@ -428,8 +437,9 @@ pub fn geometric_end_s(
         return Ok(None);
     };
     let p_pre = p[k0.saturating_sub(1)];
+    let dir = c.opposing_sign();
     Ok((k0..p.len())
-        .find(|&k| p[k] >= p_pre)
+        .find(|&k| dir * (p[k] - p_pre) >= 0.0)
         .map(|k| rec.t_s[k] - rec.t0_s))
 }
 
