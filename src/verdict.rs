@@ -17,7 +17,9 @@
 //!    I_max at which the GFM-optimal inverter, read like the trace, dips as deep
 //!    ([`crate::equivalent`]), with tolerance `tol`.
 //!    - `I_eq < I_max − tol` (or below I_th, or the optimum has no dip at all) →
-//!      `control_deficiency`: part of the declared current is not put to use.
+//!      `control_deficiency`: part of the declared current is not put to use. Not when
+//!      `I_max ≥ I_mono` and `I_eq ≥ I_mono − tol`: the optimum at the monotonic threshold
+//!      dips as much, so the dip cannot be told from none (a reason says so; on to 5–8).
 //!    - `|I_eq − I_max| ≤ tol` and `I_max < I_mono` → `insufficient_margin`: the dip is the
 //!      one a voltage-source inverter limited at I_max must show.
 //!    - `I_eq > I_max + tol` → the finding `beats_gfm_optimum` (the trace dips less than the
@@ -165,6 +167,28 @@ impl Evidence {
         } else {
             self.i_mono_pu
         }
+    }
+
+    /// When the declared I_max reaches I_mono and the trace's Phase-2 dip reads, in current,
+    /// within the tolerance of I_mono (`I_eq ≥ I_mono − tol`): the dip is one the optimum
+    /// shows at the monotonic threshold, so the bound cannot tell it from none. The sentence
+    /// that says so, with the numbers.
+    fn dip_at_mono_threshold(&self) -> Option<String> {
+        let m = self.i_mono_used()?;
+        let eq = self.equivalent.as_ref()?;
+        let i_eq = eq.i_max_equivalent_pu?;
+        let at = eq.status == EquivalentStatus::Found
+            && self.i_max_declared_pu >= m
+            && i_eq >= m - eq.tolerance_pu
+            && self.dip_measured_pu > self.noise_pu;
+        at.then(|| {
+            format!(
+                "the Phase-2 dip of {:.4} pu reads as I_eq = {i_eq:.3} ± {:.3} pu, within the \
+                 tolerance of I_mono = {m:.3} pu (≤ the declared I_max = {:.3} pu): the optimum \
+                 at the monotonic threshold dips as much, so it is no evidence of unused current",
+                self.dip_measured_pu, eq.tolerance_pu, self.i_max_declared_pu
+            )
+        })
     }
 
     fn i_mono_text(&self) -> String {
@@ -329,6 +353,7 @@ pub fn classify(
     if !dip {
         reasons[0] = "no Phase-2 dip and every applicable criterion passes".into();
     }
+    reasons.extend(e.dip_at_mono_threshold());
     if let (Some(used), Some(raw)) = (e.i_mono_used(), e.i_mono_pu) {
         if e.filtered && used <= e.i_max_declared_pu && e.i_max_declared_pu < raw {
             reasons.push(format!("as the test measures it (through the declared filter, at the trace's samples) the optimum at the declared I_max = {:.3} pu has no Phase-2 dip: I_mono measured {used:.3} pu ≤ I_max < I_mono {raw:.3} pu on the raw P_poi", e.i_max_declared_pu));
@@ -371,7 +396,7 @@ fn in_current(e: &Evidence, dip: bool, findings: &mut Vec<Finding>) -> Option<(C
     match (eq.status, eq.i_max_equivalent_pu) {
         (EquivalentStatus::NoCurve, _) if dip => Some((Class::ControlDeficiency, format!("a Phase-2 dip of {:.4} pu exists although the optimum, read like the trace, has none at any I_max ≥ I_th", e.dip_measured_pu))),
         (EquivalentStatus::BelowIth, _) if dip => Some((Class::ControlDeficiency, format!("the Phase-2 dip of {:.4} pu is deeper than the optimum's even at I_th: it dips like an inverter with less current than its limiter threshold; {:.3} pu of the declared current is not put to use", e.dip_measured_pu, i_max))),
-        (EquivalentStatus::Found, Some(i_eq)) if dip && i_eq < i_max - tol => Some((Class::ControlDeficiency, format!("dips like an optimal inverter with {i_eq:.3} pu: {:.3} pu of the declared I_max = {i_max:.3} pu is not put to use (tolerance {tol:.3} pu)", i_max - i_eq))),
+        (EquivalentStatus::Found, Some(i_eq)) if dip && i_eq < i_max - tol && e.dip_at_mono_threshold().is_none() => Some((Class::ControlDeficiency, format!("dips like an optimal inverter with {i_eq:.3} pu: {:.3} pu of the declared I_max = {i_max:.3} pu is not put to use (tolerance {tol:.3} pu)", i_max - i_eq))),
         (EquivalentStatus::Found, Some(i_eq)) if dip && i_eq <= i_max + tol && below_mono => Some((Class::InsufficientMargin, format!("behaves like the optimum at {i_eq:.3} pu (declared I_max = {i_max:.3} pu, tolerance {tol:.3} pu); monotone recovery needs {mono_text}: the dip is the one a voltage-source inverter limited at I_max must show, and more current capability is the remedy"))),
         (EquivalentStatus::Found | EquivalentStatus::AtLeastMono, Some(i_eq)) if i_eq > i_max + tol => {
             findings.push(Finding {

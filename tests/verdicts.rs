@@ -216,6 +216,37 @@ fn base_case_classes_in_current() {
     assert!(r.reasons.iter().any(|x| x.contains("i_max_exceeded")));
 }
 
+/// A unit with more current than I_mono that dips like the optimum just below I_mono (its
+/// I_eq within the tolerance of I_mono) cannot be told from a monotonic one: not a control
+/// deficiency, and the reasons say why. One that dips like the optimum well below I_mono
+/// is a control deficiency. (|i2| of the 1.8 pu optimum, so the current matches the
+/// declaration.)
+#[test]
+fn a_dip_at_the_monotonic_threshold_is_no_unused_current() {
+    let dir = tmp("threshold");
+    let s = BoundSettings::default();
+    let strong = synthetic(1.8, &s, 50e-6);
+    let probe = check(&write_trace(&dir, "probe", &strong), 1.8, 0.0);
+    let i_mono = probe.i_mono_pu.expect("the base case has an I_mono");
+    let with_p_of = |i: f64, name: &str| {
+        let mut t = synthetic(i, &s, 50e-6);
+        t.channels[1] = strong.channels[1].clone();
+        check(&write_trace(&dir, name, &t), 1.8, 0.0)
+    };
+    let near = with_p_of(i_mono - 0.004, "near");
+    assert!(near.dip_measured_pu.unwrap() > 0.0, "it dips");
+    assert_eq!(near.class, Class::Compliant, "{:?}", near.reasons);
+    assert!(
+        near.reasons
+            .iter()
+            .any(|r| r.contains("within the tolerance of I_mono")),
+        "{:?}",
+        near.reasons
+    );
+    let far = with_p_of(1.22, "far");
+    assert_eq!(far.class, Class::ControlDeficiency, "{:?}", far.reasons);
+}
+
 /// The DyCoV Underdamped test resource checked against the matching RTE pack version
 /// (@1c548a69, whose unit test uses it) with its declared D, H, Xeff: every sample lies inside
 /// DyCoV's band, so the envelope criterion passes; the pack's case list does not contain
