@@ -6,7 +6,11 @@
 //! holds, for one set of conditions, the curve `I_max ↦` optimal Phase-2 trajectory, solved on
 //! demand and cached ([`DipCurve`]), read the way the trace is read: passed through the
 //! trace's first-order filter and sampled at the trace's own sample instants inside the
-//! Phase-2 window (`p_min_seen`). From it:
+//! Phase-2 window (`p_min_seen`). The window starts no earlier than the end of the
+//! Proposition-1 geometric dip *as the filter shows it* (the frozen-voltage P_poi, filtered,
+//! back at P_pre at the same instants): a filter drags the tail of that dip past the raw
+//! window start, and physics seen through a filter is not a Phase-2 dip (the trace's window
+//! starts there too, `check`). From it:
 //!
 //! - `i_mono_measured_pu` ([`DipCurve::i_mono_measured`]): the smallest I_max whose optimum,
 //!   seen that way, has no Phase-2 dip (`P_pre − min ≤ dip_tol_pu`). A filter smooths the
@@ -120,6 +124,28 @@ impl Reading {
     pub fn filter_ms(&self) -> Option<f64> {
         self.filter_ms
     }
+
+    /// When the frozen-voltage P_poi of `plant`, read this way (through the filter, at the
+    /// sample instants, or on a 20 µs grid without), is back at P_pre (s after the jump): the
+    /// end of the geometric dip as the test shows it. 0 without a filter, where the bound's
+    /// own window start already exempts the raw dip.
+    pub fn geometric_end_s(&self, plant: &Plant) -> f64 {
+        if !self.filter_ms.is_some_and(|m| m > 0.0) {
+            return 0.0;
+        }
+        let grid: Vec<f64>;
+        let times = if self.sample_t_s.is_empty() {
+            let cycle = 1.0 / plant.conditions.f_nom_hz;
+            let n = ((cycle + 0.01) / RESAMPLE_S).ceil() as usize;
+            grid = (0..=n)
+                .map(|k| self.t0_s - 0.01 + k as f64 * RESAMPLE_S)
+                .collect();
+            &grid
+        } else {
+            &self.sample_t_s[..]
+        };
+        crate::geometric::filtered_geometric_end(plant, times, self.t0_s, self.filter_ms)
+    }
 }
 
 /// Status of the equivalent-current inversion.
@@ -167,6 +193,8 @@ pub struct DipCurve<'a> {
     plant: &'a Plant,
     settings: &'a BoundSettings,
     reading: Reading,
+    /// End of the geometric dip as the reading shows it (s after the jump); 0 unfiltered.
+    geo_end_s: f64,
     /// Solved points: the limit, the bound and its `p_min_seen` (computed once).
     cache: Mutex<Vec<(f64, Arc<Bound>, f64)>>,
     store: Option<&'a BoundCache>,
@@ -180,6 +208,7 @@ impl<'a> DipCurve<'a> {
         Self {
             plant,
             settings,
+            geo_end_s: reading.geometric_end_s(plant),
             fingerprint: reading.fingerprint,
             reading,
             cache: Mutex::new(Vec::new()),
@@ -278,7 +307,8 @@ impl<'a> DipCurve<'a> {
         if !filtered && self.reading.sample_t_s.is_empty() {
             return b.p_min_ph2_pu;
         }
-        let (w0, w1) = (b.window_start_s, b.window_end_s);
+        let w1 = b.window_end_s;
+        let w0 = b.window_start_s.max(self.geo_end_s).min(w1);
         let (t, p) = p_seen(&b.trajectory, b.p_pre_pu, self.reading.filter_ms, w1);
         let xy: Vec<(f64, f64)> = t.into_iter().zip(p).collect();
         let inside = |x: &&f64| **x >= w0 && **x <= w1;

@@ -44,6 +44,7 @@ pub mod dq;
 pub mod envelope;
 pub mod equivalent;
 pub mod error;
+pub(crate) mod geometric;
 pub mod ideal;
 pub mod mapping;
 pub mod measure;

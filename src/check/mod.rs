@@ -5,7 +5,6 @@
 //! current; classify; study the robustness. It renders nothing (see [`crate::report`]).
 
 mod consistency;
-mod geometric;
 mod optimum;
 mod outcome;
 mod robustness;
@@ -19,6 +18,7 @@ use crate::declaration::Declaration;
 use crate::dip::{proposition1, Dip};
 use crate::equivalent::{CurvePoint, DipCurve, Equivalent, Reading};
 use crate::error::{Error, InputError, Location, Result};
+use crate::geometric::*;
 use crate::ideal::IdealResponse;
 use crate::mapping::{MappingSpec, Measured};
 use crate::measure::{measure, MeasureSpec, Measurements};
@@ -26,11 +26,10 @@ use crate::mono::{self, MonoSettings, MonoStatus};
 use crate::numfmt::short;
 use crate::plant::Plant;
 use crate::rules::{Context, CriterionResult, RulePack};
-use crate::series::{excursion, idx_at, low_pass, ripple};
+use crate::series::{excursion, idx_at, ripple};
 use crate::trace::{self, ReadOptions};
 pub use crate::variation::VariationKind;
 use crate::verdict::{classify, Class, Evidence, Finding, Verdict};
-use geometric::*;
 use optimum::*;
 use robustness::*;
 use serde::Serialize;
@@ -239,14 +238,16 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         |o| o.summary.window_s,
     );
     // A declared source impedance lengthens the geometric dip (eq. vmeas behind L2 + Xs):
-    // it is predicted on the plant behind the source, and the measured Phase-2 window starts
-    // no earlier than that dip's end as the trace's filter shows it.
+    // it is predicted on the plant behind the source. The measured Phase-2 window starts no
+    // earlier than that dip's end as the trace's filter shows it, as the optimum's reading
+    // does (`DipCurve`): a filter drags the dip's tail past the raw window start.
     let behind_source = conditions.behind_source();
     let geo_plant = match &behind_source {
         Some(c) => Plant::new(c)?,
         None => plant.clone(),
     };
-    let window = if behind_source.is_some() {
+    let filtered = reading.filter_ms().is_some_and(|m| m > 0.0);
+    let window = if filtered || behind_source.is_some() {
         let end = filtered_geometric_end(&geo_plant, &measured.time_s, t0, reading.filter_ms());
         (window.0.max(end), window.1)
     } else {

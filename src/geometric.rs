@@ -1,15 +1,18 @@
 //! The Proposition-1 geometric dip on the trace's own samples: the frozen-voltage P_poi (eq.
 //! vmeas on the closed form of [`crate::ideal`]) after the declared filter, and when it ends.
-//! Physics, never a failure: this module predicts; the verdict and the cross-checks compare.
+//! Physics, never a failure: this module predicts; the verdict, the cross-checks and the
+//! reading of the optimum ([`crate::equivalent`]) use it to exempt that dip.
 
-use super::*;
 use crate::conditions::opposing_sign;
+use crate::ideal::IdealResponse;
+use crate::plant::Plant;
+use crate::series::low_pass;
 
 /// The predicted deviation `P_pred − P_pre` (signed, pu) after the declared filter at the
 /// trace's samples in `[t0, t0 + window_s]`, as `(t − t0, deviation)`: the frozen-voltage
 /// P_poi (eq. vmeas on the closed form), with the pre-jump value before t0 so that the filter
 /// starts in steady state.
-pub(super) fn predicted_deviation(
+pub(crate) fn predicted_deviation(
     plant: &Plant,
     time_s: &[f64],
     t0: f64,
@@ -42,7 +45,7 @@ pub(super) fn predicted_deviation(
 
 /// The predicted frozen-voltage change of |i2| (pu) at the trace's samples in `[t0, t0 +
 /// window_s]`, as `(t − t0, |i2|_pred − |i2(0−)|)` (|i2| is compared unfiltered).
-pub(super) fn predicted_current(
+pub(crate) fn predicted_current(
     plant: &Plant,
     time_s: &[f64],
     t0: f64,
@@ -60,7 +63,7 @@ pub(super) fn predicted_current(
 /// When the frozen-voltage P_poi of `plant`, read through the trace's filter at the trace's
 /// samples, is back at P_pre in the opposing direction (s after the jump); half a cycle when
 /// it is not back within a cycle.
-pub(super) fn filtered_geometric_end(
+pub(crate) fn filtered_geometric_end(
     plant: &Plant,
     time_s: &[f64],
     t0: f64,
@@ -76,7 +79,7 @@ pub(super) fn filtered_geometric_end(
 
 /// The non-opposing part of a predicted deviation (≥ 0): `max(0, −min dir·d)`, `dir =
 /// −sign(Δθ)`.
-pub(super) fn non_opposing(deviation: &[(f64, f64)], dtheta_rad: f64) -> f64 {
+pub(crate) fn non_opposing(deviation: &[(f64, f64)], dtheta_rad: f64) -> f64 {
     let dir = opposing_sign(dtheta_rad);
     deviation
         .iter()
@@ -90,7 +93,7 @@ pub(super) fn non_opposing(deviation: &[(f64, f64)], dtheta_rad: f64) -> f64 {
 /// −sign(Δθ)` (a negative jump dips P first, a positive one raises it first); found on the
 /// closed form by a scan of one cycle and bisection to 1e-12 s; half a cycle when it does not
 /// return within a cycle.
-pub(super) fn geometric_end(plant: &Plant) -> f64 {
+pub(crate) fn geometric_end(plant: &Plant) -> f64 {
     let ideal = IdealResponse::new(plant);
     let p_pre = plant.p_poi_pu(plant.steady.vc_pu, plant.steady.i2_pu, plant.steady.vg_pu);
     let dir = plant.conditions.opposing_sign();
