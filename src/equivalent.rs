@@ -216,6 +216,12 @@ impl<'a> DipCurve<'a> {
         }
     }
 
+    /// Where this reading's Phase-2 window starts at the earliest (s after the jump): the end
+    /// of the geometric dip as the reading shows it ([`Reading::geometric_end_s`]).
+    pub fn geometric_end_s(&self) -> f64 {
+        self.geo_end_s
+    }
+
     /// The same curve, its solves served by (and added to) a store shared with other curves
     /// (a campaign's checks); the results are the same bits.
     pub fn sharing(self, store: &'a BoundCache) -> Self {

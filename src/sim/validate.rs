@@ -343,7 +343,12 @@ pub fn run(
     let raw = curve.i_mono(mono)?;
     let probe = measured.i_mono_pu.or(raw.i_mono_pu).unwrap_or(vs.i_hi_pu);
     let b = curve.solve(probe)?;
-    let window_s = (b.window_start_s, b.window_end_s);
+    // The window the optimum is read on: its start no earlier than the geometric dip's end
+    // through the filter.
+    let window_s = (
+        b.window_start_s.max(curve.geometric_end_s()),
+        b.window_end_s,
+    );
     let t_lim_s = measured.t_lim_s.or(raw.t_lim_s).unwrap_or(0.0);
     let results: Vec<ModelResult> = models
         .par_iter()
