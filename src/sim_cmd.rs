@@ -6,7 +6,7 @@ use crate::table::Format;
 use anyhow::{bail, Context, Result};
 use gfmcheck::error::sanitize;
 use gfmcheck::sim::model::Model;
-use gfmcheck::sim::output::{conditions_toml, to_trace, Declared, I2, P_POI};
+use gfmcheck::sim::output::{conditions_toml, to_trace, Declared, I2, P_POI, Q_POI, V_POI};
 use gfmcheck::sim::validate::{self, ValidateSettings};
 use gfmcheck::sim::SimSettings;
 use gfmcheck::trace::save::{save, SaveFormat};
@@ -68,7 +68,12 @@ pub fn simulate(a: &SimulateArgs) -> Result<(String, u8)> {
         i_max_pu: a.i_max_pu,
         i_th_pu: bound.i_th_pu,
         t0_s: rec.t0_s,
-        trace_lines: format.trace_lines(P_POI, I2),
+        trace_lines: format.trace_lines(&[
+            ("p_poi", P_POI),
+            ("i2", I2),
+            ("q_poi", Q_POI),
+            ("v_poi", V_POI),
+        ]),
         filter_ms: a.filter_ms,
     };
     let toml = conditions_toml(&model.declared(&plant.conditions), &declared);

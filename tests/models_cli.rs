@@ -37,9 +37,12 @@ fn check(trace: &str, extra: &[&str]) -> serde_json::Value {
 
 #[test]
 fn every_model_trace_gets_its_documented_class() {
-    let cases: [(&str, &[&str], &str); 13] = [
+    let cases: [(&str, &[&str], &str); 14] = [
         ("droop-2.0.cfg", &[], "compliant"),
         ("droop-1.4.cfg", &[], "insufficient_margin"),
+        // A mis-declared X/R: the pre-jump |v_poi| the trace maps gives it away (without it
+        // the dip would read as unused current).
+        ("droop-1.4.cfg", &["--xr", "3"], "data_inconsistent"),
         ("vsm-1.4.cfg", &[], "insufficient_margin"),
         ("vsm-2.0.cfg", &[], "compliant"),
         // With its steady-state limit held at 1.2 pu, the VSM's angle bound asin(Xe·1.2), not

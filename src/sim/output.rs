@@ -14,6 +14,10 @@ use crate::trace::Trace;
 pub const P_POI: &str = "P_POI";
 /// |i2| channel.
 pub const I2: &str = "I2";
+/// Q_poi channel (mapped, so `check` cross-checks the declared Q_pre).
+pub const Q_POI: &str = "Q_POI";
+/// |v_poi| channel (mapped, so `check` cross-checks the declared network: SCR, X/R, L2).
+pub const V_POI: &str = "V_POI";
 
 /// The run as a trace; `filter_ms` (> 0) low-passes P_POI and Q_POI.
 pub fn to_trace(rec: &Record, filter_ms: Option<f64>) -> Trace {
@@ -30,8 +34,8 @@ pub fn to_trace(rec: &Record, filter_ms: Option<f64>) -> Trace {
         rec.t_s.clone(),
         [
             pu(P_POI, p),
-            pu("Q_POI", q),
-            pu("V_POI", rec.v_poi_pu.clone()),
+            pu(Q_POI, q),
+            pu(V_POI, rec.v_poi_pu.clone()),
             pu(I2, rec.i2_pu.clone()),
             pu("VA", va),
             pu("VB", vb),

@@ -140,5 +140,8 @@ fn write_trace(dir: &Path, t: &Trace, k: usize) -> Result<(String, String)> {
     ][k.min(3)];
     let p = dir.join(file);
     save(&p, t, format).map_err(|e| io(&p, e))?;
-    Ok((file.into(), format.trace_lines("P_POI", "I2")))
+    Ok((
+        file.into(),
+        format.trace_lines(&[("p_poi", "P_POI"), ("i2", "I2")]),
+    ))
 }

@@ -46,14 +46,15 @@ impl SaveFormat {
         }
     }
 
-    /// `[trace]` lines mapping P_poi to `p` and |i2| to `i` (both per unit), plus what the
+    /// `[trace]` lines mapping each `(key, channel)` (all per unit, e.g. `("p_poi",
+    /// "P_POI")`), plus what the
     /// format needs to read back (MCAP carries no units and names its time field).
-    pub fn trace_lines(self, p: &str, i: &str) -> String {
-        let map = format!(
-            "map = {{ p_poi = \"{}\", i2 = \"{}\" }}",
-            self.channel_ref(p, "pu"),
-            self.channel_ref(i, "pu")
-        );
+    pub fn trace_lines(self, channels: &[(&str, &str)]) -> String {
+        let pairs: Vec<String> = channels
+            .iter()
+            .map(|(key, name)| format!("{key} = \"{}\"", self.channel_ref(name, "pu")))
+            .collect();
+        let map = format!("map = {{ {} }}", pairs.join(", "));
         match self {
             Self::Mcap => {
                 format!("{map}\np_unit = \"pu\"\ni_unit = \"pu\"\nmcap_time_field = \"t\"")
