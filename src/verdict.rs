@@ -51,7 +51,7 @@
 //! to recover monotonically; a controller that gives up voltage stiffness can dip less, so a
 //! shallower dip is a finding to explain, not wrong data.
 
-use crate::check::{Consistency, CrossOutcome};
+use crate::check::{Consistency, CrossCheck, CrossOutcome};
 use crate::equivalent::{Equivalent, EquivalentStatus};
 use crate::mono::{status_or_unsolved, MonoStatus};
 use crate::rules::{CriterionResult, Metric, Outcome};
@@ -265,7 +265,16 @@ pub fn classify(
             finding: FindingKind::DipInsideEnvelope,
             text: format!("the pack's envelope defines the whole expected response and it decides (the response lies inside it, or it could not be formed); read in current against the voltage-tracking optimum of the declared circuit it would be: {why}"),
         }),
-        Some(verdict) => return v(verdict.0, vec![verdict.1], findings),
+        Some(verdict) => {
+            let mut reasons = vec![verdict.1];
+            let unchecked = consistency
+                .iter()
+                .any(|c| c.check == CrossCheck::VPoi && c.outcome == CrossOutcome::NotEvaluated);
+            if unchecked {
+                reasons.push("this reading in current rests on the declared network (SCR, X/R, L2), which the trace does not confirm (no |v_poi| channel): a mis-declared network moves I_eq; map v_poi to cross-check it".into());
+            }
+            return v(verdict.0, reasons, findings);
+        }
         None => {}
     }
     // A criterion decides when it failed, or warned and the pack maps it to a class. The

@@ -240,9 +240,12 @@ fn q_pre(x: &Inputs) -> Option<Consistency> {
     })
 }
 
+/// Without a |v_poi| channel the declared network is taken on trust: said, not skipped.
 fn v_poi(x: &Inputs) -> Option<Consistency> {
-    let v = x.measured.v_poi_pu.as_ref()?;
     let c = Consistency::new(CrossCheck::VPoi, "pu");
+    let Some(v) = x.measured.v_poi_pu.as_ref() else {
+        return Some(c.not_evaluated(NETWORK_UNCHECKED));
+    };
     let declared = x.plant.steady.v2_pu.norm();
     Some(match pre_mean(&x.measured.time_s, v, x.t0_s) {
         Some(m) => c.compare(declared, m, x.tol.v_poi_pu, "pre-jump |v_poi|"),
@@ -275,6 +278,10 @@ pub(super) fn detected_jump(time_s: &[f64], p_raw: &[f64], t0: f64) -> Option<(f
         .find(|s| s.1 >= 0.05 * big && s.1 > 8.0 * median)?;
     Some((time_s[k], time_s[k] - time_s[k - 1]))
 }
+
+/// The note of a `v_poi` check that could not run.
+pub const NETWORK_UNCHECKED: &str = "no |v_poi| channel is mapped: the declared network (SCR, \
+X/R, L2) is taken on trust; map v_poi to cross-check it against the pre-jump |v_poi|";
 
 fn jump_time(x: &Inputs) -> Consistency {
     let c = Consistency::new(CrossCheck::JumpTime, "s");
