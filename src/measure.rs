@@ -18,7 +18,7 @@
 //! | `rise_time_s` | first `t ≥ t0 + exempt` with `d ≥ 0.9·initial_change`, minus `t0` |
 //! | `displaced_s` | from `rise_time_s`, how long `d > displaced_band` holds |
 //! | `settling_time_s` | last time `|P − P_pre| > settle_band` (relative to `t0`); `None` if P is still outside at the end |
-//! | `damping_ratio` | from the log decrement of successive extrema of `P − P_pre` after the peak: `δ = 2·mean ln(|a_k|/|a_{k+1}|)`, `ζ = δ/√(4π² + δ²)`; `None` with fewer than two extrema |
+//! | `damping_ratio` | from the log decrement of the amplitudes `a_k` (largest `|P − P_pre|`) of successive half-waves of `P − P_pre` after the peak, a half-wave running between exits of the band `±max(0.05·settle_band, pre-jump ripple)` on opposite sides: `δ = 2·mean ln(a_k/a_{k+1})`, `ζ = δ/√(4π² + δ²)`; `None` with fewer than two complete half-waves |
 //! | `min_i2_pu` / `momentary_cessation` | `min |i2|` over `t ≥ t0`; cessation when it falls below `cessation_pu` |
 //! | `returns` | P is within `5·settle_band` of `P_pre` at the end of the trace (otherwise: no return / loss of synchronism) |
 
@@ -158,6 +158,13 @@ pub fn measure(
         )));
     }
     let p_pre = p_pu[i_pre..i0].iter().sum::<f64>() / (i0 - i_pre) as f64;
+    // The pre-jump ripple (max − min): the band within which extrema are noise.
+    let (lo, hi) = p_pu[i_pre..i0]
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    let ripple_pre = hi - lo;
     let dir = crate::conditions::opposing_sign(s.dtheta_rad);
     let d = |k: usize| dir * (p_pu[k] - p_pre);
     let range = |a: f64, b: f64| {
@@ -224,27 +231,53 @@ pub fn measure(
         rise_time_s: k_rise.map(|k| time_s[k] - t0_s),
         displaced_s: displaced,
         settling_time_s: settling,
-        damping_ratio: damping_ratio(&p_pu[k_peak..], p_pre, s.settle_band_pu * 0.05),
+        damping_ratio: damping_ratio(
+            &p_pu[k_peak..],
+            p_pre,
+            (s.settle_band_pu * 0.05).max(ripple_pre),
+        ),
         min_i2_pu: min_i2,
         momentary_cessation: min_i2.map(|m| m < s.cessation_pu),
         returns: (p_pu[n - 1] - p_pre).abs() <= 5.0 * s.settle_band_pu,
     })
 }
 
-/// Damping ratio from successive extrema of `p − p_ref` whose magnitude exceeds `noise`
-/// (one pass, no copy of the series).
-pub fn damping_ratio(p: &[f64], p_ref: f64, noise: f64) -> Option<f64> {
-    let e = |k: usize| p[k] - p_ref;
-    let (mut last, mut sum, mut count) = (None::<f64>, 0.0, 0usize);
-    for k in 1..p.len().saturating_sub(1) {
-        let x = e(k);
-        if (x - e(k - 1)) * (e(k + 1) - x) < 0.0 && x.abs() > noise {
-            if let Some(prev) = last.filter(|prev| prev * x < 0.0) {
-                sum += (prev.abs() / x.abs()).ln();
+/// Damping ratio from the amplitudes of successive half-waves of `e = p − p_ref`: a
+/// half-wave runs from where `e` leaves the band `±band` on one side to where it leaves it on
+/// the other, and its amplitude is its largest `|e|`. Noise inside the band makes no
+/// half-wave and ripple on a half-wave does not split it (a local-extremum reading counts
+/// every ripple as a peak). The last half-wave counts once it has peaked: when one of the
+/// other sign follows it, or `|e|` has come back from its largest value by more than the band
+/// (a trace that ends while `|e|` still grows has not shown that amplitude). `δ = 2·mean ln(a_k/a_{k+1})`,
+/// `ζ = δ/√(4π² + δ²)`; `None` with fewer than two complete half-waves. One pass, no copy.
+pub fn damping_ratio(p: &[f64], p_ref: f64, band: f64) -> Option<f64> {
+    let (mut sign, mut amp) = (0.0f64, 0.0f64);
+    let (mut prev, mut sum, mut count) = (None::<f64>, 0.0, 0usize);
+    let mut last = 0.0f64;
+    for &x in p {
+        let e = x - p_ref;
+        last = e;
+        if e.abs() <= band {
+            continue;
+        }
+        if e.signum() == sign {
+            amp = amp.max(e.abs());
+            continue;
+        }
+        // A half-wave of the other sign starts: the one before it is complete.
+        if sign != 0.0 {
+            if let Some(a) = prev {
+                sum += (a / amp).ln();
                 count += 1;
             }
-            last = Some(x);
+            prev = Some(amp);
         }
+        (sign, amp) = (e.signum(), e.abs());
+    }
+    let peaked = sign != 0.0 && (last.abs() < amp - band || last.signum() != sign);
+    if let (Some(a), true) = (prev, peaked) {
+        sum += (a / amp).ln();
+        count += 1;
     }
     if count == 0 {
         return None;

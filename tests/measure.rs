@@ -63,3 +63,32 @@ proptest! {
         prop_assert!((mn.initial_excursion_pu - mp.initial_excursion_pu).abs() < 1e-12);
     }
 }
+
+/// A damped sinusoid of known ζ: its successive half-wave amplitudes give ζ back exactly
+/// (the response shifted by half a period is the same shape scaled by `e^{−ζωT_d/2}`), and
+/// ±0.3 % ripple on it (about 20 % of its last counted half-wave) moves the estimate by little,
+/// where reading local extrema counted every ripple as a peak.
+#[test]
+fn damping_ratio_reads_half_waves_not_ripple() {
+    let (zeta, f_hz, a) = (0.3f64, 5.0, 0.5);
+    let w = std::f64::consts::TAU * f_hz;
+    let wd = w * (1.0 - zeta * zeta).sqrt();
+    let e = |t: f64| a * (-zeta * w * t).exp() * (wd * t).cos();
+    let t: Vec<f64> = (0..1000).map(|k| k as f64 * 1e-3).collect();
+    let clean: Vec<f64> = t.iter().map(|&x| 1.0 + e(x)).collect();
+    let z = gfmcheck::measure::damping_ratio(&clean, 1.0, 1e-3).unwrap();
+    assert!((z - zeta).abs() < 0.01, "clean: {z}");
+    // Deterministic ripple: a linear congruential sequence in ±0.003.
+    let mut s = 12345u64;
+    let noisy: Vec<f64> = clean
+        .iter()
+        .map(|v| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            v + 0.003 * (2.0 * (s >> 11) as f64 / (1u64 << 53) as f64 - 1.0)
+        })
+        .collect();
+    let z = gfmcheck::measure::damping_ratio(&noisy, 1.0, 0.006).unwrap();
+    assert!((z - zeta).abs() < 0.05, "with ripple: {z}");
+}

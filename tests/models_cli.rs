@@ -215,3 +215,71 @@ fn every_output_format_reads_back_through_check_alike() {
         assert!((i.unwrap() - i_eq.unwrap()).abs() < 1e-4, "{ext}: {seen:?}");
     }
 }
+
+/// Ripple of ±0.4 % on P_poi, Q_poi and |i2| (switching ripple, measurement noise) does not
+/// change a model trace's class: the damping ratio reads half-waves, not ripple extrema
+/// (read from local extrema the VSM at 2.0 pu failed `B-damped` and became a control
+/// deficiency), and the noise floor is the pre-jump ripple.
+#[test]
+fn ripple_does_not_change_a_model_trace_s_class() {
+    let dir = temp_dir("models-ripple");
+    for (model, i_max, class) in [
+        ("vsm", "2.0", "compliant"),
+        ("droop", "1.4", "insufficient_margin"),
+    ] {
+        let out = dir.join(format!("{model}.csv"));
+        let ok = bin()
+            .args([
+                "simulate", "--model", model, "--i-max", i_max, "--dtheta", "-25",
+            ])
+            .args(["--duration", "1.5", "--output-step", "1e-4", "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            ok.status.success(),
+            "{}",
+            String::from_utf8_lossy(&ok.stderr)
+        );
+        let text = std::fs::read_to_string(&out).unwrap();
+        let mut lines = text.lines();
+        let header = lines.next().unwrap();
+        let noisy_cols: Vec<usize> = header
+            .split(',')
+            .enumerate()
+            .filter(|(_, h)| ["P_POI [pu]", "Q_POI [pu]", "I2 [pu]"].contains(h))
+            .map(|(k, _)| k)
+            .collect();
+        let mut s = 99u64;
+        let mut ripple = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            0.004 * (2.0 * (s >> 11) as f64 / (1u64 << 53) as f64 - 1.0)
+        };
+        let mut noisy = String::from(header);
+        for line in lines {
+            let cells: Vec<String> = line
+                .split(',')
+                .enumerate()
+                .map(|(k, c)| match noisy_cols.contains(&k) {
+                    true => format!("{:e}", c.parse::<f64>().unwrap() + ripple()),
+                    false => c.to_string(),
+                })
+                .collect();
+            noisy.push('\n');
+            noisy.push_str(&cells.join(","));
+        }
+        std::fs::write(&out, noisy).unwrap();
+        let r = bin()
+            .arg("check")
+            .arg(&out)
+            .arg("--conditions")
+            .arg(out.with_extension("toml"))
+            .args(["--format", "json"])
+            .output()
+            .unwrap();
+        let r: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+        assert_eq!(r["class"], class, "{model}: {}", r["reasons"]);
+    }
+}

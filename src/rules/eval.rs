@@ -556,7 +556,7 @@ pub(super) fn eval_damping(b: Option<&Bounds>, ctx: &Context) -> Eval {
         None => Eval {
             unit: "ratio",
             met: Met::Yes,
-            note: "Fewer than two extrema after the peak: no oscillation to damp.".into(),
+            note: "Fewer than two half-waves after the peak: no oscillation to damp.".into(),
             ..Eval::default()
         },
     }
