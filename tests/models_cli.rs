@@ -1,7 +1,7 @@
 //! End to end on the reference-model traces of `fixtures/models/` (fixtures/models/README.md):
 //! `check` gives each its documented class, and `simulate` reproduces a fixture byte for byte.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -19,20 +19,44 @@ fn fixture(name: &str) -> String {
     format!("{}/fixtures/models/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
-/// `check TRACE --conditions STEM.toml EXTRA… --format json`: the report's JSON.
-fn check(trace: &str, extra: &[&str]) -> serde_json::Value {
-    let stem = trace.rsplit_once('.').unwrap().0;
+/// `check TRACE --conditions TRACE.toml EXTRA… --format json` (the conditions beside the
+/// trace): the report's JSON.
+fn check_beside(trace: &Path, extra: &[&str]) -> serde_json::Value {
     let out = bin()
         .arg("check")
-        .arg(fixture(trace))
+        .arg(trace)
         .arg("--conditions")
-        .arg(fixture(&format!("{stem}.toml")))
+        .arg(trace.with_extension("toml"))
         .args(extra)
         .args(["--format", "json"])
         .output()
         .unwrap();
-    serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("{trace}: {e}: {}", String::from_utf8_lossy(&out.stderr)))
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        let why = String::from_utf8_lossy(&out.stderr);
+        panic!("{}: {e}: {why}", trace.display())
+    })
+}
+
+/// The same on a fixture of this folder.
+fn check(trace: &str, extra: &[&str]) -> serde_json::Value {
+    check_beside(Path::new(&fixture(trace)), extra)
+}
+
+/// `simulate ARGS… -o OUT`, which must succeed.
+fn simulate(args: &[&str], out: &Path) {
+    let st = bin()
+        .arg("simulate")
+        .args(args)
+        .arg("-o")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}: {}",
+        out.display(),
+        String::from_utf8_lossy(&st.stderr)
+    );
 }
 
 #[test]
@@ -89,19 +113,8 @@ fn every_model_trace_gets_its_documented_class() {
 fn simulate_reproduces_a_fixture_byte_for_byte() {
     let dir = temp_dir("models-regen");
     let out = dir.join("droop-1.4.cfg");
-    let st = bin()
-        .args([
-            "simulate", "--model", "droop", "--i-max", "1.4", "--dtheta", "-25",
-        ])
-        .args(["--output-step", "2e-4", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    let run = ["--model", "droop", "--i-max", "1.4", "--dtheta", "-25"];
+    simulate(&[&run[..], &["--output-step", "2e-4"]].concat(), &out);
     for ext in ["cfg", "dat"] {
         let made = std::fs::read(out.with_extension(ext)).unwrap();
         let kept = std::fs::read(fixture(&format!("droop-1.4.{ext}"))).unwrap();
@@ -176,35 +189,9 @@ fn every_output_format_reads_back_through_check_alike() {
     let mut seen = Vec::new();
     for ext in ["csv", "inf", "cfg", "mcap"] {
         let out = dir.join(format!("run.{ext}"));
-        let st = bin()
-            .args([
-                "simulate",
-                "--model",
-                "droop",
-                "--i-max",
-                "1.4",
-                "--duration",
-                "0.6",
-            ])
-            .args(["--output-step", "1e-4", "-o"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            st.status.success(),
-            "{ext}: {}",
-            String::from_utf8_lossy(&st.stderr)
-        );
-        let r = bin()
-            .arg("check")
-            .arg(&out)
-            .arg("--conditions")
-            .arg(out.with_extension("toml"))
-            .args(["--format", "json"])
-            .output()
-            .unwrap();
-        let j: serde_json::Value = serde_json::from_slice(&r.stdout)
-            .unwrap_or_else(|e| panic!("{ext}: {e}: {}", String::from_utf8_lossy(&r.stderr)));
+        let run = ["--model", "droop", "--i-max", "1.4", "--duration", "0.6"];
+        simulate(&[&run[..], &["--output-step", "1e-4"]].concat(), &out);
+        let j = check_beside(&out, &[]);
         seen.push((ext, j["class"].clone(), j["i_max_equivalent_pu"].as_f64()));
     }
     let (_, class, i_eq) = seen[0].clone();
@@ -228,18 +215,10 @@ fn ripple_does_not_change_a_model_trace_s_class() {
         ("droop", "1.4", "insufficient_margin"),
     ] {
         let out = dir.join(format!("{model}.csv"));
-        let ok = bin()
-            .args([
-                "simulate", "--model", model, "--i-max", i_max, "--dtheta", "-25",
-            ])
-            .args(["--duration", "1.5", "--output-step", "1e-4", "-o"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            ok.status.success(),
-            "{}",
-            String::from_utf8_lossy(&ok.stderr)
+        let run = ["--model", model, "--i-max", i_max, "--dtheta", "-25"];
+        simulate(
+            &[&run[..], &["--duration", "1.5", "--output-step", "1e-4"]].concat(),
+            &out,
         );
         let text = std::fs::read_to_string(&out).unwrap();
         let mut lines = text.lines();
@@ -271,15 +250,7 @@ fn ripple_does_not_change_a_model_trace_s_class() {
             noisy.push_str(&cells.join(","));
         }
         std::fs::write(&out, noisy).unwrap();
-        let r = bin()
-            .arg("check")
-            .arg(&out)
-            .arg("--conditions")
-            .arg(out.with_extension("toml"))
-            .args(["--format", "json"])
-            .output()
-            .unwrap();
-        let r: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+        let r = check_beside(&out, &[]);
         assert_eq!(r["class"], class, "{model}: {}", r["reasons"]);
     }
 }

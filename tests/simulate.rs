@@ -149,18 +149,23 @@ fn model_files_override_keys_and_refuse_bad_ones() {
     assert!(Model::resolve("no-such-model").is_err());
 }
 
+/// `validate` on a 0.1 pu grid bisected to 0.01 pu, no trajectories kept.
+fn coarse_sweep() -> ValidateSettings {
+    ValidateSettings {
+        i_step_pu: 0.1,
+        bracket_pu: 0.01,
+        plot_i_max_pu: vec![],
+        ..ValidateSettings::default()
+    }
+}
+
 #[test]
 fn the_bound_holds_and_direct_current_enforcement_comes_close() {
     let models: Vec<(String, Model)> = ["droop", "vsm", "hybrid"]
         .iter()
         .map(|k| (k.to_string(), Model::resolve(k).unwrap()))
         .collect();
-    let vs = ValidateSettings {
-        i_step_pu: 0.1,
-        bracket_pu: 0.01,
-        plot_i_max_pu: vec![],
-        ..ValidateSettings::default()
-    };
+    let vs = coarse_sweep();
     let c = TestConditions::new();
     let v = validate::run(&models, &c, &Default::default(), &Default::default(), &vs).unwrap();
     let bound = v.bound_i_mono_pu.expect("the bound's measured I_mono");
@@ -226,10 +231,7 @@ fn the_vsm_steady_state_limit_decides_whether_it_can_recover() {
     let vs = ValidateSettings {
         i_lo_pu: 1.3,
         i_hi_pu: 2.1,
-        i_step_pu: 0.1,
-        bracket_pu: 0.01,
-        plot_i_max_pu: vec![],
-        ..ValidateSettings::default()
+        ..coarse_sweep()
     };
     let c = TestConditions::new();
     let v = validate::run(&models, &c, &Default::default(), &Default::default(), &vs).unwrap();
