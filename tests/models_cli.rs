@@ -203,18 +203,21 @@ fn every_output_format_reads_back_through_check_alike() {
     }
 }
 
-/// Ripple of ±0.4 % on P_poi, Q_poi and |i2| (switching ripple, measurement noise) does not
-/// change a model trace's class: the damping ratio reads half-waves, not ripple extrema
-/// (read from local extrema the VSM at 2.0 pu failed `B-damped` and became a control
-/// deficiency), and the noise floor is the pre-jump ripple.
+/// Ripple of ±0.4 % and ±1.5 % on P_poi, Q_poi and |i2| (switching ripple, measurement
+/// noise) does not change a model trace's class: the damping ratio reads half-waves, not
+/// ripple extrema (read from local extrema the VSM at 2.0 pu failed `B-damped` and became a
+/// control deficiency), and the noise floor is the pre-jump ripple. At ±1.5 % the noise hides
+/// the Proposition-1 step (0.07 pu): the jump instant is not cross-checked (it was "found"
+/// on a noise step 2–6 ms late and the trace called data_inconsistent).
 #[test]
 fn ripple_does_not_change_a_model_trace_s_class() {
     let dir = temp_dir("models-ripple");
-    for (model, i_max, class) in [
-        ("vsm", "2.0", "compliant"),
-        ("droop", "1.4", "insufficient_margin"),
+    for (model, i_max, class, amp) in [
+        ("vsm", "2.0", "compliant", 0.004),
+        ("droop", "1.4", "insufficient_margin", 0.004),
+        ("vsm", "2.0", "compliant", 0.015),
     ] {
-        let out = dir.join(format!("{model}.csv"));
+        let out = dir.join(format!("{model}-{amp}.csv"));
         let run = ["--model", model, "--i-max", i_max, "--dtheta", "-25"];
         simulate(
             &[&run[..], &["--duration", "1.5", "--output-step", "1e-4"]].concat(),
@@ -234,7 +237,7 @@ fn ripple_does_not_change_a_model_trace_s_class() {
             s = s
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
-            0.004 * (2.0 * (s >> 11) as f64 / (1u64 << 53) as f64 - 1.0)
+            amp * (2.0 * (s >> 11) as f64 / (1u64 << 53) as f64 - 1.0)
         };
         let mut noisy = String::from(header);
         for line in lines {
@@ -251,6 +254,14 @@ fn ripple_does_not_change_a_model_trace_s_class() {
         }
         std::fs::write(&out, noisy).unwrap();
         let r = check_beside(&out, &[]);
-        assert_eq!(r["class"], class, "{model}: {}", r["reasons"]);
+        assert_eq!(r["class"], class, "{model} ±{amp}: {}", r["reasons"]);
+        let jump = r["consistency"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["check"] == "jump_time")
+            .unwrap();
+        let hidden = if amp > 0.01 { "not_evaluated" } else { "pass" };
+        assert_eq!(jump["outcome"], hidden, "{model} ±{amp}: {}", jump["note"]);
     }
 }

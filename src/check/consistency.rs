@@ -279,6 +279,35 @@ pub(super) fn detected_jump(time_s: &[f64], p_raw: &[f64], t0: f64) -> Option<(f
     Some((time_s[k], time_s[k] - time_s[k - 1]))
 }
 
+/// When the trace's sample-to-sample noise before the jump is too large for [`detected_jump`]
+/// to tell the Proposition-1 step of P_poi from it (the predicted step at the first sample
+/// after the jump is at most eight median noise steps), why: the instant is then not
+/// cross-checked, rather than "detected" on a noise step.
+fn step_hidden_by_noise(x: &Inputs, expected: f64) -> Option<String> {
+    let t = &x.measured.time_s;
+    let p = x.measured.p_poi_raw();
+    let (a, k0) = (idx_at(t, expected - 0.25).max(1), idx_at(t, expected));
+    let mut steps: Vec<f64> = (a..k0).map(|k| (p[k] - p[k - 1]).abs()).collect();
+    if steps.len() < 10 {
+        return None;
+    }
+    steps.sort_by(f64::total_cmp);
+    let noise = steps[steps.len() / 2];
+    let t1 = *t.get(k0)?;
+    let s = &x.plant.steady;
+    let p_pre = x.plant.p_poi_pu(s.vc_pu, s.i2_pu, s.vg_pu);
+    let step = (IdealResponse::new(x.plant).powers_at(t1 - x.t0_s).p_poi_pu - p_pre).abs();
+    (step <= 8.0 * noise).then(|| {
+        format!(
+            "the trace's noise before the jump (median step {} pu) hides the predicted {} pu \
+             step of P_poi at the jump: its instant cannot be cross-checked; a cleaner or \
+             filtered trace can",
+            short(noise),
+            short(step)
+        )
+    })
+}
+
 /// The note of a `v_poi` check that could not run.
 pub const NETWORK_UNCHECKED: &str = "no |v_poi| channel is mapped: the declared network (SCR, \
 X/R, L2) is taken on trust; map v_poi to cross-check it against the pre-jump |v_poi|";
@@ -303,6 +332,12 @@ fn jump_time(x: &Inputs) -> Consistency {
         return c.not_evaluated("the trace ends at the declared jump: nothing after it to check");
     }
     let expected = x.t0_s + x.emt_delay_s;
+    if let Some(why) = step_hidden_by_noise(x, expected) {
+        return Consistency {
+            declared: Some(x.t0_s),
+            ..c.not_evaluated(why)
+        };
+    }
     match detected_jump(t, x.measured.p_poi_raw(), expected) {
         Some((at, dt)) => {
             let tol = x.tol.jump_time_s.max(2.0 * dt);
