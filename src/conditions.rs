@@ -150,6 +150,16 @@ pub fn opposing_sign(dtheta_rad: f64) -> f64 {
     }
 }
 
+/// The non-opposing extreme of `values` for the opposing sign `dir`: the smallest value after
+/// a negative jump (`dir = +1`), the largest after a positive one; not finite when `values`
+/// is empty.
+pub fn non_opposing_extreme(dir: f64, values: impl IntoIterator<Item = f64>) -> f64 {
+    dir * values
+        .into_iter()
+        .map(|v| dir * v)
+        .fold(f64::INFINITY, f64::min)
+}
+
 impl TestConditions {
     /// [`opposing_sign`] of this test's jump.
     pub fn opposing_sign(&self) -> f64 {

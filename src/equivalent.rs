@@ -29,6 +29,7 @@
 
 use crate::bound::cache::{self, BoundCache};
 use crate::bound::{trajectory::Sample, Bound, BoundSettings};
+use crate::conditions::non_opposing_extreme;
 use crate::error::Result;
 use crate::mono::{self, Mono, MonoSettings, MonoStatus};
 use crate::plant::Plant;
@@ -320,14 +321,11 @@ impl<'a> DipCurve<'a> {
         let inside = |x: &&f64| **x >= w0 && **x <= w1;
         let t0 = self.reading.t0_s;
         // The non-opposing extreme: the minimum after a negative jump, the maximum after a
-        // positive one (`dir·P` is minimised).
+        // positive one.
         let dir = b.opposing_sign;
-        let extreme = |it: &mut dyn Iterator<Item = f64>| {
-            it.map(|v| dir * v).fold(f64::INFINITY, f64::min) * dir
-        };
-        let at_samples = extreme(
-            &mut self
-                .reading
+        let at_samples = non_opposing_extreme(
+            dir,
+            self.reading
                 .sample_t_s
                 .iter()
                 .map(|&t| t - t0)
@@ -337,9 +335,9 @@ impl<'a> DipCurve<'a> {
         if at_samples.is_finite() {
             return at_samples;
         }
-        let fine = extreme(
-            &mut xy
-                .iter()
+        let fine = non_opposing_extreme(
+            dir,
+            xy.iter()
                 .filter(|(x, _)| *x >= w0 && *x <= w1)
                 .map(|&(_, v)| v),
         );

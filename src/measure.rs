@@ -186,7 +186,7 @@ pub fn measure(
             .map(|k| time_s[k] - t0_s)
     });
     let window = range(s.window_start_s, s.window_end_s);
-    let p_min_window = dir * window.map(|k| dir * p_pu[k]).fold(f64::INFINITY, f64::min);
+    let p_min_window = crate::conditions::non_opposing_extreme(dir, window.map(|k| p_pu[k]));
     let i2_max = i2_pu.map(|i| i[i0..].iter().copied().fold(0.0, f64::max));
     let peak_range = range(0.0, s.peak_window_s);
     let (k_peak, peak) =

@@ -284,11 +284,8 @@ impl Reader {
         // The non-opposing extreme: the smallest P after a negative jump, the largest after a
         // positive one.
         let min_in = |a: f64, b: f64| {
-            dir * after
-                .iter()
-                .filter(|(t, _)| *t >= a && *t <= b)
-                .map(|x| dir * x.1)
-                .fold(f64::INFINITY, f64::min)
+            let inside = after.iter().filter(|(t, _)| *t >= a && *t <= b);
+            crate::conditions::non_opposing_extreme(dir, inside.map(|x| x.1))
         };
         let dip = (dir * (p_pre - min_in(w0, w1))).max(0.0);
         let at_rec = after
