@@ -216,7 +216,7 @@ pub struct RunArgs {
     /// Integration step (s), 1–50 µs [default: 1e-5]
     #[arg(long = "step", id = "step_s", value_name = "S")]
     pub step_s: Option<f64>,
-    /// Simulated time from 0 (s) [default: 1]
+    /// Simulated time from 0 (s) [default: 2]
     #[arg(long = "duration", id = "duration_s", value_name = "S")]
     pub duration_s: Option<f64>,
     /// Jump instant (s, rounded to the step) [default: 0.2]

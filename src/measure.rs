@@ -18,7 +18,7 @@
 //! | `rise_time_s` | first `t ≥ t0 + exempt` with `d ≥ 0.9·initial_change`, minus `t0` |
 //! | `displaced_s` | from `rise_time_s`, how long `d > displaced_band` holds |
 //! | `settling_time_s` | last time `|P − P_pre| > settle_band` (relative to `t0`); `None` if P is still outside at the end |
-//! | `damping_ratio` | from the log decrement of the amplitudes `a_k` (largest `|P − P_pre|`) of successive half-waves of `P − P_pre` after the peak, a half-wave running between exits of the band `±max(0.05·settle_band, pre-jump ripple)` on opposite sides: `δ = 2·mean ln(a_k/a_{k+1})`, `ζ = δ/√(4π² + δ²)`; `None` with fewer than two complete half-waves |
+//! | `damping_ratio` | from the log decrement of the amplitudes `a_k` (largest `|P − P_pre|`) of successive half-waves of `P − P_pre` after the peak, a half-wave running between exits of the band `±max(0.05·settle_band, pre-jump ripple)` on opposite sides: `δ = 2·mean ln(a_k/a_{k+1})`, `ζ = δ/√(4π² + δ²)`; `None` with fewer than two complete half-waves; `damping_half_waves` counts the half-waves it read |
 //! | `min_i2_pu` / `momentary_cessation` | `min |i2|` over `t ≥ t0`; cessation when it falls below `cessation_pu` |
 //! | `returns` | P is within `5·settle_band` of `P_pre` at the end of the trace (otherwise: no return / loss of synchronism) |
 
@@ -86,6 +86,9 @@ pub struct Measurements {
     pub settling_time_s: Option<f64>,
     /// Damping ratio of the recovery oscillation.
     pub damping_ratio: Option<f64>,
+    /// How many half-waves `damping_ratio` was read from (0 without one): with two, it rests on
+    /// a single amplitude ratio.
+    pub damping_half_waves: usize,
     /// Smallest |i2| after the jump (pu); `None` for a power-only trace.
     pub min_i2_pu: Option<f64>,
     /// |i2| fell below the cessation threshold; `None` for a power-only trace.
@@ -217,6 +220,11 @@ pub fn measure(
         )
     };
     let min_i2 = i2_pu.map(|i| i[i0..].iter().copied().fold(f64::INFINITY, f64::min));
+    let damping = damping_ratio(
+        &p_pu[k_peak..],
+        p_pre,
+        (s.settle_band_pu * 0.05).max(ripple_pre),
+    );
     Ok(Measurements {
         t0_s,
         p_pre_pu: p_pre,
@@ -231,11 +239,8 @@ pub fn measure(
         rise_time_s: k_rise.map(|k| time_s[k] - t0_s),
         displaced_s: displaced,
         settling_time_s: settling,
-        damping_ratio: damping_ratio(
-            &p_pu[k_peak..],
-            p_pre,
-            (s.settle_band_pu * 0.05).max(ripple_pre),
-        ),
+        damping_ratio: damping.map(|d| d.ratio),
+        damping_half_waves: damping.map_or(0, |d| d.half_waves),
         min_i2_pu: min_i2,
         momentary_cessation: min_i2.map(|m| m < s.cessation_pu),
         returns: (p_pu[n - 1] - p_pre).abs() <= 5.0 * s.settle_band_pu,
@@ -250,7 +255,7 @@ pub fn measure(
 /// other sign follows it, or `|e|` has come back from its largest value by more than the band
 /// (a trace that ends while `|e|` still grows has not shown that amplitude). `δ = 2·mean ln(a_k/a_{k+1})`,
 /// `ζ = δ/√(4π² + δ²)`; `None` with fewer than two complete half-waves. One pass, no copy.
-pub fn damping_ratio(p: &[f64], p_ref: f64, band: f64) -> Option<f64> {
+pub fn damping_ratio(p: &[f64], p_ref: f64, band: f64) -> Option<Damping> {
     let (mut sign, mut amp) = (0.0f64, 0.0f64);
     let (mut prev, mut sum, mut count) = (None::<f64>, 0.0, 0usize);
     let mut last = 0.0f64;
@@ -283,5 +288,17 @@ pub fn damping_ratio(p: &[f64], p_ref: f64, band: f64) -> Option<f64> {
         return None;
     }
     let delta = 2.0 * sum / count as f64;
-    Some(delta / (4.0 * std::f64::consts::PI.powi(2) + delta * delta).sqrt())
+    Some(Damping {
+        ratio: delta / (4.0 * std::f64::consts::PI.powi(2) + delta * delta).sqrt(),
+        half_waves: count + 1,
+    })
+}
+
+/// A damping ratio and what it rests on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Damping {
+    /// ζ.
+    pub ratio: f64,
+    /// Half-waves read (≥ 2): `half_waves − 1` amplitude ratios were averaged.
+    pub half_waves: usize,
 }

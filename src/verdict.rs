@@ -23,7 +23,10 @@
 //!    - `|I_eq − I_max| ≤ tol` and `I_max < I_mono` → `insufficient_margin`: the dip is the
 //!      one a voltage-source inverter limited at I_max must show.
 //!    - `I_eq > I_max + tol` → the finding `beats_gfm_optimum` (the trace dips less than the
-//!      tracking optimum allows); the class is what the criteria give (5–8).
+//!      tracking optimum allows); with `I_max < I_mono` and `I_eq < I_mono − tol` also
+//!      `insufficient_margin` (its current is put to use and it still dips below the
+//!      mandate: a unit that dips deeper at a lower I_max must not fare better than one that
+//!      matches the optimum), otherwise the class is what the criteria give (5–8).
 //!      I_mono is the measured one (`i_mono_measured_pu`, the optimum read through the declared
 //!      filter at the trace's samples) when the trace is filtered, the paper's otherwise.
 //!    - When a deciding envelope criterion of the pack passes or cannot be decided (the
@@ -412,7 +415,12 @@ fn in_current(e: &Evidence, dip: bool, findings: &mut Vec<Finding>) -> Option<(C
                 finding: FindingKind::BeatsGfmOptimum,
                 text: format!("the trace dips {:.4} pu, less than the voltage-tracking optimum at the declared I_max = {i_max:.3} pu allows (it behaves like the optimum at {}{i_eq:.3} pu). A controller that gives up voltage-source stiffness can do this: explain it, it is not by itself wrong data", e.dip_measured_pu, if eq.status == EquivalentStatus::AtLeastMono { "≥ " } else { "" }),
             });
-            None
+            // It puts its current to use at least as well as the optimum, and still dips below
+            // the mandate: the same class as a dip that matches the optimum (a unit must not
+            // fare better for dipping deeper at a lower I_max), unless its dip is as small as
+            // the optimum's at the monotonic threshold (then the criteria decide).
+            let short_of_mono = e.i_mono_used().is_none_or(|m| i_eq < m - tol);
+            (eq.status == EquivalentStatus::Found && dip && below_mono && short_of_mono).then(|| (Class::InsufficientMargin, format!("dips less than the voltage-tracking optimum at the declared I_max = {i_max:.3} pu (like the optimum at {i_eq:.3} pu, tolerance {tol:.3} pu): its current is put to use, and the dip remains because I_max is below the {mono_text} a voltage-source inverter needs to recover monotonically; more current capability is the remedy")))
         }
         _ => None,
     }

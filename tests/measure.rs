@@ -76,7 +76,9 @@ fn damping_ratio_reads_half_waves_not_ripple() {
     let e = |t: f64| a * (-zeta * w * t).exp() * (wd * t).cos();
     let t: Vec<f64> = (0..1000).map(|k| k as f64 * 1e-3).collect();
     let clean: Vec<f64> = t.iter().map(|&x| 1.0 + e(x)).collect();
-    let z = gfmcheck::measure::damping_ratio(&clean, 1.0, 1e-3).unwrap();
+    let z = gfmcheck::measure::damping_ratio(&clean, 1.0, 1e-3)
+        .unwrap()
+        .ratio;
     assert!((z - zeta).abs() < 0.01, "clean: {z}");
     // Deterministic ripple: a linear congruential sequence in ±0.003.
     let mut s = 12345u64;
@@ -89,6 +91,8 @@ fn damping_ratio_reads_half_waves_not_ripple() {
             v + 0.003 * (2.0 * (s >> 11) as f64 / (1u64 << 53) as f64 - 1.0)
         })
         .collect();
-    let z = gfmcheck::measure::damping_ratio(&noisy, 1.0, 0.006).unwrap();
+    let z = gfmcheck::measure::damping_ratio(&noisy, 1.0, 0.006)
+        .unwrap()
+        .ratio;
     assert!((z - zeta).abs() < 0.05, "with ripple: {z}");
 }

@@ -77,7 +77,10 @@ fn every_model_trace_gets_its_documented_class() {
         ("vsm-2.0.cfg", &["--dtheta", "25"], "data_inconsistent"),
         ("hybrid-2.0.cfg", &[], "compliant"),
         ("hybrid-2.0-short.cfg", &[], "inconclusive"),
-        ("hybrid-1.3.mcap", &[], "control_deficiency"),
+        // Its grid-following branch is a current source: it dips less than the
+        // voltage-tracking optimum at 1.3 pu allows (a finding), and still dips below the
+        // mandate with its current put to use.
+        ("hybrid-1.3.mcap", &[], "insufficient_margin"),
         // A positive jump: P must fall, so its fall is no dip, and |i2| settling back at its
         // pre-jump value is no limiter plateau.
         ("droop-pos25.cfg", &[], "compliant"),
@@ -98,13 +101,19 @@ fn every_model_trace_gets_its_documented_class() {
         let r = check(trace, extra);
         assert_eq!(r["class"], class, "{trace} {extra:?}: {}", r["reasons"]);
         if class == "insufficient_margin" {
-            // The class is made in current: I_eq is stated, within the tolerance of I_max.
+            // The class is made in current: I_eq is stated and not below I_max (within its
+            // tolerance, or above it with the finding that the trace beats the optimum).
             let i_eq = r["i_max_equivalent_pu"].as_f64().expect("I_eq stated");
             let i_max = r["i_max_declared_pu"].as_f64().unwrap();
-            assert!(
-                (i_eq - i_max).abs() < 0.03,
-                "{trace}: I_eq {i_eq} vs I_max {i_max}"
-            );
+            let tol = r["equivalent"]["tolerance_pu"].as_f64().unwrap();
+            assert!(i_eq >= i_max - tol, "{trace}: I_eq {i_eq} vs I_max {i_max}");
+            let beats = r["findings"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|f| f["finding"] == "beats_gfm_optimum");
+            assert_eq!(beats, i_eq > i_max + tol, "{trace}: {}", r["findings"]);
+            assert_eq!(beats, trace.starts_with("hybrid-1.3"), "{trace}");
         }
     }
 }
@@ -114,7 +123,10 @@ fn simulate_reproduces_a_fixture_byte_for_byte() {
     let dir = temp_dir("models-regen");
     let out = dir.join("droop-1.4.cfg");
     let run = ["--model", "droop", "--i-max", "1.4", "--dtheta", "-25"];
-    simulate(&[&run[..], &["--output-step", "2e-4"]].concat(), &out);
+    simulate(
+        &[&run[..], &["--duration", "1", "--output-step", "2e-4"]].concat(),
+        &out,
+    );
     for ext in ["cfg", "dat"] {
         let made = std::fs::read(out.with_extension(ext)).unwrap();
         let kept = std::fs::read(fixture(&format!("droop-1.4.{ext}"))).unwrap();

@@ -59,6 +59,7 @@ fn measurements() -> Measurements {
         displaced_s: Some(0.05),
         settling_time_s: Some(0.4),
         damping_ratio: Some(0.3),
+        damping_half_waves: 4,
         min_i2_pu: Some(0.9),
         momentary_cessation: Some(false),
         returns: true,

@@ -54,6 +54,7 @@ fn good() -> Measurements {
         displaced_s: Some(0.2),
         settling_time_s: Some(1.0),
         damping_ratio: Some(0.5),
+        damping_half_waves: 4,
         min_i2_pu: Some(0.9),
         momentary_cessation: Some(false),
         returns: true,
@@ -629,6 +630,27 @@ fn ercot_response_with_a_low_peak_fails_exactly_peak() {
     assert_eq!(peak.maps_to, Some("control_deficiency"));
     assert!(!peak.quote.is_empty() && !peak.source_title.is_empty());
     assert_eq!(p.classify(&r), Some("control_deficiency"));
+}
+
+/// ζ = 0.2 against the 0.3 threshold fails when it rests on two or more amplitude ratios or the
+/// trace has settled; on one ratio of a trace that ends unsettled it is inconclusive, and a
+/// growing oscillation (ζ < 0) fails however short the trace.
+#[test]
+fn one_ratio_of_an_unsettled_trace_leaves_damping_undecided() {
+    let p = pack("miso-bpm015-i");
+    let damped = |z: f64, half_waves: usize, settled: bool| {
+        let mut m = good();
+        m.damping_ratio = Some(z);
+        m.damping_half_waves = half_waves;
+        m.settling_time_s = settled.then_some(1.0);
+        let r = p.evaluate(&ctx(&m, -25.0, 1.0, true));
+        result(&r, "I-damped").result
+    };
+    assert_eq!(damped(0.2, 2, false), Outcome::Inconclusive);
+    assert_eq!(damped(0.2, 3, false), Outcome::Fail);
+    assert_eq!(damped(0.2, 2, true), Outcome::Fail);
+    assert_eq!(damped(-0.05, 2, false), Outcome::Fail);
+    assert_eq!(damped(0.5, 2, false), Outcome::Pass);
 }
 
 #[test]
@@ -1293,6 +1315,7 @@ fn unknown_current_limit_keeps_passes_and_makes_misses_inconclusive() {
     let low = Measurements {
         peak_opposing_change_pu: 0.3,
         damping_ratio: Some(0.1),
+        damping_half_waves: 4,
         ..good()
     };
     let r = p.evaluate(&Context { m: &low, ..c });

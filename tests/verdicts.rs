@@ -11,7 +11,7 @@ use gfmcheck::declaration::Declaration;
 use gfmcheck::plant::Plant;
 use gfmcheck::synth::{trace, Degrade, Sampling};
 use gfmcheck::trace::{delimited, Trace};
-use gfmcheck::verdict::Class;
+use gfmcheck::verdict::{Class, FindingKind};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -245,6 +245,44 @@ fn a_dip_at_the_monotonic_threshold_is_no_unused_current() {
     );
     let far = with_p_of(1.22, "far");
     assert_eq!(far.class, Class::ControlDeficiency, "{:?}", far.reasons);
+}
+
+/// A unit limited at 1.22 pu (|i2| of the 1.22 pu optimum) whose P dips like the optimum
+/// halfway between 1.22 pu and I_mono, less than the optimum at its limit allows, still dips
+/// below the mandate with its current put to use: `insufficient_margin`, with the finding
+/// `beats_gfm_optimum`, like the unit that matches the optimum (a deeper dip at a lower I_max
+/// must not fare better). One whose dip is the optimum's just below I_mono cannot be told
+/// from none: the criteria decide.
+#[test]
+fn a_dip_shallower_than_the_optimum_below_the_mandate_is_insufficient_margin() {
+    let dir = tmp("beats");
+    let s = BoundSettings::default();
+    let i_max = 1.22;
+    let limited = synthetic(i_max, &s, 50e-6);
+    let i_mono = check(&write_trace(&dir, "probe", &limited), i_max, 0.0)
+        .i_mono_pu
+        .expect("the base case has an I_mono");
+    let with_p_of = |i: f64, name: &str| {
+        let mut t = synthetic(i, &s, 50e-6);
+        t.channels[1] = limited.channels[1].clone();
+        check(&write_trace(&dir, name, &t), i_max, 0.0)
+    };
+    let halfway = 0.5 * (i_max + i_mono);
+    assert!(halfway - i_max > 0.03, "I_mono {i_mono}");
+    let r = with_p_of(halfway, "beats");
+    assert_eq!(r.class, Class::InsufficientMargin, "{:?}", r.reasons);
+    let i_eq = r.i_max_equivalent_pu.unwrap();
+    assert!((i_eq - halfway).abs() <= 0.01, "I_eq {i_eq} vs {halfway}");
+    assert!(
+        r.findings
+            .iter()
+            .any(|f| f.finding == FindingKind::BeatsGfmOptimum),
+        "{:?}",
+        r.findings
+    );
+    let near = with_p_of(i_mono - 0.004, "near-mono");
+    assert_ne!(near.class, Class::InsufficientMargin, "{:?}", near.reasons);
+    assert_ne!(near.class, Class::ControlDeficiency, "{:?}", near.reasons);
 }
 
 /// The DyCoV Underdamped test resource checked against the matching RTE pack version

@@ -12,6 +12,8 @@ pub(super) enum Shown {
     Ms,
     /// A plain number.
     Ratio,
+    /// A count, as is.
+    Count,
     /// Yes / no.
     Flag,
 }
@@ -55,7 +57,8 @@ pub(super) const MEASUREMENTS: &[Definition] = &[
     d("rise_time_s", "rise time to 90 %", Shown::Ms, "first time after t0 + exempt with d ≥ 0.9 × the initial change, after t0"),
     d("displaced_s", "time displaced after the rise", Shown::Ms, "from the rise time, how long d stays above the displaced band"),
     d("settling_time_s", "settling time", Shown::Ms, "the last time |P − P_pre| exceeds the settling band, after t0; none while P is still outside it at the end"),
-    d("damping_ratio", "damping ratio ζ", Shown::Ratio, "from the log decrement δ of the amplitudes a_k of successive half-waves of P − P_pre after the peak (a half-wave runs between exits of a band, the larger of 0.05·settle_band and the pre-jump ripple, on opposite sides; ripple does not split it): δ = 2·mean ln(a_k/a_k+1), ζ = δ/√(4π² + δ²); none with fewer than two half-waves that have peaked"),
+    d("damping_ratio", "damping ratio ζ", Shown::Ratio, "from the log decrement δ of the amplitudes a_k of successive half-waves of P − P_pre after the peak (a half-wave runs between exits of a band, the larger of 0.05·settle_band and the pre-jump ripple, on opposite sides; ripple does not split it): δ = 2·mean ln(a_k/a_k+1), ζ = δ/√(4π² + δ²); none with fewer than two half-waves that have peaked. A miss resting on one amplitude ratio of a trace that ends before P settles is inconclusive"),
+    d("damping_half_waves", "half-waves behind ζ", Shown::Count, "how many half-waves the damping ratio was read from (0 without one); with two it rests on a single amplitude ratio"),
     d("min_i2_pu", "smallest |i2| after the jump", Shown::Pu, "min |i2| over t ≥ t0; none for a power-only trace"),
     d("momentary_cessation", "momentary cessation", Shown::Flag, "|i2| fell below the cessation threshold after the jump"),
     d("returns", "P returns to P_pre", Shown::Flag, "P_poi is within 5 × the settling band of P_pre at the end of the trace (otherwise no return, or loss of synchronism)"),

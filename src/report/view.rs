@@ -260,6 +260,7 @@ fn measurement_rows(m: &crate::measure::Measurements) -> Vec<MeasurementView> {
                 (Shown::Pu, x) => qty(x.as_f64(), "pu"),
                 (Shown::Ms, x) => x.as_f64().map_or_else(|| leaf(x), ms),
                 (Shown::Ratio, x) => qty(x.as_f64(), ""),
+                (Shown::Count, x) => x.as_u64().map_or_else(|| leaf(x), |n| n.to_string()),
                 (Shown::Flag, x) => match x.as_bool() {
                     Some(true) => "yes".into(),
                     Some(false) => "no".into(),

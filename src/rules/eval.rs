@@ -550,9 +550,31 @@ pub(super) fn eval_settle(b: Option<&Bounds>, ctx: &Context) -> Eval {
 }
 
 /// `damping_ratio`: `m.damping_ratio`; `None` (fewer than two extrema) is met: no oscillation.
+/// A decaying estimate that misses the threshold while resting on one amplitude ratio (two
+/// half-waves) of a trace that ends before P has settled is undecided, not failed: the first
+/// half-wave of a current-limited response is shaped by the limiter, and the half-waves a
+/// longer trace shows can move the mean of the log decrements either way (a trace that still
+/// rings, or rings on with a third half-wave, is judged as it is).
 pub(super) fn eval_damping(b: Option<&Bounds>, ctx: &Context) -> Eval {
-    match ctx.m.damping_ratio {
-        Some(z) => Eval::compared(Some(z), "ratio", b, String::new()),
+    let m = ctx.m;
+    match m.damping_ratio {
+        Some(z) => {
+            let mut e = Eval::compared(Some(z), "ratio", b, String::new());
+            if e.met == Met::No
+                && z > 0.0
+                && m.damping_half_waves < 3
+                && m.settling_time_s.is_none()
+            {
+                e.met = Met::Undecided;
+                e.short = true;
+                e.note = format!(
+                    "Inconclusive: ζ = {} rests on one amplitude ratio (two half-waves) and P is still outside the settling band when the trace ends {} s after the jump; a trace that runs until P settles decides it.",
+                    num(z),
+                    num(ctx.time_s.last().map_or(0.0, |t| t - m.t0_s))
+                );
+            }
+            e
+        }
         None => Eval {
             unit: "ratio",
             met: Met::Yes,

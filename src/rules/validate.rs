@@ -826,6 +826,7 @@ pub(crate) fn sample_measurements() -> Measurements {
         displaced_s: None,
         settling_time_s: None,
         damping_ratio: None,
+        damping_half_waves: 0,
         min_i2_pu: None,
         momentary_cessation: None,
         returns: true,

@@ -70,7 +70,8 @@ pub const DIVERGED: f64 = 1e6;
 pub struct SimSettings {
     /// Integration step. Default 10 µs.
     pub step_s: f64,
-    /// Simulated time from 0. Default 1 s (0.8 s after the jump: long enough to settle).
+    /// Simulated time from 0. Default 2 s (1.8 s after the jump: every built-in model settles
+    /// within the two-tier pack's 0.02 pu band by then, the hybrid's slow VSM branch last, ≈ 1.1 s).
     pub duration_s: f64,
     /// Jump instant (rounded to the step). Default 0.2 s.
     pub t0_s: f64,
@@ -82,7 +83,7 @@ impl Default for SimSettings {
     fn default() -> Self {
         Self {
             step_s: 1e-5,
-            duration_s: 1.0,
+            duration_s: 2.0,
             t0_s: 0.2,
             output_step_s: 5e-5,
         }

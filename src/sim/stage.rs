@@ -4,10 +4,15 @@
 //! - **Virtual impedance** `Zv = Rv + jXv` as a dynamic virtual inductor, state `iv`:
 //!   `(Xv/ωb) div/dt = e − vt − Zv·iv` (the `jXv` term is the rotating-frame one), so `e`
 //!   behind `Zv` behaves like a voltage source behind a real reactance, DC offset included.
-//! - **Active damping**: a virtual resistor `Rd` across that inductor adds
-//!   `(e − vt − Zv·iv)/Rd`, zero in steady state; it damps the filter capacitor's resonance
-//!   with `Lv ∥ Lt`, which the series resistances alone leave ringing for tens of ms.
-//! - **Current limiter**: the reference `i_ref = iv + i_damp + i_extra` (`i_extra`: a
+//! - **Active damping**: a high-passed virtual conductance on the filter capacitor,
+//!   `i_ad = −Gad·(vcap − vcap_lp)` (`vcap_lp` a first-order low-pass at `damping_corner_hz`),
+//!   zero in steady state; it damps the capacitor's resonance with the grid-side inductance,
+//!   which the series resistances alone leave ringing for tens of ms. It sits inside the
+//!   clamp (the total current stays within I_max), so while the clamp holds |i_ref| only its
+//!   component across the reference damps: the resonance (≈ 1.6 kHz on the paper's circuit)
+//!   then rings down over tens of ms, the "higher-frequency content from the input filter"
+//!   the paper reports for REGFM_A1 under limiting.
+//! - **Current limiter**: the reference `i_ref = iv + i_ad + i_extra` (`i_extra`: a
 //!   parallel grid-following branch, the hybrid's) is clamped to `|i_ref| ≤ I_max` with its
 //!   angle kept, the circular clamp of all three WECC specifications. `iv` itself is not
 //!   clamped: as in REGFM_A1 the states keep following the unlimited EMF, so the clamp acts
