@@ -216,6 +216,40 @@ fn base_case_classes_in_current() {
     assert!(r.reasons.iter().any(|x| x.contains("i_max_exceeded")));
 }
 
+/// ±0.03 pu of measurement noise on |i2| (a deterministic uniform sequence) lifts its largest
+/// sample 0.03 pu above the limit the unit holds: the cross-check's tolerance widens by the
+/// pre-jump ripple of |i2|, so the noise is no excess; the same trace with |i2| raised 0.03 pu
+/// after the jump and no noise is one.
+#[test]
+fn noise_on_the_current_is_no_excess_over_i_max() {
+    let dir = tmp("i2-noise");
+    let clean = synthetic(1.3, &BoundSettings::default(), 50e-6);
+    let exceeded = |r: &CheckReport| {
+        r.consistency
+            .iter()
+            .find(|c| c.check.as_str() == "i_max_exceeded")
+            .unwrap()
+            .outcome
+    };
+    let mut noisy = clean.clone();
+    let mut s = 99u64;
+    for v in &mut noisy.channels[1].values {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        *v += 0.03 * (2.0 * (s >> 11) as f64 / (1u64 << 53) as f64 - 1.0);
+    }
+    let r = check(&write_trace(&dir, "noisy", &noisy), 1.3, 0.0);
+    assert_eq!(exceeded(&r), CrossOutcome::Pass, "{:?}", r.consistency);
+    let mut raised = clean.clone();
+    let k0 = raised.time_s.partition_point(|&t| t < 0.2);
+    for v in &mut raised.channels[1].values[k0..] {
+        *v += 0.03;
+    }
+    let r = check(&write_trace(&dir, "raised", &raised), 1.3, 0.0);
+    assert_eq!(exceeded(&r), CrossOutcome::Fail, "{:?}", r.consistency);
+}
+
 /// A unit with more current than I_mono that dips like the optimum just below I_mono (its
 /// I_eq within the tolerance of I_mono) cannot be told from a monotonic one: not a control
 /// deficiency, and the reasons say why. One that dips like the optimum well below I_mono

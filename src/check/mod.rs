@@ -291,6 +291,9 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     );
     let phase1_current = predicted_current(&geo_plant, &measured.time_s, t0, phase1_end);
     let noise = noise_pu(&measured, t0, spec.pre_window_s, s.dip_tol_pu);
+    let i2_ripple = measured.i2_pu.as_deref().map_or(0.0, |i| {
+        ripple(&measured.time_s, i, t0 - spec.pre_window_s, t0).max(0.0)
+    });
     // Criteria with longer windows are `inconclusive` on their own (src/rules/eval.rs).
     let span_needed = window.1;
     let consistency = consistency::cross_check(&consistency::Inputs {
@@ -304,6 +307,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         phase1: &phase1,
         phase1_current: &phase1_current,
         noise_pu: noise,
+        i2_ripple_pu: i2_ripple,
         span_needed_s: span_needed,
         emt_delay_s: input
             .pack
