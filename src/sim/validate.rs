@@ -31,6 +31,13 @@ pub const PAPER_BOUND_PU: f64 = 1.42;
 /// The paper's figures per model kind.
 pub const PAPER_MODELS_PU: [(&str, f64); 3] = [("droop", 1.5), ("hybrid", 1.53), ("vsm", 1.9)];
 
+/// The paper's point observations on its base case (sec. "Results and Discussion"): model
+/// kind, I_max (pu), the smallest P_poi it reports (pu), and whether P_poi is back within
+/// 100 ms (`None`: not stated). A1 at 1.2 pu "dips to ≈ 0.8 pu"; B1 at 1.4 pu "drops to
+/// ≈ 0.65 pu and fails to recover within 100 ms".
+pub const PAPER_POINTS: [(&str, f64, f64, Option<bool>); 2] =
+    [("droop", 1.2, 0.8, None), ("vsm", 1.4, 0.65, Some(false))];
+
 /// The caveat every output carries.
 pub const CAVEAT: &str = "The bound is a frontier for voltage-tracking controllers, not a bound \
 on every controller: one that gives up voltage stiffness can dip less. The models are open \
@@ -141,7 +148,10 @@ pub struct ModelRun {
     pub dip_pu: Option<f64>,
     /// Whether P_poi recovers monotonically (dip within the bound's tolerance).
     pub monotonic: bool,
-    /// Smallest P_poi after the jump's first half cycle (pu); the largest after a positive jump.
+    /// Smallest P_poi from the window's start on, i.e. after the model's own geometric dip
+    /// (pu, read through the filter); the largest after a positive jump. Unlike the dip it
+    /// includes what follows the window: the figure the paper quotes ("A1 at 1.2 pu dips to
+    /// ≈ 0.8").
     pub p_min_pu: Option<f64>,
     /// P_poi at the recovery horizon (pu).
     pub p_at_recovery_pu: Option<f64>,
@@ -227,8 +237,6 @@ struct Reader {
     /// The jump's opposing sign: a dip is below P_pre after a negative jump, above after a
     /// positive one.
     dir: f64,
-    /// Half a cycle of the nominal frequency (s).
-    half_cycle_s: f64,
     filter_ms: Option<f64>,
     dip_tol_pu: f64,
     recovery_s: f64,
@@ -308,7 +316,7 @@ impl Reader {
             i_max_pu,
             dip_pu: Some(dip),
             monotonic: dip <= self.dip_tol_pu,
-            p_min_pu: Some(min_in(self.half_cycle_s, f64::INFINITY)),
+            p_min_pu: Some(min_in(w0, f64::INFINITY)),
             p_at_recovery_pu: at_rec,
             recovered: at_rec.is_some_and(|x| dir * (x - p_pre) >= -self.band_pu),
             i2_max_pu: Some(i2_max),
@@ -354,7 +362,6 @@ pub fn run(
                 window_s,
                 t_lim_s,
                 dir: conditions.opposing_sign(),
-                half_cycle_s: 0.5 / conditions.f_nom_hz,
                 filter_ms: vs.filter_ms,
                 dip_tol_pu: bound.dip_tol_pu,
                 recovery_s: vs.recovery_s,
@@ -465,6 +472,38 @@ fn paper_difference(r: &ModelResult) -> Option<String> {
         "{}: {ours}, where the paper's PNNL model needs {paper:.2} pu ({paper_gap:+.1} %); \
          docs/models.md says why the open re-implementation differs",
         r.name
+    ))
+}
+
+/// Our run beside the paper's point observation for this model kind, if it has one and the
+/// sweep ran that I_max.
+fn paper_point_note(model: &Model, runs: &[ModelRun], recovery_s: f64) -> Option<String> {
+    let &(_, i_max, p_min, recovers) = PAPER_POINTS.iter().find(|p| p.0 == model.kind)?;
+    let run = runs.iter().find(|r| (r.i_max_pu - i_max).abs() < 1e-6)?;
+    let ours = run.p_min_pu?;
+    let theirs = match recovers {
+        Some(false) => format!(
+            "drops to ≈ {p_min} pu and is not back within {} ms",
+            recovery_s * 1e3
+        ),
+        Some(true) => format!(
+            "dips to ≈ {p_min} pu and is back within {} ms",
+            recovery_s * 1e3
+        ),
+        None => format!("dips to ≈ {p_min} pu"),
+    };
+    let back = if run.recovered {
+        "is back"
+    } else {
+        "is not back"
+    };
+    Some(format!(
+        "{} at {i_max} pu: P_poi dips to {ours:.3} pu and {back} within {} ms (P_poi {} pu \
+         there); the paper's PNNL model {theirs}",
+        model.name,
+        recovery_s * 1e3,
+        run.p_at_recovery_pu
+            .map_or("—".into(), |p| format!("{p:.3}"))
     ))
 }
 
@@ -591,7 +630,10 @@ fn sweep(
         }
     }
     runs.sort_by(|a, b| a.i_max_pu.total_cmp(&b.i_max_pu));
-    let notes = reference_notes(&model.name, failed.into_inner());
+    let mut notes = reference_notes(&model.name, failed.into_inner());
+    if is_paper_case(c) {
+        notes.extend(paper_point_note(model, &runs, vs.recovery_s));
+    }
     trajectories.sort_by(|a, b| a.i_max_pu.total_cmp(&b.i_max_pu));
     ModelResult {
         model: asked.to_string(),
