@@ -4,19 +4,18 @@
 //! - **Virtual impedance** `Zv = Rv + jXv` as a dynamic virtual inductor, state `iv`:
 //!   `(Xv/ωb) div/dt = e − vt − Zv·iv` (the `jXv` term is the rotating-frame one), so `e`
 //!   behind `Zv` behaves like a voltage source behind a real reactance, DC offset included.
+//! - **Current limiter**: the slow reference `iv + i_extra` (`i_extra`: a parallel
+//!   grid-following branch, the hybrid's) is clamped to `|·| ≤ I_max` with its angle kept, the
+//!   circular clamp of all three WECC specifications. `iv` itself is not clamped: as in
+//!   REGFM_A1 the states keep following the unlimited EMF, so the clamp acts as a switched
+//!   virtual impedance `Zv·|i_raw|/I_max`.
 //! - **Active damping**: a high-passed virtual conductance on the filter capacitor,
 //!   `i_ad = −Gad·(vcap − vcap_lp)` (`vcap_lp` a first-order low-pass at `damping_corner_hz`),
-//!   zero in steady state; it damps the capacitor's resonance with the grid-side inductance,
-//!   which the series resistances alone leave ringing for tens of ms. It sits inside the
-//!   clamp (the total current stays within I_max), so while the clamp holds |i_ref| only its
-//!   component across the reference damps: the resonance (≈ 1.6 kHz on the paper's circuit)
-//!   then rings down over tens of ms, the "higher-frequency content from the input filter"
-//!   the paper reports for REGFM_A1 under limiting.
-//! - **Current limiter**: the reference `i_ref = iv + i_ad + i_extra` (`i_extra`: a
-//!   parallel grid-following branch, the hybrid's) is clamped to `|i_ref| ≤ I_max` with its
-//!   angle kept, the circular clamp of all three WECC specifications. `iv` itself is not
-//!   clamped: as in REGFM_A1 the states keep following the unlimited EMF, so the clamp acts
-//!   as a switched virtual impedance `Zv·|i_raw|/I_max`.
+//!   zero in steady state, added after the clamp and clamped once more with it:
+//!   `i_ref = clamp(clamp(iv + i_extra) + i_ad)`. It damps the capacitor's resonance with the
+//!   grid-side inductance (≈ 1.6 kHz on the paper's circuit) while the limiter holds the
+//!   current; inside a single clamp only its component across the reference survived and the
+//!   resonance rang through the limiting phase. The second clamp keeps `|i_ref| ≤ I_max`.
 //! - **Inner current loop** (P type, as the PNNL EMT forms): `i1_ref = i_ref + jB·vcap`
 //!   (capacitor-current feed-forward, so the *grid-side* current i2, which the bound limits,
 //!   follows `i_ref`), `vi = vt + Z1·i1 + Kc (i1_ref − i1)` with `Kc = X1/(ωb τc)`, which
@@ -108,7 +107,9 @@ impl Stage {
         let dvlp = (m.vcap - vlp) * w_lp;
         dxs[..4].copy_from_slice(&[div.x, div.y, dvlp.x, dvlp.y]);
         let i_ad = (vlp - m.vcap) * self.inner.damping_g_pu;
-        let (i_ref, limited) = clamp_magnitude(iv + i_extra + i_ad, self.i_max_pu);
+        let (i_slow, slow_limited) = clamp_magnitude(iv + i_extra, self.i_max_pu);
+        let (i_ref, damp_limited) = clamp_magnitude(i_slow + i_ad, self.i_max_pu);
+        let limited = slow_limited || damp_limited;
         let f = &self.filter;
         let i_cap = j(m.vcap) * f.cf_pu;
         let kc = f.l1_pu / (self.omega_b_rad_s * self.inner.current_tau_s);
@@ -189,6 +190,33 @@ mod tests {
             &mut d,
         );
         assert!(out.limited && (out.i_ref - Dq::new(1.2, 1.6)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn damping_acts_while_the_clamp_holds() {
+        // iv = 3 + 4j clamps to 1.2 + 1.6j at I_max = 2; a damping current of 0.1 pu pointing
+        // inwards along it (vlp − vcap = −0.2·(0.6, 0.8), Gad 0.5) leaves 1.9 pu on the same
+        // angle, 1.14 + 1.52j (inside one clamp of iv + i_ad it was lost: 2.94 + 3.92j clamps
+        // back to 1.2 + 1.6j). Pointing outwards it is clipped at I_max.
+        let s = stage(2.0);
+        let (vt, iv) = (Dq::new(1.0, 0.0), Dq::new(3.0, 4.0));
+        let mut d = [0.0; N];
+        for (sign, want) in [(-1.0, Dq::new(1.14, 1.52)), (1.0, Dq::new(1.2, 1.6))] {
+            let vlp = vt + Dq::new(0.6, 0.8) * (0.2 * sign);
+            let xs = [iv.x, iv.y, vlp.x, vlp.y];
+            let out = s.eval(
+                s.emf_for(vt, iv),
+                &xs,
+                Dq::zeros(),
+                &meas(vt, iv, iv),
+                &mut d,
+            );
+            assert!(
+                out.limited && (out.i_ref - want).norm() < 1e-12,
+                "{:?}",
+                out.i_ref
+            );
+        }
     }
 
     #[test]
