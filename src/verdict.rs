@@ -27,6 +27,10 @@
 //!      `insufficient_margin` (its current is put to use and it still dips below the
 //!      mandate: a unit that dips deeper at a lower I_max must not fare better than one that
 //!      matches the optimum), otherwise the class is what the criteria give (5–8).
+//!    - A class made in current comes before the criteria: the dip is itself a half-wave of
+//!      `P − P_pre`, so the criteria it shapes (direction, peak, rise, displacement, settling,
+//!      damping: the voltage-tracking optimum at 1.22 pu fails a 0.3 damping ratio) are what
+//!      the current limit explains.
 //!      I_mono is the measured one (`i_mono_measured_pu`, the optimum read through the declared
 //!      filter at the trace's samples) when the trace is filtered, the paper's otherwise.
 //!    - When a deciding envelope criterion of the pack passes or cannot be decided (the
@@ -420,7 +424,11 @@ fn in_current(e: &Evidence, dip: bool, findings: &mut Vec<Finding>) -> Option<(C
             // fare better for dipping deeper at a lower I_max), unless its dip is as small as
             // the optimum's at the monotonic threshold (then the criteria decide).
             let short_of_mono = e.i_mono_used().is_none_or(|m| i_eq < m - tol);
-            (eq.status == EquivalentStatus::Found && dip && below_mono && short_of_mono).then(|| (Class::InsufficientMargin, format!("dips less than the voltage-tracking optimum at the declared I_max = {i_max:.3} pu (like the optimum at {i_eq:.3} pu, tolerance {tol:.3} pu): its current is put to use, and the dip remains because I_max is below the {mono_text} a voltage-source inverter needs to recover monotonically; more current capability is the remedy")))
+            let needs = e.i_mono_used().map_or_else(
+                || format!("what a voltage-source inverter needs to recover monotonically (I_mono: {mono_text})"),
+                |m| format!("the {m:.3} pu a voltage-source inverter needs to recover monotonically"),
+            );
+            (eq.status == EquivalentStatus::Found && dip && below_mono && short_of_mono).then(|| (Class::InsufficientMargin, format!("dips less than the voltage-tracking optimum at the declared I_max = {i_max:.3} pu (like the optimum at {i_eq:.3} pu, tolerance {tol:.3} pu): its current is put to use, and the dip remains because I_max is below {needs}; more current capability is the remedy")))
         }
         _ => None,
     }

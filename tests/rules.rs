@@ -647,10 +647,21 @@ fn one_ratio_of_an_unsettled_trace_leaves_damping_undecided() {
         result(&r, "I-damped").result
     };
     assert_eq!(damped(0.2, 2, false), Outcome::Inconclusive);
+    let mut m = good();
+    (m.damping_ratio, m.damping_half_waves, m.settling_time_s) = (Some(0.2), 2, None);
+    let r = p.evaluate(&ctx(&m, -25.0, 1.0, true));
+    assert!(!result(&r, "I-damped").trace_too_short, "never short");
     assert_eq!(damped(0.2, 3, false), Outcome::Fail);
     assert_eq!(damped(0.2, 2, true), Outcome::Fail);
     assert_eq!(damped(-0.05, 2, false), Outcome::Fail);
     assert_eq!(damped(0.5, 2, false), Outcome::Pass);
+    // Not back near P_pre at the end: no decaying oscillation to wait for.
+    let mut m = good();
+    (m.damping_ratio, m.damping_half_waves) = (Some(0.2), 2);
+    (m.settling_time_s, m.returns) = (None, false);
+    let r = p.evaluate(&ctx(&m, -25.0, 1.0, true));
+    assert_eq!(result(&r, "I-damped").result, Outcome::Fail);
+    assert!(!result(&r, "I-damped").trace_too_short);
 }
 
 #[test]

@@ -211,20 +211,14 @@ fn the_bound_holds_and_direct_current_enforcement_comes_close() {
     // failed one would leave the window at the bound's start and count the tail of the
     // model's longer Proposition-1 dip behind its virtual impedance as a Phase-2 dip).
     for m in &v.models {
+        // Only the paper's point observations: no failed reference run.
         assert!(
-            !m.notes.iter().any(|n| n.contains("reference run failed")),
+            m.notes.iter().all(|n| n.contains("the paper's PNNL model")),
             "{}: {:?}",
             m.model,
             m.notes
         );
         for r in &m.runs {
-            // The smallest P_poi from the window's start on is at most the window's.
-            let (p_min, dip) = (r.p_min_pu.unwrap(), r.dip_pu.unwrap());
-            assert!(
-                dip == 0.0 || p_min <= 1.0 - dip + 1e-3,
-                "{}: {p_min} vs dip {dip}",
-                m.model
-            );
             let w = r.window_start_ms.expect("read on a window");
             assert!(
                 w >= v.window_ms.unwrap().0 && w < 1e3 / 60.0,

@@ -217,9 +217,10 @@ fn base_case_classes_in_current() {
 }
 
 /// ±0.03 pu of measurement noise on |i2| (a deterministic uniform sequence) lifts its largest
-/// sample 0.03 pu above the limit the unit holds: the cross-check's tolerance widens by the
-/// pre-jump ripple of |i2|, so the noise is no excess; the same trace with |i2| raised 0.03 pu
-/// after the jump and no noise is one.
+/// sample 0.03 pu above the limit the unit holds: the cross-check's tolerance widens by half
+/// the pre-jump ripple of |i2| (capped at the tolerance), so the noise is no excess; the same
+/// trace with |i2| raised 0.03 pu after the jump and no noise is one, and so is the noisy
+/// trace raised 0.05 pu.
 #[test]
 fn noise_on_the_current_is_no_excess_over_i_max() {
     let dir = tmp("i2-noise");
@@ -239,15 +240,22 @@ fn noise_on_the_current_is_no_excess_over_i_max() {
             .wrapping_add(1442695040888963407);
         *v += 0.03 * (2.0 * (s >> 11) as f64 / (1u64 << 53) as f64 - 1.0);
     }
-    let r = check(&write_trace(&dir, "noisy", &noisy), 1.3, 0.0);
-    assert_eq!(exceeded(&r), CrossOutcome::Pass, "{:?}", r.consistency);
-    let mut raised = clean.clone();
-    let k0 = raised.time_s.partition_point(|&t| t < 0.2);
-    for v in &mut raised.channels[1].values[k0..] {
-        *v += 0.03;
+    let k0 = clean.time_s.partition_point(|&t| t < 0.2);
+    let raise = |t: &Trace, by: f64| {
+        let mut t = t.clone();
+        for v in &mut t.channels[1].values[k0..] {
+            *v += by;
+        }
+        t
+    };
+    for (name, t, want) in [
+        ("noisy", noisy.clone(), CrossOutcome::Pass),
+        ("raised", raise(&clean, 0.03), CrossOutcome::Fail),
+        ("noisy-raised", raise(&noisy, 0.05), CrossOutcome::Fail),
+    ] {
+        let r = check(&write_trace(&dir, name, &t), 1.3, 0.0);
+        assert_eq!(exceeded(&r), want, "{name}: {:?}", r.consistency);
     }
-    let r = check(&write_trace(&dir, "raised", &raised), 1.3, 0.0);
-    assert_eq!(exceeded(&r), CrossOutcome::Fail, "{:?}", r.consistency);
 }
 
 /// A unit with more current than I_mono that dips like the optimum just below I_mono (its

@@ -191,8 +191,7 @@ pub(super) struct Inputs<'a> {
     pub(super) phase1_current: &'a [(f64, f64)],
     /// The measurement noise (pu).
     pub(super) noise_pu: f64,
-    /// The pre-jump ripple of |i2| (max − min over the pre-window, pu; 0 without |i2|): a
-    /// noisy current's largest sample stands above its level by about this much.
+    /// The pre-jump ripple of |i2| (max − min over the pre-window, pu; 0 without |i2|).
     pub(super) i2_ripple_pu: f64,
     /// How long after t0 the trace must run (s).
     pub(super) span_needed_s: f64,
@@ -511,7 +510,10 @@ fn i_max_exceeded(x: &Inputs) -> Consistency {
     let c = Consistency::new(CrossCheck::IMaxExceeded, "pu");
     match x.m.and_then(|m| m.i2_max_pu) {
         Some(i) => {
-            let tol = x.tol.i_max_pu + x.i2_ripple_pu;
+            // A noisy current's largest sample stands about half its ripple above its level;
+            // capped at the tolerance itself, so a step left in the pre-window (or a jump
+            // declared late) cannot hide an excess.
+            let tol = x.tol.i_max_pu + (0.5 * x.i2_ripple_pu).min(x.tol.i_max_pu);
             let mut c = c.compare(x.i_max_pu, i, tol, "largest |i2| after the jump");
             // Only an excess fails: a current below the declared limit is the plateau check's.
             if i <= x.i_max_pu + tol {

@@ -551,22 +551,21 @@ pub(super) fn eval_settle(b: Option<&Bounds>, ctx: &Context) -> Eval {
 
 /// `damping_ratio`: `m.damping_ratio`; `None` (fewer than two extrema) is met: no oscillation.
 /// A decaying estimate that misses the threshold while resting on one amplitude ratio (two
-/// half-waves) of a trace that ends before P has settled is undecided, not failed: the first
-/// half-wave of a current-limited response is shaped by the limiter, and the half-waves a
-/// longer trace shows can move the mean of the log decrements either way (a trace that still
-/// rings, or rings on with a third half-wave, is judged as it is).
+/// half-waves) of a trace that ends before P has settled, though near P_pre (`returns`), is
+/// undecided, not failed: the first half-wave of a current-limited response is shaped by the
+/// limiter, and the half-waves a longer trace shows can move the mean of the log decrements
+/// either way. A trace that rings on with a third half-wave, or does not return, is judged
+/// as it is; the undecided result is not `short`, so a trace that never settles is still a
+/// control deficiency on that count (`crate::verdict`).
 pub(super) fn eval_damping(b: Option<&Bounds>, ctx: &Context) -> Eval {
     let m = ctx.m;
     match m.damping_ratio {
         Some(z) => {
             let mut e = Eval::compared(Some(z), "ratio", b, String::new());
-            if e.met == Met::No
-                && z > 0.0
-                && m.damping_half_waves < 3
-                && m.settling_time_s.is_none()
-            {
+            let provisional = m.damping_half_waves < 3 && m.settling_time_s.is_none() && m.returns;
+            if e.met == Met::No && z > 0.0 && provisional {
+                // Not `short`: a trace that does not settle is still judged on that.
                 e.met = Met::Undecided;
-                e.short = true;
                 e.note = format!(
                     "Inconclusive: ζ = {} rests on one amplitude ratio (two half-waves) and P is still outside the settling band when the trace ends {} s after the jump; a trace that runs until P settles decides it.",
                     num(z),
