@@ -46,8 +46,9 @@
 //!    `control_deficiency`, that neither a current limit below I_mono nor the geometric dip
 //!    explains → `control_deficiency`; otherwise a criterion mapped to `insufficient_margin`
 //!    → `insufficient_margin`.
-//! 7. `inconclusive` — a criterion could not be decided (the trace ends before its window, a
-//!    declared value it needs is missing), or the declared test is none of the pack's cases.
+//! 7. `inconclusive` — a criterion whose miss would decide (severity `fail`, or a `warn` the
+//!    pack maps) could not be decided (the trace ends before its window, a declared value it
+//!    needs is missing), or the declared test is none of the pack's cases.
 //! 8. `compliant` — every applicable criterion passes, and the test is one of the pack's cases.
 //!
 //! `noise` is the bound's `dip_tol_pu` widened by the trace's own pre-jump ripple.
@@ -350,9 +351,16 @@ pub fn classify(
         };
         return v(class, vec![r], findings);
     }
+    // Only a criterion whose miss would decide can leave the class undecided: an unmapped
+    // `warn` (AEMO's borrowed damping ratio) never changes it either way.
     let undecided: Vec<String> = criteria
         .iter()
-        .filter(|c| c.result == Outcome::Inconclusive && c.severity != crate::rules::OnFail::Info)
+        .filter(|c| c.result == Outcome::Inconclusive)
+        .filter(|c| match c.severity {
+            crate::rules::OnFail::Fail => true,
+            crate::rules::OnFail::Warn => c.maps_to.is_some(),
+            crate::rules::OnFail::Info => false,
+        })
         .map(|c| format!("criterion `{}` could not be decided: {}", c.id, c.note))
         .collect();
     if !undecided.is_empty() {

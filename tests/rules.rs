@@ -664,6 +664,52 @@ fn one_ratio_of_an_unsettled_trace_leaves_damping_undecided() {
     assert!(!result(&r, "I-damped").trace_too_short);
 }
 
+/// An undecided criterion whose miss would not decide the class (AEMO's borrowed damping
+/// ratio: `warn`, unmapped) does not make the class `inconclusive`; ERCOT's, mapped to
+/// `control_deficiency`, does.
+#[test]
+fn only_a_deciding_criterion_left_undecided_makes_the_class_inconclusive() {
+    use gfmcheck::verdict::{classify, Class, Evidence};
+    let mut m = good();
+    (m.damping_ratio, m.damping_half_waves, m.settling_time_s) = (Some(0.2), 2, None);
+    let evidence = Evidence {
+        i_max_declared_pu: 1.2,
+        i_mono_pu: Some(1.5),
+        i_mono_status: None,
+        i_mono_measured_pu: None,
+        filtered: false,
+        dip_measured_pu: 0.0,
+        limiting_phase: true,
+        equivalent: None,
+        geometric_dip_predicted_pu: 0.03,
+        geometric_dip_measured_pu: 0.03,
+        geometric_resolved: true,
+        late_non_opposing_pu: 0.0,
+        settles: true,
+        momentary_cessation: Some(false),
+        noise_pu: 1e-4,
+        tol_rel: 0.15,
+        case_mismatches: vec![],
+        envelope_governs: false,
+    };
+    for (id, damped, undecided) in [
+        ("aemo-gfm", "damped", false),
+        ("ercot-ags-esr", "damped", true),
+    ] {
+        let r = pack(id).evaluate(&ctx(&m, -25.0, 1.0, true));
+        assert_eq!(result(&r, damped).result, Outcome::Inconclusive, "{id}");
+        let v = classify(&evidence, &[], &r, None);
+        let names_it = v.reasons.iter().any(|x| x.contains(&format!("`{damped}`")));
+        assert_eq!(names_it, undecided, "{id}: {:?} {:?}", v.class, v.reasons);
+        assert_eq!(
+            v.class == Class::Inconclusive,
+            undecided,
+            "{id}: {:?}",
+            v.reasons
+        );
+    }
+}
+
 #[test]
 fn ercot_current_limited_test_is_judged_on_stable_return_only() {
     let p = pack("ercot-ags-esr");
