@@ -27,12 +27,12 @@
 //!      `insufficient_margin` (its current is put to use and it still dips below the
 //!      mandate: a unit that dips deeper at a lower I_max must not fare better than one that
 //!      matches the optimum), otherwise the class is what the criteria give (5–8).
+//!      I_mono is the measured one (`i_mono_measured_pu`, the optimum read through the declared
+//!      filter at the trace's samples) when the trace is filtered, the paper's otherwise.
 //!    - A class made in current comes before the criteria: the dip is itself a half-wave of
 //!      `P − P_pre`, so the criteria it shapes (direction, peak, rise, displacement, settling,
 //!      damping: the voltage-tracking optimum at 1.22 pu fails a 0.3 damping ratio) are what
 //!      the current limit explains.
-//!      I_mono is the measured one (`i_mono_measured_pu`, the optimum read through the declared
-//!      filter at the trace's samples) when the trace is filtered, the paper's otherwise.
 //!    - When a deciding envelope criterion of the pack passes or cannot be decided (the
 //!      code's own model of the whole response, RTE DyCoV), this reading is the finding
 //!      `dip_inside_envelope` instead.
@@ -355,12 +355,7 @@ pub fn classify(
     // `warn` (AEMO's borrowed damping ratio) never changes it either way.
     let undecided: Vec<String> = criteria
         .iter()
-        .filter(|c| c.result == Outcome::Inconclusive)
-        .filter(|c| match c.severity {
-            crate::rules::OnFail::Fail => true,
-            crate::rules::OnFail::Warn => c.maps_to.is_some(),
-            crate::rules::OnFail::Info => false,
-        })
+        .filter(|c| c.result == Outcome::Inconclusive && c.miss_would_decide())
         .map(|c| format!("criterion `{}` could not be decided: {}", c.id, c.note))
         .collect();
     if !undecided.is_empty() {
@@ -432,11 +427,13 @@ fn in_current(e: &Evidence, dip: bool, findings: &mut Vec<Finding>) -> Option<(C
             // fare better for dipping deeper at a lower I_max), unless its dip is as small as
             // the optimum's at the monotonic threshold (then the criteria decide).
             let short_of_mono = e.i_mono_used().is_none_or(|m| i_eq < m - tol);
-            let needs = e.i_mono_used().map_or_else(
-                || format!("what a voltage-source inverter needs to recover monotonically (I_mono: {mono_text})"),
-                |m| format!("the {m:.3} pu a voltage-source inverter needs to recover monotonically"),
-            );
-            (eq.status == EquivalentStatus::Found && dip && below_mono && short_of_mono).then(|| (Class::InsufficientMargin, format!("dips less than the voltage-tracking optimum at the declared I_max = {i_max:.3} pu (like the optimum at {i_eq:.3} pu, tolerance {tol:.3} pu): its current is put to use, and the dip remains because I_max is below {needs}; more current capability is the remedy")))
+            (eq.status == EquivalentStatus::Found && dip && below_mono && short_of_mono).then(|| {
+                let needs = e.i_mono_used().map_or_else(
+                    || format!("what a voltage-source inverter needs to recover monotonically (I_mono: {mono_text})"),
+                    |m| format!("the {m:.3} pu a voltage-source inverter needs to recover monotonically"),
+                );
+                (Class::InsufficientMargin, format!("dips less than the voltage-tracking optimum at the declared I_max = {i_max:.3} pu (like the optimum at {i_eq:.3} pu, tolerance {tol:.3} pu): its current is put to use, and the dip remains because I_max is below {needs}; more current capability is the remedy"))
+            })
         }
         _ => None,
     }

@@ -131,6 +131,17 @@ impl CriterionResult {
     pub fn decides(&self) -> bool {
         self.severity != OnFail::Info && matches!(self.result, Outcome::Fail | Outcome::Warn)
     }
+
+    /// Whether a miss of this criterion would decide the class (severity `fail`, or a `warn`
+    /// the pack maps to a class): only such a criterion, left undecided, leaves the class
+    /// undecided.
+    pub fn miss_would_decide(&self) -> bool {
+        match self.severity {
+            OnFail::Fail => true,
+            OnFail::Warn => self.maps_to.is_some(),
+            OnFail::Info => false,
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------------

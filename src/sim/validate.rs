@@ -32,11 +32,15 @@ pub const PAPER_BOUND_PU: f64 = 1.42;
 pub const PAPER_MODELS_PU: [(&str, f64); 3] = [("droop", 1.5), ("hybrid", 1.53), ("vsm", 1.9)];
 
 /// The paper's point observations on its base case (sec. "Results and Discussion"): model
-/// kind, I_max (pu), the smallest P_poi it reports (pu), and whether P_poi is back within
-/// 100 ms (`None`: not stated). A1 at 1.2 pu "dips to ≈ 0.8 pu"; B1 at 1.4 pu "drops to
-/// ≈ 0.65 pu and fails to recover within 100 ms".
-pub const PAPER_POINTS: [(&str, f64, f64, Option<bool>); 2] =
-    [("droop", 1.2, 0.8, None), ("vsm", 1.4, 0.65, Some(false))];
+/// kind, I_max (pu), and what the paper says of P_poi there.
+pub const PAPER_POINTS: [(&str, f64, &str); 2] = [
+    ("droop", 1.2, "dips to ≈ 0.8 pu"),
+    (
+        "vsm",
+        1.4,
+        "drops to ≈ 0.65 pu and is not back within 100 ms",
+    ),
+];
 
 /// The caveat every output carries.
 pub const CAVEAT: &str = "The bound is a frontier for voltage-tracking controllers, not a bound \
@@ -478,20 +482,9 @@ fn paper_difference(r: &ModelResult) -> Option<String> {
 /// Our run beside the paper's point observation for this model kind, if it has one and the
 /// sweep ran that I_max.
 fn paper_point_note(model: &Model, runs: &[ModelRun], recovery_s: f64) -> Option<String> {
-    let &(_, i_max, p_min, recovers) = PAPER_POINTS.iter().find(|p| p.0 == model.kind)?;
+    let &(_, i_max, theirs) = PAPER_POINTS.iter().find(|p| p.0 == model.kind)?;
     let run = runs.iter().find(|r| (r.i_max_pu - i_max).abs() < 1e-6)?;
     let ours = run.p_min_pu?;
-    let theirs = match recovers {
-        Some(false) => format!(
-            "drops to ≈ {p_min} pu and is not back within {} ms",
-            recovery_s * 1e3
-        ),
-        Some(true) => format!(
-            "dips to ≈ {p_min} pu and is back within {} ms",
-            recovery_s * 1e3
-        ),
-        None => format!("dips to ≈ {p_min} pu"),
-    };
     let back = if run.recovered {
         "is back"
     } else {
