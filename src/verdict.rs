@@ -200,10 +200,13 @@ impl Evidence {
     }
 
     fn i_mono_text(&self) -> String {
-        self.i_mono_used().map_or_else(
-            || status_or_unsolved(self.i_mono_status).to_string(),
-            |m| format!("{m:.3} pu"),
-        )
+        match (self.i_mono_used(), self.i_mono_status) {
+            (Some(m), _) => format!("{m:.3} pu"),
+            (None, Some(MonoStatus::NoneInRange)) => {
+                "none_in_range: the optimum dips at every limit searched".into()
+            }
+            (None, s) => status_or_unsolved(s).to_string(),
+        }
     }
 }
 

@@ -277,3 +277,32 @@ fn ripple_does_not_change_a_model_trace_s_class() {
         assert_eq!(jump["outcome"], hidden, "{model} ±{amp}: {}", jump["note"]);
     }
 }
+
+/// At −60° the droop limited at 1.3 pu reaches I_th 0.37 ms after the jump, inside the
+/// Proposition-1 dip (which lasts 1.15 ms behind its source impedance), and the limiter's
+/// action (the filter ringing it excites) shows in the filtered P_poi before the filtered
+/// |i2| reaches I_th. The geometric dip is therefore read only until the frozen current
+/// reaches I_th: there it matches its frozen-voltage prediction within the pack's tolerance,
+/// and the equivalent current's tolerance stays the pack's 0.02 pu plus the noise term.
+/// Read until the filtered |i2| reached I_th, the "geometric" dip was 0.548 pu against a
+/// prediction of 0.154 pu, and the miss widened that tolerance to 0.428 pu (now 0.105 against
+/// 0.112 pu, tolerance 0.027 pu).
+#[test]
+fn a_limiter_inside_the_geometric_dip_is_not_geometry() {
+    let dir = temp_dir("models-large-jump");
+    let out = dir.join("droop-60.csv");
+    let run = ["--model", "droop", "--i-max", "1.3", "--dtheta", "-60"];
+    simulate(
+        &[&run[..], &["--duration", "0.6", "--output-step", "5e-5"]].concat(),
+        &out,
+    );
+    let r = check_beside(&out, &[]);
+    let (pred, meas) = (
+        r["geometric_dip_predicted_pu"].as_f64().unwrap(),
+        r["geometric_dip_measured_pu"].as_f64().unwrap(),
+    );
+    assert!((meas - pred).abs() <= 0.15 * pred, "{pred} vs {meas}");
+    let tol = r["equivalent"]["tolerance_pu"].as_f64().unwrap();
+    assert!(tol < 0.05, "tolerance {tol}: {}", r["reasons"]);
+    assert_eq!(r["class"], "insufficient_margin", "{}", r["reasons"]);
+}

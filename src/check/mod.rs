@@ -262,10 +262,17 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         &spec,
     );
     // The geometric dip lasts until the frozen-voltage P_poi is back at P_pre, and no longer
-    // than the measured limiter engagement (after it, the excursion is Phase 2's).
+    // than the limiter engagement, predicted (the frozen current reaches I_th) or measured
+    // (|i2| does): after it, the excursion is Phase 2's. The prediction matters behind a
+    // filter, whose |i2| reaches I_th late while the filtered P_poi already carries the
+    // limiter's action (a large jump limits within the geometric dip).
     let geometric_end_s = geometric_end(&geo_plant);
+    let frozen_t_lim = IdealResponse::new(&geo_plant).t_lim_s(s.i_th_pu);
     let measured_t_lim = m.as_ref().ok().and_then(|m| m.t_lim_s);
-    let geo_window = geometric_end_s.min(measured_t_lim.unwrap_or(f64::INFINITY));
+    let geo_window = [frozen_t_lim, measured_t_lim]
+        .into_iter()
+        .flatten()
+        .fold(geometric_end_s, f64::min);
     let predicted = predicted_deviation(
         &geo_plant,
         &measured.time_s,
@@ -277,8 +284,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     let cycle = 1.0 / conditions.f_nom_hz;
     // Phase 1 as far as every voltage-source controller follows it: until the frozen current
     // reaches I_th, and no longer than 1 ms (inner voltage loops act within a few ms).
-    let phase1_end = IdealResponse::new(&geo_plant)
-        .t_lim_s(s.i_th_pu)
+    let phase1_end = frozen_t_lim
         .unwrap_or(cycle)
         .min(PHASE1_MAX_S)
         .min(0.25 * cycle);
