@@ -6,7 +6,39 @@
 use crate::conditions::opposing_sign;
 use crate::ideal::IdealResponse;
 use crate::plant::Plant;
-use crate::series::low_pass;
+use crate::series::{idx_at, low_pass};
+
+/// Longest Phase 1 the cross-checks compare (s): inner voltage loops act within a few ms.
+const PHASE1_MAX_S: f64 = 1e-3;
+
+/// The end of Phase 1 as far as every voltage-source controller follows it (s after the
+/// jump): until the frozen current reaches I_th, at most 1 ms and a quarter cycle.
+pub(crate) fn phase1_end_s(plant: &Plant, i_th_pu: f64) -> f64 {
+    let cycle = 1.0 / plant.conditions.f_nom_hz;
+    IdealResponse::new(plant)
+        .t_lim_s(i_th_pu)
+        .unwrap_or(cycle)
+        .min(PHASE1_MAX_S)
+        .min(0.25 * cycle)
+}
+
+/// The trace's least-squares scale on a predicted deviation `(t − t0, P_pred − P_pre)`:
+/// `k = Σ d·p / Σ p²`, `d` the trace's `P − p_pre` at the same samples (1 when the trace
+/// follows the prediction); `None` when the prediction is empty or zero.
+pub(crate) fn scale_on(
+    time_s: &[f64],
+    p: &[f64],
+    p_pre: f64,
+    t0: f64,
+    predicted: &[(f64, f64)],
+) -> Option<f64> {
+    let last = time_s.len().checked_sub(1)?;
+    let at = |dt: f64| p[idx_at(time_s, t0 + dt - 1e-12).min(last)] - p_pre;
+    let (dp, pp) = predicted.iter().fold((0.0, 0.0), |(dp, pp), &(dt, q)| {
+        (dp + at(dt) * q, pp + q * q)
+    });
+    (pp > 0.0).then(|| dp / pp)
+}
 
 /// The predicted deviation `P_pred − P_pre` (signed, pu) after the declared filter at the
 /// trace's samples in `[t0, t0 + window_s]`, as `(t − t0, deviation)`: the frozen-voltage

@@ -6,7 +6,7 @@ use crate::table::Format;
 use anyhow::{bail, Context, Result};
 use gfmcheck::error::sanitize;
 use gfmcheck::sim::model::Model;
-use gfmcheck::sim::output::{conditions_toml, to_trace, Declared, I2, P_POI, Q_POI, V_POI};
+use gfmcheck::sim::output::{conditions_toml, to_trace, Declared, I2, P_POI, Q_POI, V_ABC, V_POI};
 use gfmcheck::sim::validate::{self, ValidateSettings};
 use gfmcheck::sim::SimSettings;
 use gfmcheck::trace::save::{save, SaveFormat};
@@ -73,6 +73,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<(String, u8)> {
             ("i2", I2),
             ("q_poi", Q_POI),
             ("v_poi", V_POI),
+            ("v_abc", &V_ABC.join(",")),
         ]),
         filter_ms: a.filter_ms,
     };

@@ -306,3 +306,87 @@ fn a_limiter_inside_the_geometric_dip_is_not_geometry() {
     assert!(tol < 0.05, "tolerance {tol}: {}", r["reasons"]);
     assert_eq!(r["class"], "insufficient_margin", "{}", r["reasons"]);
 }
+
+/// The conditions a reviewer would write from the test specification alone: the network,
+/// the operating point, Δθ and I_max, none of the unit's internals (its LC filter, the
+/// reactance behind which its voltage is stiff). The VSM's voltage is stiff behind its Xe =
+/// 0.1 pu, so read through the 1 ms filter it dips about twice as much over Phase 1 as the
+/// terminal-stiff prediction, as a |Δθ| twice the declared one would.
+/// - With the phase voltages mapped, their settled angle shift confirms Δθ (−25°), the source
+///   reactance that explains Phase 1 is inferred (the model's own 0.1 pu, within 0.01) and
+///   the class is the fully declared trace's. Before, the trace was `data_inconsistent`
+///   ("is |Δθ| right?"); with that check loosened, the terminal-stiff geometric dip ended too
+///   early, its filtered tail read as a Phase-2 dip, and the VSM at 2.0 pu was a control
+///   deficiency.
+/// - Without them the two explanations cannot be told apart: `initial_excursion` fails and
+///   names both, with the fix.
+/// - A wrong Δθ is caught by the angle, whatever the impedances.
+#[test]
+fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump() {
+    let dir = temp_dir("models-source");
+    let out = dir.join("vsm.csv");
+    let run = ["--model", "vsm", "--i-max", "2.0", "--dtheta", "-25"];
+    simulate(
+        &[&run[..], &["--duration", "1", "--output-step", "1e-4"]].concat(),
+        &out,
+    );
+    let full = std::fs::read_to_string(out.with_extension("toml")).unwrap();
+    let minimal: String = full
+        .lines()
+        .filter(|l| {
+            !["source_x_pu", "source_r_pu", "filter ="]
+                .iter()
+                .any(|k| l.starts_with(k))
+        })
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert!(minimal.contains("v_abc"), "{minimal}");
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let check_with = |conditions: &Path, extra: &[&str]| -> serde_json::Value {
+        let o = bin()
+            .arg("check")
+            .arg(&out)
+            .arg("--conditions")
+            .arg(conditions)
+            .args(extra)
+            .args(["--format", "json"])
+            .output()
+            .unwrap();
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let item = |r: &serde_json::Value, check: &str| {
+        r["consistency"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["check"] == check)
+            .cloned()
+            .unwrap_or_default()
+    };
+    let r = check_with(&write("minimal.toml", &minimal), &[]);
+    assert_eq!(r["class"], "compliant", "{}", r["reasons"]);
+    assert_eq!(item(&r, "jump_angle")["outcome"], "pass");
+    assert!((item(&r, "jump_angle")["measured"].as_f64().unwrap() + 25.0).abs() < 0.5);
+    assert_eq!(item(&r, "initial_excursion")["outcome"], "pass");
+    let xs = r["conditions"]["source_x_pu"].as_f64().unwrap();
+    assert!((xs - 0.1).abs() < 0.01, "inferred {xs}");
+
+    let no_angle = minimal.replace(", v_abc = \"VA [pu],VB [pu],VC [pu]\"", "");
+    let r = check_with(&write("no-angle.toml", &no_angle), &[]);
+    assert_eq!(r["class"], "data_inconsistent");
+    let ie = item(&r, "initial_excursion");
+    assert_eq!(ie["outcome"], "fail");
+    assert!(
+        ie["note"].as_str().unwrap().contains("network.source_x_pu"),
+        "{ie}"
+    );
+    assert_eq!(r["conditions"]["source_x_pu"], 0.0);
+
+    let r = check_with(&dir.join("minimal.toml"), &["--dtheta", "-15"]);
+    assert_eq!(r["class"], "data_inconsistent");
+    assert_eq!(item(&r, "jump_angle")["outcome"], "fail");
+}

@@ -20,6 +20,8 @@ pub enum CrossCheck {
     VPoi,
     /// Declared jump instant vs the one the trace shows.
     JumpTime,
+    /// Declared Δθ vs the settled shift of the POI voltage's angle (phase voltages mapped).
+    JumpAngle,
     /// Sign and size of the initial (Proposition-1) excursion vs the declared Δθ's.
     InitialExcursion,
     /// Sign of the initial change of |i2| vs the declared Δθ's (the POI power's first dip has
@@ -43,6 +45,7 @@ impl CrossCheck {
             Self::QPre => "q_pre",
             Self::VPoi => "v_poi",
             Self::JumpTime => "jump_time",
+            Self::JumpAngle => "jump_angle",
             Self::InitialExcursion => "initial_excursion",
             Self::InitialCurrent => "initial_current",
             Self::IMaxExceeded => "i_max_exceeded",
@@ -197,6 +200,23 @@ pub(super) struct Inputs<'a> {
     pub(super) span_needed_s: f64,
     /// The pack's EMT measurement delay (s): the trace's response starts this long after t0.
     pub(super) emt_delay_s: f64,
+    /// The `jump_angle` cross-check, made first (it decides whether a source reactance may be
+    /// inferred); `None` without phase voltages.
+    pub(super) jump_angle: Option<Consistency>,
+    /// The source reactance inferred from Phase 1, or one that would explain it.
+    pub(super) source: SourceFit,
+}
+
+/// A source reactance fitted to Phase 1 when the conditions declare none
+/// (`super::source::fit`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum SourceFit {
+    /// Declared, or not needed (the terminal-stiff prediction fits), or none in range fits.
+    None,
+    /// Fitted and used: the jump angle confirmed Δθ (pu).
+    Inferred(f64),
+    /// Fitted but not used: Δθ is unconfirmed, so a larger |Δθ| explains the trace as well.
+    Unconfirmed(f64),
 }
 
 /// Every cross-check, in a fixed order.
@@ -206,6 +226,7 @@ pub(super) fn cross_check(x: &Inputs) -> Vec<Consistency> {
     out.extend(v_poi(x));
     let sampling = sampling(x);
     out.push(jump_time(x));
+    out.extend(x.jump_angle.clone());
     out.push(initial_excursion(x));
     out.push(initial_current(x));
     out.push(i_max_exceeded(x));
@@ -436,6 +457,91 @@ fn initial_current(x: &Inputs) -> Consistency {
     c
 }
 
+/// The settled shift of the POI voltage's angle against the declared Δθ (`super::angle`),
+/// when the phase voltages are mapped; `None` otherwise. The unit must be back at its
+/// pre-jump P (within `p_pre_pu`) and its voltage still (a turn of at most half the tolerance
+/// across each window) at the end of the trace, or the shift is not evaluated.
+pub(super) fn jump_angle(
+    measured: &Measured,
+    t0_s: f64,
+    conditions: &TestConditions,
+    tols: &ConsistencyTolerances,
+) -> Option<Consistency> {
+    let ab = measured.v_alpha_beta.as_ref()?;
+    let c = Consistency::new(CrossCheck::JumpAngle, "deg");
+    let f = conditions.f_nom_hz;
+    let declared = conditions.dtheta_rad.to_degrees();
+    let tol = tols.jump_angle_deg;
+    let s = match super::angle::settled_shift(&measured.time_s, ab, t0_s, f) {
+        Ok(s) => s,
+        Err(super::angle::Unreadable::TooShort) => {
+            return Some(c.not_evaluated(
+                "fewer than two cycles of f_nom before the jump, or in the second half of the \
+                 trace after it: the voltage's angle cannot be compared",
+            ))
+        }
+        Err(super::angle::Unreadable::NotAtFnom) => {
+            return Some(c.not_evaluated(format!(
+                "the phase voltages are not a positive-sequence set at f_nom = {} Hz before the \
+                 jump or at the end of the trace (is f_nom right? are they mapped in the order \
+                 a, b, c?)",
+                short(f)
+            )))
+        }
+    };
+    let shift_deg = s.dtheta_rad.to_degrees();
+    let window = format!("{} ms", short(s.window_s * 1e3));
+    let end = measured.time_s.last().copied().unwrap_or(t0_s);
+    let p_end = mean_over(&measured.time_s, &measured.p_poi_pu, end - s.window_s, end);
+    let p_pre = pre_mean(&measured.time_s, &measured.p_poi_pu, t0_s);
+    if let (Some(a), Some(b)) = (p_end, p_pre) {
+        if (a - b).abs() > tols.p_pre_pu {
+            return Some(c.not_evaluated(format!(
+                "P_poi over the last {window} ({} pu) is not back at P_pre ({} pu): the unit \
+                 is not at its pre-jump operating point, so its voltage need not have turned \
+                 by Δθ",
+                short(a),
+                short(b)
+            )));
+        }
+    }
+    if s.drift_rad.to_degrees() > 0.5 * tol {
+        return Some(c.not_evaluated(format!(
+            "the POI voltage still turns by {}° across the last {window} (more than half the \
+             {}° tolerance): the unit has not settled by the end of the trace",
+            short(s.drift_rad.to_degrees()),
+            short(tol)
+        )));
+    }
+    // A P back only within `p_pre_pu` turns the POI voltage by up to ΔP·|Zg| (rad) more.
+    let dp = p_end.zip(p_pre).map_or(0.0, |(a, b)| (a - b).abs());
+    let tol = tol + (dp / conditions.scr).to_degrees();
+    let mut c = c.compare(
+        declared,
+        shift_deg,
+        tol,
+        "settled shift of the POI voltage's angle",
+    );
+    c.note = format!(
+        "the POI voltage's angle (space vector of the phase voltages at f_nom, {window} \
+         windows) turned by {}° from before the jump to the end of the trace, where the unit is \
+         back at P_pre: the infinite bus's step, whatever the impedances; declared {}°{}",
+        short(shift_deg),
+        short(declared),
+        match c.outcome {
+            CrossOutcome::Fail => " (is Δθ right?)",
+            _ => "",
+        }
+    );
+    Some(c)
+}
+
+/// Mean of `v` over `[a, b]`, `None` without samples there.
+fn mean_over(time_s: &[f64], v: &[f64], a: f64, b: f64) -> Option<f64> {
+    let (lo, hi) = (idx_at(time_s, a), time_s.partition_point(|&t| t <= b));
+    (hi > lo).then(|| v[lo..hi].iter().sum::<f64>() / (hi - lo) as f64)
+}
+
 fn initial_excursion(x: &Inputs) -> Consistency {
     let c = Consistency::new(CrossCheck::InitialExcursion, "pu");
     let Some(m) = x.m else {
@@ -468,14 +574,9 @@ fn initial_excursion(x: &Inputs) -> Consistency {
     // prediction: k = Σ m·p / Σ p² (1 when the trace follows the declared Δθ; about
     // Δθ_true/Δθ_declared when the angle is wrong, negative when its sign is).
     let t = &x.measured.time_s;
-    let at = |dt: f64| {
-        let k = idx_at(t, x.t0_s + dt - 1e-12).min(t.len() - 1);
-        x.measured.p_poi_pu[k] - m.p_pre_pu
+    let Some(scale) = scale_on(t, &x.measured.p_poi_pu, m.p_pre_pu, x.t0_s, x.phase1) else {
+        return c.not_evaluated("the predicted initial excursion is zero");
     };
-    let (mp, pp) = x.phase1.iter().fold((0.0, 0.0), |(mp, pp), &(dt, p)| {
-        (mp + at(dt) * p, pp + p * p)
-    });
-    let scale = mp / pp;
     let allowed = x.tol.initial_excursion_rel + x.noise_pu / pred.abs();
     let mut c = c.compare(
         pred,
@@ -496,11 +597,26 @@ fn initial_excursion(x: &Inputs) -> Consistency {
         short(scale),
         short(allowed),
         if scale <= 0.0 {
-            ": the opposite sign (is the sign of Δθ right?)"
+            ": the opposite sign (is the sign of Δθ right?)".to_string()
         } else if (scale - 1.0).abs() > allowed {
-            ": the size does not match (is |Δθ| right?)"
+            match x.source {
+                SourceFit::Unconfirmed(xs) => format!(
+                    ": the size does not match. Either |Δθ| is not the declared one, or the \
+                     unit's voltage is stiff behind a source reactance the conditions do not \
+                     declare ({} pu explains the excursion): declare `network.source_x_pu`, or \
+                     map the phase voltages (`v_abc`) so that gfmcheck measures the jump angle",
+                    short(xs)
+                ),
+                _ => ": the size does not match (is |Δθ| right?)".into(),
+            }
+        } else if let SourceFit::Inferred(xs) = x.source {
+            format!(
+                ", behind a source reactance of {} pu inferred from this excursion (the \
+                 conditions declare none; the settled angle of the POI voltage confirms Δθ)",
+                short(xs)
+            )
         } else {
-            ""
+            String::new()
         }
     );
     c

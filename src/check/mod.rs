@@ -4,10 +4,12 @@
 //! the geometric dip; cross-check the declaration; evaluate the pack; find the equivalent
 //! current; classify; study the robustness. It renders nothing (see [`crate::report`]).
 
+mod angle;
 mod consistency;
 mod optimum;
 mod outcome;
 mod robustness;
+mod source;
 
 pub use consistency::{Consistency, CrossCheck, CrossOutcome};
 pub use outcome::*;
@@ -185,9 +187,9 @@ fn load_conditions(p: &Path) -> Result<(Declaration, String)> {
     ))
 }
 
-/// Longest stretch after the jump over which the trace is compared with the frozen-voltage
-/// response (the `initial_excursion` cross-check), s.
-const PHASE1_MAX_S: f64 = 1e-3;
+/// The pre-jump window of the noise estimate before the measurements are made (s): the
+/// measurements' own (`MeasureSpec::pre_window_s`).
+const PRE_WINDOW_S: f64 = 0.1;
 
 /// Grid of the declared case's I_eq inversion (pu; see [`DipCurve::equivalent`]): linear
 /// interpolation in a 5e-3 pu cell is within 1e-4 pu of the root on the paper's case, two
@@ -219,6 +221,34 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         t0,
     );
     let filter_ms = reading.filter_ms();
+    // The jump angle first: when the POI voltage confirms Δθ and the conditions declare no
+    // source reactance, one that explains Phase 1 is inferred and used (`source`).
+    let tols = input.pack.consistency();
+    let jump_angle = consistency::jump_angle(&measured, t0, &conditions, &tols);
+    let read = source::Read {
+        i_th_pu: s.i_th_pu,
+        filter_ms,
+        noise_pu: noise_pu(&measured, t0, PRE_WINDOW_S, s.dip_tol_pu),
+    };
+    let fitted = source::fit(
+        &conditions,
+        &measured,
+        t0,
+        read,
+        (tols.initial_excursion_rel, tols.source_x_max_pu),
+    )?;
+    let confirmed = jump_angle
+        .as_ref()
+        .is_some_and(|c| c.outcome == CrossOutcome::Pass);
+    let (conditions, source_fit) = match fitted {
+        Some(x) if confirmed => {
+            let mut c = conditions;
+            c.source_x_pu = x;
+            (c, consistency::SourceFit::Inferred(x))
+        }
+        Some(x) => (conditions, consistency::SourceFit::Unconfirmed(x)),
+        None => (conditions, consistency::SourceFit::None),
+    };
     let curve = DipCurve::new(&plant, &s, reading.clone()).sharing(store);
     let (opt, bound_error) = match optimum(
         &curve,
@@ -281,13 +311,8 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         reading.filter_ms(),
     );
     let geometric_predicted = non_opposing(&predicted, conditions.dtheta_rad);
-    let cycle = 1.0 / conditions.f_nom_hz;
-    // Phase 1 as far as every voltage-source controller follows it: until the frozen current
-    // reaches I_th, and no longer than 1 ms (inner voltage loops act within a few ms).
-    let phase1_end = frozen_t_lim
-        .unwrap_or(cycle)
-        .min(PHASE1_MAX_S)
-        .min(0.25 * cycle);
+    // Phase 1 as far as every voltage-source controller follows it.
+    let phase1_end = phase1_end_s(&geo_plant, s.i_th_pu);
     let phase1 = predicted_deviation(
         &geo_plant,
         &measured.time_s,
@@ -320,6 +345,8 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
             .measurement_overrides(conditions.f_nom_hz)
             .emt_delay_s
             .unwrap_or(0.0),
+        jump_angle,
+        source: source_fit,
     });
     let cases = case_check(input);
     let mut report = CheckReport {

@@ -106,6 +106,9 @@ pub struct Measured {
     pub q_poi_pu: Option<Vec<f64>>,
     /// |v_poi| (pu) when mapped (unfiltered).
     pub v_poi_pu: Option<Vec<f64>>,
+    /// The α and β components of the POI voltage space vector (unfiltered, the file's unit:
+    /// only the angle is used) when the phase voltages are mapped (`v_abc`, or `p_abc`).
+    pub v_alpha_beta: Option<[Vec<f64>; 2]>,
     /// Jump instant (s), declared or detected; `None` when neither.
     pub jump_time_s: Option<f64>,
     /// Every choice and conversion, in order, as sentences.
@@ -332,14 +335,15 @@ impl MappingSpec {
         };
         let time_s: &[f64] = mapped_time.as_deref().unwrap_or(&trace.time_s);
         let n = time_s.len();
+        // v_abc alone gives |v_poi| and the voltage's angle; with i_abc, P and Q as well.
         let abc = match (self.get("v_abc"), self.get("i_abc")) {
             (Some(v), Some(i)) => Some(format!("{v},{i}")),
-            (None, None) => None,
-            _ => {
+            (_, None) => None,
+            (None, Some(_)) => {
                 return Err(err(
                     file,
-                    "v_abc and i_abc are mapped together",
-                    "map both `map` v_abc=VA,VB,VC and `map` i_abc=IA,IB,IC",
+                    "i_abc is mapped without v_abc (the powers need both)",
+                    "map `map` v_abc=VA,VB,VC beside i_abc=IA,IB,IC",
                 ))
             }
         };
@@ -404,6 +408,7 @@ impl MappingSpec {
         };
         let q_poi_pu = self.reactive(file, &chans, time_s, abc.as_deref(), sign, &mut prov)?;
         let v_poi_pu = self.voltage(file, &chans, time_s, &mut prov)?;
+        let v_alpha_beta = self.voltage_vector(file, &chans, n, &mut prov)?;
         // i_abc gives |i2| only when no current is mapped otherwise.
         let i2_abc = self.get("i2_abc").or_else(|| {
             (self.get("i2_dq").is_none() && self.get("i2").is_none())
@@ -535,6 +540,7 @@ impl MappingSpec {
             i2_pu,
             q_poi_pu,
             v_poi_pu,
+            v_alpha_beta,
             jump_time_s,
             provenance: prov,
         })

@@ -1,7 +1,8 @@
 //! The operating point at the POI beyond P_poi: reactive power (`q_poi`, or from the phase
 //! quantities `v_abc` + `i_abc`) and the voltage magnitude (`v_poi`, or the space vector of
-//! `v_abc` when it is in pu). Both are read unfiltered: they serve the pre-jump operating point
-//! and the declaration cross-checks, not the dip.
+//! `v_abc` when it is in pu), and the αβ components of the phase voltages (`v_abc`, or the
+//! voltages of `p_abc`), whose angle shows the jump itself. All are read unfiltered: they
+//! serve the pre-jump operating point and the declaration cross-checks, not the dip.
 //!
 //! Instantaneous three-phase reactive power: `q = (1/√3)[(vb − vc) ia + (vc − va) ib +
 //! (va − vb) ic]`, which for a balanced positive-sequence set equals `(3/2) V̂ Î sin φ`; in pu
@@ -111,5 +112,32 @@ impl MappingSpec {
                 "map a voltage channel in pu",
             )),
         }
+    }
+    /// The α and β components of the POI phase voltages, `(2/3)(va + a·vb + a²·vc)`, in the
+    /// file's unit (only their angle is used), from `v_abc` or the voltages of `p_abc`;
+    /// `None` when neither is mapped.
+    pub(super) fn voltage_vector(
+        &self,
+        file: &str,
+        chans: &Channels<'_>,
+        n: usize,
+        prov: &mut Vec<String>,
+    ) -> InputResult<Option<[Vec<f64>; 2]>> {
+        let c = if let Some(e) = self.get("v_abc") {
+            columns(file, chans, e, 3, "v_abc")?
+        } else if let Some(e) = self.get("p_abc") {
+            let mut c = columns(file, chans, e, 6, "p_abc")?;
+            c.truncate(3);
+            c
+        } else {
+            return Ok(None);
+        };
+        prov.push("the POI voltage's angle from the space vector of its phase voltages".into());
+        let (a, b, cc) = (&c[0].values, &c[1].values, &c[2].values);
+        let alpha = (0..n)
+            .map(|k| (2.0 / 3.0) * (a[k] - 0.5 * (b[k] + cc[k])))
+            .collect();
+        let beta = (0..n).map(|k| (b[k] - cc[k]) / 3f64.sqrt()).collect();
+        Ok(Some([alpha, beta]))
     }
 }

@@ -489,6 +489,10 @@ pub struct ConsistencyTolerances {
     pub v_poi_pu: f64,
     /// Declared vs detected jump instant (s), at least two sample steps. Default 0.001.
     pub jump_time_s: f64,
+    /// Declared Δθ vs the settled shift of the POI voltage's angle, when the phase voltages
+    /// are mapped (degrees); a turn of more than half this across the end window means the
+    /// unit has not settled (not evaluated). Default 2.
+    pub jump_angle_deg: f64,
     /// How far the trace's least-squares scale on the predicted frozen-voltage response may
     /// be from 1 over Phase 1 (plus the noise relative to the prediction). Default 0.25.
     pub initial_excursion_rel: f64,
@@ -499,6 +503,10 @@ pub struct ConsistencyTolerances {
     /// Samples the trace must have in the predicted geometric-dip window. Default 3 (the dip
     /// lasts well under a millisecond at high SCR, so a 100 µs export resolves it with a few).
     pub geometric_samples: usize,
+    /// Largest source reactance gfmcheck infers when none is declared (pu): the initial
+    /// excursion is then matched by a stiff voltage behind some reactance in `[0, this]`.
+    /// Default 0.4 (the top of the REGFM models' Xe range, 0.04–0.40 pu).
+    pub source_x_max_pu: f64,
 }
 
 impl Default for ConsistencyTolerances {
@@ -508,10 +516,12 @@ impl Default for ConsistencyTolerances {
             q_pre_pu: 0.05,
             v_poi_pu: 0.02,
             jump_time_s: 1e-3,
+            jump_angle_deg: 2.0,
             initial_excursion_rel: 0.25,
             i_max_pu: 0.02,
             i_eq_pu: 0.02,
             geometric_samples: 3,
+            source_x_max_pu: 0.4,
         }
     }
 }

@@ -18,6 +18,8 @@ pub const I2: &str = "I2";
 pub const Q_POI: &str = "Q_POI";
 /// |v_poi| channel (mapped, so `check` cross-checks the declared network: SCR, X/R, L2).
 pub const V_POI: &str = "V_POI";
+/// The POI phase voltages (mapped as `v_abc`, so `check` measures the jump angle).
+pub const V_ABC: [&str; 3] = ["VA", "VB", "VC"];
 
 /// The run as a trace; `filter_ms` (> 0) low-passes P_POI and Q_POI.
 pub fn to_trace(rec: &Record, filter_ms: Option<f64>) -> Trace {
@@ -37,9 +39,9 @@ pub fn to_trace(rec: &Record, filter_ms: Option<f64>) -> Trace {
             pu(Q_POI, q),
             pu(V_POI, rec.v_poi_pu.clone()),
             pu(I2, rec.i2_pu.clone()),
-            pu("VA", va),
-            pu("VB", vb),
-            pu("VC", vc),
+            pu(V_ABC[0], va),
+            pu(V_ABC[1], vb),
+            pu(V_ABC[2], vc),
             pu("IA", ia),
             pu("IB", ib),
             pu("IC", ic),

@@ -46,13 +46,19 @@ impl SaveFormat {
         }
     }
 
-    /// `[trace]` lines mapping each `(key, channel)` (all per unit, e.g. `("p_poi",
-    /// "P_POI")`), plus what the
-    /// format needs to read back (MCAP carries no units and names its time field).
+    /// `[trace]` lines mapping each `(key, channels)` (all per unit, e.g. `("p_poi",
+    /// "P_POI")`; a list key's channels comma-separated, `("v_abc", "VA,VB,VC")`), plus what
+    /// the format needs to read back (MCAP carries no units and names its time field).
     pub fn trace_lines(self, channels: &[(&str, &str)]) -> String {
         let pairs: Vec<String> = channels
             .iter()
-            .map(|(key, name)| format!("{key} = \"{}\"", self.channel_ref(name, "pu")))
+            .map(|(key, names)| {
+                let refs: Vec<String> = names
+                    .split(',')
+                    .map(|n| self.channel_ref(n, "pu"))
+                    .collect();
+                format!("{key} = \"{}\"", refs.join(","))
+            })
             .collect();
         let map = format!("map = {{ {} }}", pairs.join(", "));
         match self {

@@ -1,0 +1,226 @@
+//! The phase jump as the POI voltage shows it: the angle of the voltage space vector
+//! `(2/3)(va + a·vb + a²·vc)`, demodulated at the nominal frequency, before the jump and at
+//! the end of the trace.
+//!
+//! The infinite bus steps by Δθ and stays at f_nom. Once the unit has re-synchronised and is
+//! back at its pre-jump operating point, the whole network's phasor diagram is the pre-jump
+//! one turned by Δθ, so the settled shift of the POI voltage's angle measures Δθ whatever the
+//! impedances and the controller. Proposition 1's size does not: it depends on where the
+//! unit's voltage is stiff (at its terminal, or behind a source reactance). This module
+//! measures the shift. It does not judge it (the `jump_angle` cross-check does), and it does
+//! not see the jump's timing (`jump_time` does).
+//!
+//! Sign: the angle is measured counter-clockwise, positive sequence, so a negative jump (the
+//! bus lags after it) gives a negative shift. A set mapped in the order a, c, b turns the
+//! other way; it is then unreadable, never a wrong angle.
+
+use std::f64::consts::PI;
+
+/// Longest demodulation window (s): whole cycles of f_nom up to this span.
+const WINDOW_S: f64 = 0.1;
+
+/// The settled angle shift of the POI voltage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct AngleShift {
+    /// Angle after − angle before, wrapped to (−π, π] (rad).
+    pub dtheta_rad: f64,
+    /// How far the angle turns across each window (first half to second half), the larger
+    /// of the two (rad): 0 for a voltage at f_nom, settled.
+    pub drift_rad: f64,
+    /// Length of each window (s).
+    pub window_s: f64,
+}
+
+/// Why the shift cannot be read.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Unreadable {
+    /// Fewer than two whole cycles before the jump or after it.
+    TooShort,
+    /// In a window the voltage is not a positive-sequence set at f_nom (no voltage, another
+    /// frequency, the phases in the order a, c, b): its demodulated mean is below 90 % of its
+    /// mean magnitude.
+    NotAtFnom,
+}
+
+/// `Σ v_k e^{−jω t_k} Δt_k` over the samples in `[a, b)`, as (re, im), and `Σ |v_k| Δt_k`;
+/// `Δt_k` the span to the next sample. For a positive-sequence set at f_nom the first points
+/// along the set's angle and is as long as the second.
+fn phasor(t: &[f64], ab: &[Vec<f64>; 2], omega: f64, a: f64, b: f64) -> ((f64, f64), f64) {
+    let (lo, hi) = (t.partition_point(|&x| x < a), t.partition_point(|&x| x < b));
+    (lo..hi).fold(((0.0, 0.0), 0.0), |((re, im), m), k| {
+        let dt = t.get(k + 1).map_or(0.0, |&n| n.min(b) - t[k]);
+        let (c, s) = ((omega * t[k]).cos(), (omega * t[k]).sin());
+        let (x, y) = (ab[0][k], ab[1][k]);
+        // (x + jy)(c − js)
+        let (re, im) = (re + (x * c + y * s) * dt, im + (y * c - x * s) * dt);
+        ((re, im), m + x.hypot(y) * dt)
+    })
+}
+
+fn wrap(a: f64) -> f64 {
+    let w = a.rem_euclid(2.0 * PI);
+    if w > PI {
+        w - 2.0 * PI
+    } else {
+        w
+    }
+}
+
+/// The angle over `[a, a + n·T)` and its turn from the first `⌊n/2⌋` cycles to the last.
+fn angle_and_drift(
+    t: &[f64],
+    ab: &[Vec<f64>; 2],
+    f_hz: f64,
+    a: f64,
+    cycles: usize,
+) -> Result<(f64, f64), Unreadable> {
+    let omega = 2.0 * PI * f_hz;
+    let cyc = 1.0 / f_hz;
+    let b = a + cycles as f64 * cyc;
+    let half = (cycles / 2) as f64 * cyc;
+    let read = |from: f64, to: f64| {
+        let (p, m) = phasor(t, ab, omega, from, to);
+        match p.0.hypot(p.1) > 0.9 * m && m > 0.0 {
+            true => Ok(p),
+            false => Err(Unreadable::NotAtFnom),
+        }
+    };
+    let whole = read(a, b)?;
+    let (first, last) = (read(a, a + half)?, read(b - half, b)?);
+    let arg = |p: (f64, f64)| p.1.atan2(p.0);
+    Ok((arg(whole), wrap(arg(last) - arg(first)).abs()))
+}
+
+/// The shift of the POI voltage's angle from the whole cycles of f_nom just before `t0_s` to
+/// the same number at the end of the trace (at most [`WINDOW_S`], at least two cycles, and
+/// no more than fit into half the trace after the jump).
+pub(crate) fn settled_shift(
+    time_s: &[f64],
+    v_alpha_beta: &[Vec<f64>; 2],
+    t0_s: f64,
+    f_nom_hz: f64,
+) -> Result<AngleShift, Unreadable> {
+    let (Some(&start), Some(&end)) = (time_s.first(), time_s.last()) else {
+        return Err(Unreadable::TooShort);
+    };
+    let cyc = 1.0 / f_nom_hz;
+    let fits = |span: f64| ((span.min(WINDOW_S) + 1e-9 * cyc) / cyc).floor() as usize;
+    let cycles = fits(t0_s - start).min(fits(0.5 * (end - t0_s)));
+    if cycles < 2 {
+        return Err(Unreadable::TooShort);
+    }
+    let w = cycles as f64 * cyc;
+    let (before, drift_pre) = angle_and_drift(time_s, v_alpha_beta, f_nom_hz, t0_s - w, cycles)?;
+    let (after, drift_post) = angle_and_drift(time_s, v_alpha_beta, f_nom_hz, end - w, cycles)?;
+    Ok(AngleShift {
+        dtheta_rad: wrap(after - before),
+        drift_rad: drift_pre.max(drift_post),
+        window_s: w,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A balanced set at `f` with angle `phi(t)` (rad) and amplitude 1, as α and β.
+    fn set(t: &[f64], f: f64, phi: impl Fn(f64) -> f64) -> [Vec<f64>; 2] {
+        let w = 2.0 * PI * f;
+        let va: Vec<f64> = t.iter().map(|&x| (w * x + phi(x)).cos()).collect();
+        let vb: Vec<f64> = t
+            .iter()
+            .map(|&x| (w * x + phi(x) - 2.0 * PI / 3.0).cos())
+            .collect();
+        let vc: Vec<f64> = t
+            .iter()
+            .map(|&x| (w * x + phi(x) + 2.0 * PI / 3.0).cos())
+            .collect();
+        let n = t.len();
+        [
+            (0..n)
+                .map(|k| (2.0 / 3.0) * (va[k] - 0.5 * (vb[k] + vc[k])))
+                .collect(),
+            (0..n).map(|k| (vb[k] - vc[k]) / 3f64.sqrt()).collect(),
+        ]
+    }
+
+    fn grid(end: f64, dt: f64) -> Vec<f64> {
+        (0..=(end / dt).round() as usize)
+            .map(|k| k as f64 * dt)
+            .collect()
+    }
+
+    #[test]
+    fn a_step_of_the_angle_is_read_back_exactly_with_its_sign() {
+        let t = grid(1.0, 5e-5);
+        for deg in [-60.0f64, -25.0, -10.0, 10.0, 25.0, 170.0] {
+            let d = deg.to_radians();
+            let ab = set(&t, 60.0, |x| if x >= 0.3 { 0.4 + d } else { 0.4 });
+            let s = settled_shift(&t, &ab, 0.3, 60.0).unwrap();
+            assert!((s.dtheta_rad - d).abs() < 1e-9, "{deg}: {s:?}");
+            assert!(s.drift_rad < 1e-9, "{deg}: {s:?}");
+            assert!((s.window_s - 0.1).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_transient_that_has_died_out_does_not_move_the_reading() {
+        // The angle swings after the jump and settles at Δθ (a damped re-synchronisation),
+        // on a 50 Hz set sampled unevenly.
+        let mut t = grid(1.5, 1e-4);
+        for (k, x) in t.iter_mut().enumerate() {
+            *x += 3e-5 * ((k * 7919) % 13) as f64 / 13.0;
+        }
+        let d = (-25.0f64).to_radians();
+        let phi = |x: f64| {
+            if x < 0.2 {
+                0.0
+            } else {
+                d * (1.0 - (-(x - 0.2) / 0.05).exp() * (30.0 * (x - 0.2)).cos())
+            }
+        };
+        let s = settled_shift(&t, &set(&t, 50.0, phi), 0.2, 50.0).unwrap();
+        assert!((s.dtheta_rad - d).abs() < 1e-6, "{s:?}");
+    }
+
+    #[test]
+    fn a_wrong_frequency_or_phase_order_is_unreadable_and_a_slow_turn_is_drift() {
+        let t = grid(1.0, 5e-5);
+        // 50 Hz read as 60 Hz: the phasor turns a full cycle every 0.1 s.
+        let read = settled_shift(&t, &set(&t, 50.0, |_| 0.0), 0.3, 60.0);
+        assert_eq!(read, Err(Unreadable::NotAtFnom));
+        // a, c, b: a negative-sequence set turns at −2ω against the demodulation.
+        let mut ab = set(&t, 60.0, |_| 0.0);
+        ab[1].iter_mut().for_each(|y| *y = -*y);
+        assert_eq!(
+            settled_shift(&t, &ab, 0.3, 60.0),
+            Err(Unreadable::NotAtFnom)
+        );
+        // Still slipping at 0.1 Hz at the end: 0.1·360°·0.05 s = 1.8° across the window.
+        let ab = set(&t, 60.0, |x| {
+            if x < 0.3 {
+                0.0
+            } else {
+                2.0 * PI * 0.1 * (x - 0.3)
+            }
+        });
+        let s = settled_shift(&t, &ab, 0.3, 60.0).unwrap();
+        assert!((s.drift_rad.to_degrees() - 1.8).abs() < 1e-6, "{s:?}");
+    }
+
+    #[test]
+    fn too_little_trace_or_no_voltage_is_unreadable() {
+        let t = grid(0.05, 5e-5);
+        let ab = set(&t, 60.0, |_| 0.0);
+        assert_eq!(
+            settled_shift(&t, &ab, 0.01, 60.0),
+            Err(Unreadable::TooShort)
+        );
+        let t = grid(1.0, 5e-5);
+        let zero = [vec![0.0; t.len()], vec![0.0; t.len()]];
+        assert_eq!(
+            settled_shift(&t, &zero, 0.3, 60.0),
+            Err(Unreadable::NotAtFnom)
+        );
+    }
+}
