@@ -22,21 +22,31 @@ pub(crate) fn phase1_end_s(plant: &Plant, i_th_pu: f64) -> f64 {
         .min(0.25 * cycle)
 }
 
-/// The trace's least-squares scale on a predicted deviation `(t − t0, P_pred − P_pre)`:
-/// `k = Σ d·p / Σ p²`, `d` the trace's `P − p_pre` at the same samples (1 when the trace
-/// follows the prediction); `None` when the prediction is empty or zero.
-pub(crate) fn scale_on(
+/// The trace's deviation `P − p_pre` at each sample of a prediction `(t − t0, P_pred −
+/// P_pre)`, paired with the prediction: `(trace, predicted)`.
+pub(crate) fn paired(
     time_s: &[f64],
     p: &[f64],
     p_pre: f64,
     t0: f64,
     predicted: &[(f64, f64)],
-) -> Option<f64> {
-    let last = time_s.len().checked_sub(1)?;
-    let at = |dt: f64| p[idx_at(time_s, t0 + dt - 1e-12).min(last)] - p_pre;
-    let (dp, pp) = predicted.iter().fold((0.0, 0.0), |(dp, pp), &(dt, q)| {
-        (dp + at(dt) * q, pp + q * q)
-    });
+) -> Vec<(f64, f64)> {
+    let Some(last) = time_s.len().checked_sub(1) else {
+        return Vec::new();
+    };
+    predicted
+        .iter()
+        .map(|&(dt, q)| (p[idx_at(time_s, t0 + dt - 1e-12).min(last)] - p_pre, q))
+        .collect()
+}
+
+/// The least-squares scale of the trace on the prediction, `k = Σ d·p / Σ p²` over
+/// [`paired`] samples (1 when the trace follows the prediction); `None` when the prediction
+/// is empty or zero.
+pub(crate) fn scale_on(pairs: &[(f64, f64)]) -> Option<f64> {
+    let (dp, pp) = pairs
+        .iter()
+        .fold((0.0, 0.0), |(dp, pp), &(d, q)| (dp + d * q, pp + q * q));
     (pp > 0.0).then(|| dp / pp)
 }
 

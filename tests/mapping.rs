@@ -77,6 +77,45 @@ fn three_phase_power_and_current_match_closed_forms() {
     assert!(m.provenance.iter().any(|p| p.contains("(2/3)")));
 }
 
+/// The phase voltages' space vector, `(2/3)(va + a·vb + a²·vc)`, is `V̂ e^{jωt}` for the
+/// balanced set `V̂ cos(ωt − k·120°)`: its α and β components are `V̂ cos ωt` and `V̂ sin ωt`
+/// (the angle the `jump_angle` cross-check demodulates), from `v_abc` alone (P mapped
+/// otherwise) or from the voltages of `p_abc`, in any voltage unit. `i_abc` without `v_abc`
+/// is refused, naming the fix.
+#[test]
+fn the_phase_voltages_give_the_voltage_vector() {
+    let w = 2.0 * PI * 60.0;
+    let check = |t: &Trace, amp: f64, ab: &[Vec<f64>; 2]| {
+        for (k, x) in t.time_s.iter().enumerate() {
+            assert!((ab[0][k] - amp * (w * x).cos()).abs() < 1e-9);
+            assert!((ab[1][k] - amp * (w * x).sin()).abs() < 1e-9);
+        }
+    };
+    let pu = balanced(1.02, 1.1, 0.3, "pu", "pu");
+    let m = spec(&[("p_poi", "ia"), ("v_abc", "va,vb,vc")])
+        .apply("syn", &pu)
+        .unwrap();
+    check(&pu, 1.02, m.v_alpha_beta.as_ref().unwrap());
+    assert!(m.q_poi_pu.is_none());
+    assert!((m.v_poi_pu.as_ref().unwrap()[5] - 1.02).abs() < 1e-12);
+    let kv = balanced(28.17, 2.5, 0.3, "kV", "kA");
+    let mut s = spec(&[("p_abc", "va,vb,vc,ia,ib,ic")]);
+    s.p_base_mw = Some(100.0);
+    check(
+        &kv,
+        28.17,
+        s.apply("syn", &kv).unwrap().v_alpha_beta.as_ref().unwrap(),
+    );
+    let e = spec(&[("p_poi", "ia"), ("i_abc", "ia,ib,ic")])
+        .apply("syn", &pu)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("i_abc is mapped without v_abc") && e.contains("v_abc=VA,VB,VC"),
+        "{e}"
+    );
+}
+
 /// v_abc + i_abc give P, Q, |i2| and |v|: for a balanced set with the current lagging by ψ,
 /// `Q = (3/2) V̂ Î sin ψ` (physical) and `V̂ Î sin ψ` in peak-based pu.
 #[test]

@@ -319,7 +319,8 @@ fn a_limiter_inside_the_geometric_dip_is_not_geometry() {
 ///   early, its filtered tail read as a Phase-2 dip, and the VSM at 2.0 pu was a control
 ///   deficiency.
 /// - Without them the two explanations cannot be told apart: `initial_excursion` fails and
-///   names both, with the fix.
+///   names both, with the fix (map the phase voltages; or, mapped on a trace that ends
+///   before the unit is back at P_pre, why the angle could not confirm Δθ).
 /// - A wrong Δθ is caught by the angle, whatever the impedances.
 #[test]
 fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump() {
@@ -380,11 +381,34 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
     assert_eq!(r["class"], "data_inconsistent");
     let ie = item(&r, "initial_excursion");
     assert_eq!(ie["outcome"], "fail");
-    assert!(
-        ie["note"].as_str().unwrap().contains("network.source_x_pu"),
-        "{ie}"
-    );
+    let note = ie["note"].as_str().unwrap();
+    assert!(note.contains("network.source_x_pu") && note.contains("map the phase voltages"));
     assert_eq!(r["conditions"]["source_x_pu"], 0.0);
+
+    // Mapped but unreadable: 150 ms after the jump the VSM is not back at P_pre.
+    let short = dir.join("short.csv");
+    simulate(
+        &[&run[..], &["--duration", "0.35", "--output-step", "1e-4"]].concat(),
+        &short,
+    );
+    let o = bin()
+        .arg("check")
+        .arg(&short)
+        .arg("--conditions")
+        .arg(dir.join("minimal.toml"))
+        .args(["--format", "json"])
+        .output()
+        .unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(item(&r, "jump_angle")["outcome"], "not_evaluated");
+    let note = item(&r, "initial_excursion")["note"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert!(
+        note.contains("could not confirm Δθ: P_poi over the last"),
+        "{note}"
+    );
 
     let r = check_with(&dir.join("minimal.toml"), &["--dtheta", "-15"]);
     assert_eq!(r["class"], "data_inconsistent");

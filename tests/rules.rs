@@ -1465,3 +1465,29 @@ fn misses_inside_a_short_trace_are_inconclusive() {
     assert_eq!(get(&long, "peak"), (Outcome::Warn, false));
     assert_eq!(get(&long, "stable-return"), (Outcome::Warn, false));
 }
+
+/// `[consistency]` tolerances are finite and ≥ 0 (the jump angle's > 0): a NaN source-range
+/// or a zero angle tolerance is refused at load, naming the key, not met mid-check.
+#[test]
+fn consistency_tolerances_are_validated_at_load() {
+    for (line, key) in [
+        ("jump_angle_deg = 0.0", "consistency.jump_angle_deg"),
+        ("source_x_max_pu = nan", "consistency.source_x_max_pu"),
+        ("i_eq_pu = -0.02", "consistency.i_eq_pu"),
+    ] {
+        let bad = format!("{}\n[consistency]\n{line}\n", text("ercot-ags-esr"));
+        let e = load_err(&bad);
+        assert_eq!(e.key, key, "{e}");
+    }
+    let ok = format!(
+        "{}\n[consistency]\njump_angle_deg = 3.0\n",
+        text("ercot-ags-esr")
+    );
+    assert_eq!(
+        RulePack::from_toml("t.toml", &ok)
+            .unwrap()
+            .consistency()
+            .jump_angle_deg,
+        3.0
+    );
+}

@@ -22,10 +22,14 @@ const WINDOW_S: f64 = 0.1;
 /// The settled angle shift of the POI voltage.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct AngleShift {
-    /// Angle after − angle before, wrapped to (−π, π] (rad).
+    /// Angle after − angle before, less the turn the bus's own frequency offset makes between
+    /// the two windows, wrapped to (−π, π] (rad).
     pub dtheta_rad: f64,
-    /// How far the angle turns across each window (first half to second half), the larger
-    /// of the two (rad): 0 for a voltage at f_nom, settled.
+    /// The bus's frequency offset from f_nom, read before the jump (Hz): its turn is taken out
+    /// of the shift (a timebase 100 ppm off turns a 60 Hz set by 2° per second).
+    pub offset_hz: f64,
+    /// How far the voltage turns against the bus across the end window (rad, signed; the
+    /// slope after the jump less the one before, over the window): 0 once the unit has settled.
     pub drift_rad: f64,
     /// Length of each window (s).
     pub window_s: f64,
@@ -66,8 +70,9 @@ fn wrap(a: f64) -> f64 {
     }
 }
 
-/// The angle over `[a, a + n·T)` and its turn from the first `⌊n/2⌋` cycles to the last.
-fn angle_and_drift(
+/// The angle over `[a, a + n·T)` (that of its centre) and its slope (rad/s, signed): the turn
+/// from the first `⌊n/2⌋` cycles to the last over the distance between their centres.
+fn angle_and_slope(
     t: &[f64],
     ab: &[Vec<f64>; 2],
     f_hz: f64,
@@ -80,20 +85,23 @@ fn angle_and_drift(
     let half = (cycles / 2) as f64 * cyc;
     let read = |from: f64, to: f64| {
         let (p, m) = phasor(t, ab, omega, from, to);
-        match p.0.hypot(p.1) > 0.9 * m && m > 0.0 {
-            true => Ok(p),
-            false => Err(Unreadable::NotAtFnom),
+        if p.0.hypot(p.1) > 0.9 * m && m > 0.0 {
+            Ok(p)
+        } else {
+            Err(Unreadable::NotAtFnom)
         }
     };
     let whole = read(a, b)?;
     let (first, last) = (read(a, a + half)?, read(b - half, b)?);
     let arg = |p: (f64, f64)| p.1.atan2(p.0);
-    Ok((arg(whole), wrap(arg(last) - arg(first)).abs()))
+    Ok((arg(whole), wrap(arg(last) - arg(first)) / (b - a - half)))
 }
 
 /// The shift of the POI voltage's angle from the whole cycles of f_nom just before `t0_s` to
 /// the same number at the end of the trace (at most [`WINDOW_S`], at least two cycles, and
-/// no more than fit into half the trace after the jump).
+/// no more than fit into half the trace after the jump). The pre-jump slope is the bus's
+/// frequency offset (a timebase or f_nom slightly off); its turn between the two windows'
+/// centres is taken out.
 pub(crate) fn settled_shift(
     time_s: &[f64],
     v_alpha_beta: &[Vec<f64>; 2],
@@ -110,11 +118,14 @@ pub(crate) fn settled_shift(
         return Err(Unreadable::TooShort);
     }
     let w = cycles as f64 * cyc;
-    let (before, drift_pre) = angle_and_drift(time_s, v_alpha_beta, f_nom_hz, t0_s - w, cycles)?;
-    let (after, drift_post) = angle_and_drift(time_s, v_alpha_beta, f_nom_hz, end - w, cycles)?;
+    let (before, slope_pre) = angle_and_slope(time_s, v_alpha_beta, f_nom_hz, t0_s - w, cycles)?;
+    let (after, slope_post) = angle_and_slope(time_s, v_alpha_beta, f_nom_hz, end - w, cycles)?;
+    let gap = (end - 0.5 * w) - (t0_s - 0.5 * w);
+    let span = w - (cycles / 2) as f64 * cyc;
     Ok(AngleShift {
-        dtheta_rad: wrap(after - before),
-        drift_rad: drift_pre.max(drift_post),
+        dtheta_rad: wrap(after - before - slope_pre * gap),
+        offset_hz: slope_pre / (2.0 * PI),
+        drift_rad: (slope_post - slope_pre) * span,
         window_s: w,
     })
 }
@@ -158,7 +169,10 @@ mod tests {
             let ab = set(&t, 60.0, |x| if x >= 0.3 { 0.4 + d } else { 0.4 });
             let s = settled_shift(&t, &ab, 0.3, 60.0).unwrap();
             assert!((s.dtheta_rad - d).abs() < 1e-9, "{deg}: {s:?}");
-            assert!(s.drift_rad < 1e-9, "{deg}: {s:?}");
+            assert!(
+                s.drift_rad.abs() < 1e-9 && s.offset_hz.abs() < 1e-9,
+                "{deg}: {s:?}"
+            );
             assert!((s.window_s - 0.1).abs() < 1e-12);
         }
     }
@@ -196,7 +210,8 @@ mod tests {
             settled_shift(&t, &ab, 0.3, 60.0),
             Err(Unreadable::NotAtFnom)
         );
-        // Still slipping at 0.1 Hz at the end: 0.1·360°·0.05 s = 1.8° across the window.
+        // Still slipping at 0.1 Hz against the bus at the end: 0.1·360°·0.05 s = 1.8° across
+        // the window (the distance between the half-windows' centres).
         let ab = set(&t, 60.0, |x| {
             if x < 0.3 {
                 0.0
@@ -206,6 +221,20 @@ mod tests {
         });
         let s = settled_shift(&t, &ab, 0.3, 60.0).unwrap();
         assert!((s.drift_rad.to_degrees() - 1.8).abs() < 1e-6, "{s:?}");
+    }
+
+    #[test]
+    fn a_bus_off_f_nom_is_taken_out_of_the_shift() {
+        // A timebase 300 ppm slow (the bus at 59.982 Hz in trace time) over a 2 s trace: the
+        // uncorrected shift was off by 0.018 Hz·360°·1.7 s = 11° (the windows' centres).
+        let t = grid(2.0, 5e-5);
+        let d = (-25.0f64).to_radians();
+        let f = 60.0 * (1.0 - 3e-4);
+        let ab = set(&t, f, |x| if x >= 0.3 { d } else { 0.0 });
+        let s = settled_shift(&t, &ab, 0.3, 60.0).unwrap();
+        assert!((s.dtheta_rad - d).abs() < 1e-6, "{s:?}");
+        assert!((s.offset_hz + 60.0 * 3e-4).abs() < 1e-6, "{s:?}");
+        assert!(s.drift_rad.abs() < 1e-9, "{s:?}");
     }
 
     #[test]

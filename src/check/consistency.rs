@@ -209,14 +209,17 @@ pub(super) struct Inputs<'a> {
 
 /// A source reactance fitted to Phase 1 when the conditions declare none
 /// (`super::source::fit`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub(super) enum SourceFit {
-    /// Declared, or not needed (the terminal-stiff prediction fits), or none in range fits.
-    None,
+    /// Declared, not needed (the terminal-stiff prediction fits), none in range fits, or the
+    /// jump angle contradicts Δθ.
+    NotFitted,
     /// Fitted and used: the jump angle confirmed Δθ (pu).
     Inferred(f64),
-    /// Fitted but not used: Δθ is unconfirmed, so a larger |Δθ| explains the trace as well.
-    Unconfirmed(f64),
+    /// Fitted but not used: Δθ is unconfirmed, so another |Δθ| explains the trace as well
+    /// (pu); with the `jump_angle` note when the phase voltages are mapped but could not
+    /// confirm it.
+    Unconfirmed(f64, Option<String>),
 }
 
 /// Every cross-check, in a fixed order.
@@ -238,8 +241,7 @@ pub(super) fn cross_check(x: &Inputs) -> Vec<Consistency> {
 
 /// Mean of `v` over the pre-jump window `[t0 − 0.1 s, t0)` (or what the trace has of it).
 pub(super) fn pre_mean(time_s: &[f64], v: &[f64], t0: f64) -> Option<f64> {
-    let (a, b) = (idx_at(time_s, t0 - 0.1), idx_at(time_s, t0));
-    (b > a).then(|| v[a..b].iter().sum::<f64>() / (b - a) as f64)
+    mean_over(time_s, v, t0 - 0.1, t0)
 }
 
 fn p_pre(x: &Inputs) -> Consistency {
@@ -505,10 +507,10 @@ pub(super) fn jump_angle(
             )));
         }
     }
-    if s.drift_rad.to_degrees() > 0.5 * tol {
+    if s.drift_rad.abs().to_degrees() > 0.5 * tol {
         return Some(c.not_evaluated(format!(
-            "the POI voltage still turns by {}° across the last {window} (more than half the \
-             {}° tolerance): the unit has not settled by the end of the trace",
+            "the POI voltage still turns by {}° against the bus across the last {window} (more \
+             than half the {}° tolerance): the unit has not settled by the end of the trace",
             short(s.drift_rad.to_degrees()),
             short(tol)
         )));
@@ -516,16 +518,27 @@ pub(super) fn jump_angle(
     // A P back only within `p_pre_pu` turns the POI voltage by up to ΔP·|Zg| (rad) more.
     let dp = p_end.zip(p_pre).map_or(0.0, |(a, b)| (a - b).abs());
     let tol = tol + (dp / conditions.scr).to_degrees();
+    // Compared on the circle: a shift of −179.5° is 1.5° from a declared 179°.
+    let off = (shift_deg - declared + 180.0).rem_euclid(360.0) - 180.0;
     let mut c = c.compare(
         declared,
-        shift_deg,
+        declared + off,
         tol,
         "settled shift of the POI voltage's angle",
     );
+    let offset = if s.offset_hz.abs() > 1e-3 {
+        format!(
+            ", less the {}° the bus's {} Hz offset from f_nom turns between the windows",
+            short((s.offset_hz * 360.0 * (end - t0_s)).abs()),
+            short(s.offset_hz)
+        )
+    } else {
+        String::new()
+    };
     c.note = format!(
         "the POI voltage's angle (space vector of the phase voltages at f_nom, {window} \
-         windows) turned by {}° from before the jump to the end of the trace, where the unit is \
-         back at P_pre: the infinite bus's step, whatever the impedances; declared {}°{}",
+         windows) turned by {}° from before the jump to the end of the trace{offset}, where the \
+         unit is back at P_pre: the infinite bus's step, whatever the impedances; declared {}°{}",
         short(shift_deg),
         short(declared),
         match c.outcome {
@@ -536,10 +549,21 @@ pub(super) fn jump_angle(
     Some(c)
 }
 
-/// Mean of `v` over `[a, b]`, `None` without samples there.
-fn mean_over(time_s: &[f64], v: &[f64], a: f64, b: f64) -> Option<f64> {
-    let (lo, hi) = (idx_at(time_s, a), time_s.partition_point(|&t| t <= b));
+/// Mean of `v` over `[a, b)`, `None` without samples there.
+pub(super) fn mean_over(time_s: &[f64], v: &[f64], a: f64, b: f64) -> Option<f64> {
+    let (lo, hi) = (idx_at(time_s, a), idx_at(time_s, b));
     (hi > lo).then(|| v[lo..hi].iter().sum::<f64>() / (hi - lo) as f64)
+}
+
+/// How far from 1 the initial excursion's scale may be: `rel + noise/size`, `size` the
+/// prediction's largest deviation (shared with the source-reactance fit, `super::source`).
+pub(super) fn size_allowance(rel: f64, noise_pu: f64, size_pu: f64) -> f64 {
+    rel + noise_pu / size_pu
+}
+
+/// The initial excursion's test: a positive scale within `allowed` of 1.
+pub(super) fn follows(scale: f64, allowed: f64) -> bool {
+    scale > 0.0 && (scale - 1.0).abs() <= allowed
 }
 
 fn initial_excursion(x: &Inputs) -> Consistency {
@@ -574,17 +598,18 @@ fn initial_excursion(x: &Inputs) -> Consistency {
     // prediction: k = Σ m·p / Σ p² (1 when the trace follows the declared Δθ; about
     // Δθ_true/Δθ_declared when the angle is wrong, negative when its sign is).
     let t = &x.measured.time_s;
-    let Some(scale) = scale_on(t, &x.measured.p_poi_pu, m.p_pre_pu, x.t0_s, x.phase1) else {
+    let pairs = paired(t, &x.measured.p_poi_pu, m.p_pre_pu, x.t0_s, x.phase1);
+    let Some(scale) = scale_on(&pairs) else {
         return c.not_evaluated("the predicted initial excursion is zero");
     };
-    let allowed = x.tol.initial_excursion_rel + x.noise_pu / pred.abs();
+    let allowed = size_allowance(x.tol.initial_excursion_rel, x.noise_pu, pred.abs());
     let mut c = c.compare(
         pred,
         scale * pred,
         x.tol.initial_excursion_rel * pred.abs() + x.noise_pu,
         "",
     );
-    if scale <= 0.0 || (scale - 1.0).abs() > allowed {
+    if !follows(scale, allowed) {
         c.outcome = CrossOutcome::Fail;
     }
     c.note = format!(
@@ -599,21 +624,29 @@ fn initial_excursion(x: &Inputs) -> Consistency {
         if scale <= 0.0 {
             ": the opposite sign (is the sign of Δθ right?)".to_string()
         } else if (scale - 1.0).abs() > allowed {
-            match x.source {
-                SourceFit::Unconfirmed(xs) => format!(
+            match &x.source {
+                SourceFit::Unconfirmed(xs, angle) => format!(
                     ": the size does not match. Either |Δθ| is not the declared one, or the \
                      unit's voltage is stiff behind a source reactance the conditions do not \
-                     declare ({} pu explains the excursion): declare `network.source_x_pu`, or \
-                     map the phase voltages (`v_abc`) so that gfmcheck measures the jump angle",
-                    short(xs)
+                     declare ({} pu explains the excursion): declare `network.source_x_pu`{}",
+                    short(*xs),
+                    match angle {
+                        None => ", or map the phase voltages (`v_abc`) so that gfmcheck \
+                                 measures the jump angle"
+                            .to_string(),
+                        Some(why) => format!(
+                            ", or give a trace in which the jump angle can be read (the \
+                             mapped phase voltages could not confirm Δθ: {why})"
+                        ),
+                    }
                 ),
                 _ => ": the size does not match (is |Δθ| right?)".into(),
             }
-        } else if let SourceFit::Inferred(xs) = x.source {
+        } else if let SourceFit::Inferred(xs) = &x.source {
             format!(
                 ", behind a source reactance of {} pu inferred from this excursion (the \
                  conditions declare none; the settled angle of the POI voltage confirms Δθ)",
-                short(xs)
+                short(*xs)
             )
         } else {
             String::new()

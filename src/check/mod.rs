@@ -11,6 +11,7 @@ mod outcome;
 mod robustness;
 mod source;
 
+use consistency::SourceFit;
 pub use consistency::{Consistency, CrossCheck, CrossOutcome};
 pub use outcome::*;
 
@@ -205,7 +206,7 @@ pub fn run(input: &CheckInput) -> Result<CheckReport> {
 /// checks (a campaign): the report is the same as [`run`]'s, bit for bit.
 pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport> {
     let start = std::time::Instant::now();
-    let (tr, mapping, measured, t0) = read_and_map(input)?;
+    let (tr, mapping, mut measured, t0) = read_and_map(input)?;
     let read_s = start.elapsed().as_secs_f64();
     let bound_start = std::time::Instant::now();
     let inputs = hashes(input, &tr);
@@ -225,29 +226,40 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     // source reactance, one that explains Phase 1 is inferred and used (`source`).
     let tols = input.pack.consistency();
     let jump_angle = consistency::jump_angle(&measured, t0, &conditions, &tols);
-    let read = source::Read {
-        i_th_pu: s.i_th_pu,
-        filter_ms,
-        noise_pu: noise_pu(&measured, t0, PRE_WINDOW_S, s.dip_tol_pu),
-    };
-    let fitted = source::fit(
-        &conditions,
-        &measured,
-        t0,
-        read,
-        (tols.initial_excursion_rel, tols.source_x_max_pu),
-    )?;
-    let confirmed = jump_angle
-        .as_ref()
-        .is_some_and(|c| c.outcome == CrossOutcome::Pass);
-    let (conditions, source_fit) = match fitted {
-        Some(x) if confirmed => {
+    measured.v_alpha_beta = None;
+    let overrides = input.pack.measurement_overrides(conditions.f_nom_hz);
+    let pre_window_s = overrides.pre_window_s.unwrap_or(PRE_WINDOW_S);
+    let noise = noise_pu(&measured, t0, pre_window_s, s.dip_tol_pu);
+    let covered = measured
+        .time_s
+        .first()
+        .is_some_and(|&a| a <= t0 - pre_window_s + 1e-12);
+    let p_pre = consistency::mean_over(&measured.time_s, &measured.p_poi_pu, t0 - pre_window_s, t0)
+        .filter(|_| covered && overrides.emt_delay_s.unwrap_or(0.0) == 0.0);
+    let fitted = p_pre.and_then(|p_pre_pu| {
+        let read = source::Read {
+            i_th_pu: s.i_th_pu,
+            filter_ms,
+            p_pre_pu,
+            noise_pu: noise,
+            rel: tols.initial_excursion_rel,
+            min_samples: tols.geometric_samples,
+            x_max_pu: tols.source_x_max_pu,
+        };
+        source::fit(&conditions, &measured, t0, &read)
+    });
+    let (conditions, source_fit) = match (fitted, jump_angle.as_ref().map(|c| c.outcome)) {
+        (Some(x), Some(CrossOutcome::Pass)) => {
             let mut c = conditions;
             c.source_x_pu = x;
-            (c, consistency::SourceFit::Inferred(x))
+            (c, SourceFit::Inferred(x))
         }
-        Some(x) => (conditions, consistency::SourceFit::Unconfirmed(x)),
-        None => (conditions, consistency::SourceFit::None),
+        (Some(x), None) => (conditions, SourceFit::Unconfirmed(x, None)),
+        (Some(x), Some(CrossOutcome::NotEvaluated)) => {
+            let why = jump_angle.as_ref().map(|c| c.note.clone());
+            (conditions, SourceFit::Unconfirmed(x, why))
+        }
+        _ => (conditions, SourceFit::NotFitted),
     };
     let curve = DipCurve::new(&plant, &s, reading.clone()).sharing(store);
     let (opt, bound_error) = match optimum(
@@ -321,7 +333,6 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         reading.filter_ms(),
     );
     let phase1_current = predicted_current(&geo_plant, &measured.time_s, t0, phase1_end);
-    let noise = noise_pu(&measured, t0, spec.pre_window_s, s.dip_tol_pu);
     let i2_ripple = measured.i2_pu.as_deref().map_or(0.0, |i| {
         ripple(&measured.time_s, i, t0 - spec.pre_window_s, t0).max(0.0)
     });

@@ -16,106 +16,131 @@
 //! terminal-stiff prediction already explains the trace, or when no reactance in range does
 //! (a trace of the other sign, a |Δθ| far off).
 
-use super::consistency::pre_mean;
+use super::consistency::{follows, size_allowance};
 use crate::conditions::TestConditions;
-use crate::error::Result;
-use crate::geometric::{phase1_end_s, predicted_deviation, scale_on};
+use crate::geometric::{paired, phase1_end_s, predicted_deviation, scale_on};
 use crate::mapping::Measured;
 use crate::plant::Plant;
-use crate::series::idx_at;
 
-/// How the trace is read: I_th (the end of Phase 1), its filter, its noise (pu).
+/// How the trace is read and judged, as `initial_excursion` reads it.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Read {
+    /// I_th (pu): Phase 1 ends where the frozen current reaches it.
     pub(super) i_th_pu: f64,
+    /// The trace's filter (ms).
     pub(super) filter_ms: Option<f64>,
+    /// P_pre over the pack's pre-window (pu).
+    pub(super) p_pre_pu: f64,
+    /// The noise (pu).
     pub(super) noise_pu: f64,
+    /// `initial_excursion_rel`.
+    pub(super) rel: f64,
+    /// Samples Phase 1 must hold (`geometric_samples`).
+    pub(super) min_samples: usize,
+    /// `source_x_max_pu`.
+    pub(super) x_max_pu: f64,
 }
 
 /// Grid over `[0, x_max]` on which the misfit is scanned before it is refined.
 const SCAN_STEPS: usize = 40;
 
-/// The source reactance (pu) whose frozen-voltage response fits the trace's Phase 1 best
-/// (least squares, to 1e-4 pu), for conditions that declare none and a trace the
-/// terminal-stiff prediction does not explain (the `initial_excursion` size test, `|scale −
-/// 1| > rel + noise/size`); `None` otherwise, or when even the best fit in `[0, x_max_pu]`
-/// fails that test. The fit is on the shape, not on the scale alone: the scale is not
-/// monotone in the reactance (behind a larger one the frozen response dips more at −25° but
-/// less at −10°, where the current's rise lifts P_poi sooner), so at small jumps several
-/// reactances give scale 1 and only one the trace's shape. Phase 1 is the terminal-stiff
-/// one for every candidate (the shortest: the current rises slower behind a reactance).
-pub(super) fn fit(
+/// The frozen-voltage deviation behind source reactance `x` over `[t0, t0 + window_s]` (or,
+/// with `window_s` `None`, over that plant's own Phase 1), paired with the trace's; `None`
+/// when the conditions have no steady state behind `x` (e.g. P and Q referenced at the
+/// terminal, with too large a reactance to carry them).
+fn pairs_behind(
     c: &TestConditions,
+    x: f64,
     m: &Measured,
     t0: f64,
-    read: Read,
-    (rel, x_max_pu): (f64, f64),
-) -> Result<Option<f64>> {
-    if c.source_x_pu != 0.0 || c.source_r_pu != 0.0 || x_max_pu <= 0.0 {
-        return Ok(None);
+    read: &Read,
+    window_s: Option<f64>,
+) -> Option<Vec<(f64, f64)>> {
+    let mut cx = c.clone();
+    cx.source_x_pu = x;
+    let plant = Plant::new(&cx.behind_source().unwrap_or(cx)).ok()?;
+    let w = window_s.unwrap_or_else(|| phase1_end_s(&plant, read.i_th_pu));
+    let predicted = predicted_deviation(&plant, &m.time_s, t0, w, read.filter_ms);
+    Some(paired(
+        &m.time_s,
+        &m.p_poi_pu,
+        read.p_pre_pu,
+        t0,
+        &predicted,
+    ))
+}
+
+/// `initial_excursion`'s verdict on these pairs: evaluated (enough samples, a prediction
+/// above the noise), and whether the trace follows it.
+fn judged(pairs: &[(f64, f64)], read: &Read) -> Option<bool> {
+    let size = pairs.iter().map(|q| q.1.abs()).fold(0.0, f64::max);
+    if pairs.len() < read.min_samples || size <= read.noise_pu {
+        return None;
     }
-    let Some(p_pre) = pre_mean(&m.time_s, &m.p_poi_pu, t0) else {
-        return Ok(None);
-    };
-    let window_s = phase1_end_s(&Plant::new(c)?, read.i_th_pu);
-    let predicted = |x: f64| -> Result<Vec<(f64, f64)>> {
-        let mut cx = c.clone();
-        cx.source_x_pu = x;
-        let plant = Plant::new(&cx.behind_source().unwrap_or(cx))?;
-        Ok(predicted_deviation(
-            &plant,
-            &m.time_s,
-            t0,
-            window_s,
-            read.filter_ms,
-        ))
-    };
-    // The size test of `initial_excursion` on the prediction behind `x`.
-    let explains = |p: &[(f64, f64)]| {
-        let size = p.iter().map(|q| q.1.abs()).fold(0.0, f64::max);
-        let k = scale_on(&m.time_s, &m.p_poi_pu, p_pre, t0, p);
-        size > read.noise_pu && k.is_some_and(|k| (k - 1.0).abs() <= rel + read.noise_pu / size)
-    };
-    let p0 = predicted(0.0)?;
-    if p0.len() < 2 || explains(&p0) {
-        return Ok(None);
+    let k = scale_on(pairs)?;
+    Some(follows(k, size_allowance(read.rel, read.noise_pu, size)))
+}
+
+/// The source reactance (pu) whose frozen-voltage response fits the trace's Phase 1 best
+/// (least squares, to 1e-4 pu), for conditions that declare none and a trace that
+/// `initial_excursion` evaluates and fails on the terminal-stiff prediction; `None`
+/// otherwise, or when `initial_excursion` would still fail behind the best fit in `[0,
+/// x_max_pu]` (judged as it will be, over that plant's own Phase 1). The fit is on the
+/// shape, not on the scale alone: the scale is not monotone in the reactance (behind a
+/// larger one the frozen response dips more at −25° but less at −10°, where the current's
+/// rise lifts P_poi sooner), so at small jumps several reactances give scale 1 and only one
+/// the trace's shape. The misfit is taken over the terminal-stiff Phase 1 for every
+/// candidate (the shortest: the current rises slower behind a reactance); a candidate
+/// without a steady state is skipped. Never an error: a fit that cannot be made is `None`.
+pub(super) fn fit(c: &TestConditions, m: &Measured, t0: f64, read: &Read) -> Option<f64> {
+    if c.source_x_pu != 0.0
+        || c.source_r_pu != 0.0
+        || read.x_max_pu.is_nan()
+        || read.x_max_pu <= 0.0
+    {
+        return None;
     }
-    let last = m.time_s.len() - 1;
-    let misfit = |x: f64| -> Result<f64> {
-        Ok(predicted(x)?
-            .iter()
-            .map(|&(dt, q)| {
-                let d = m.p_poi_pu[idx_at(&m.time_s, t0 + dt - 1e-12).min(last)] - p_pre;
-                (d - q).powi(2)
-            })
-            .sum())
-    };
-    let h = x_max_pu / SCAN_STEPS as f64;
-    let mut best = (0.0, misfit(0.0)?);
-    for j in 1..=SCAN_STEPS {
-        let e = misfit(j as f64 * h)?;
-        if e < best.1 {
-            best = (j as f64 * h, e);
-        }
+    let p0 = pairs_behind(c, 0.0, m, t0, read, None)?;
+    if judged(&p0, read)? {
+        return None;
     }
-    // Golden section on the grid cell either side of the best point.
-    let (mut a, mut b) = ((best.0 - h).max(0.0), (best.0 + h).min(x_max_pu));
+    let window_s = phase1_end_s(&Plant::new(c).ok()?, read.i_th_pu);
+    let misfit = |x: f64| {
+        pairs_behind(c, x, m, t0, read, Some(window_s)).map_or(f64::INFINITY, |p| {
+            p.iter().map(|(d, q)| (d - q).powi(2)).sum::<f64>()
+        })
+    };
+    let h = read.x_max_pu / SCAN_STEPS as f64;
+    let best = (0..=SCAN_STEPS)
+        .map(|j| (j as f64 * h, misfit(j as f64 * h)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    if !best.1.is_finite() {
+        return None;
+    }
+    // Golden section on the grid cells either side of the best point.
     let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = ((best.0 - h).max(0.0), (best.0 + h).min(read.x_max_pu));
+    let (mut u, mut v) = (b - g * (b - a), a + g * (b - a));
+    let (mut fu, mut fv) = (misfit(u), misfit(v));
     while b - a > 1e-4 {
-        let (u, v) = (b - g * (b - a), a + g * (b - a));
-        if misfit(u)? <= misfit(v)? {
-            b = v;
+        if fu <= fv {
+            (b, v, fv) = (v, u, fu);
+            u = b - g * (b - a);
+            fu = misfit(u);
         } else {
-            a = u;
+            (a, u, fu) = (u, v, fv);
+            v = a + g * (b - a);
+            fv = misfit(v);
         }
     }
     let x = 0.5 * (a + b);
-    Ok(explains(&predicted(x)?).then_some(x))
+    judged(&pairs_behind(c, x, m, t0, read, None)?, read)?.then_some(x)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::conditions::PqReference;
     use crate::ideal::IdealResponse;
     use crate::series::low_pass;
 
@@ -131,9 +156,12 @@ mod tests {
         let t: Vec<f64> = (0..10_000).map(|k| k as f64 * 20e-6).collect();
         let mut p: Vec<f64> = t
             .iter()
-            .map(|&x| match x < 0.1 {
-                true => p_pre,
-                false => ideal.powers_at(x - 0.1).p_poi_pu,
+            .map(|&x| {
+                if x < 0.1 {
+                    p_pre
+                } else {
+                    ideal.powers_at(x - 0.1).p_poi_pu
+                }
             })
             .collect();
         low_pass(&t, &mut p, 1e-3);
@@ -150,18 +178,24 @@ mod tests {
         }
     }
 
-    const READ: Read = Read {
-        i_th_pu: 1.2,
-        filter_ms: Some(1.0),
-        noise_pu: 1e-4,
-    };
+    fn read(m: &Measured, x_max_pu: f64) -> Read {
+        Read {
+            i_th_pu: 1.2,
+            filter_ms: Some(1.0),
+            p_pre_pu: m.p_poi_pu[0],
+            noise_pu: 1e-4,
+            rel: 0.25,
+            min_samples: 3,
+            x_max_pu,
+        }
+    }
 
     #[test]
     fn the_reactance_behind_a_frozen_voltage_is_recovered() {
         for (deg, xs) in [(-25.0, 0.1), (-25.0, 0.3), (-10.0, 0.15), (25.0, 0.2)] {
             let c = TestConditions::new().with_dtheta_deg(deg);
             let m = frozen_trace(&c, xs);
-            let got = fit(&c, &m, 0.1, READ, (0.25, 0.4)).unwrap();
+            let got = fit(&c, &m, 0.1, &read(&m, 0.4));
             assert!(
                 got.is_some_and(|g| (g - xs).abs() < 2e-4),
                 "{deg}°, {xs}: {got:?}"
@@ -170,24 +204,36 @@ mod tests {
     }
 
     #[test]
+    fn candidates_without_a_steady_state_are_skipped() {
+        // P and Q at the terminal: behind more than about 0.09 pu at SCR 3 and P = 1 there is
+        // no steady state; the fit skips those candidates and still finds 0.05 pu.
+        let mut c = TestConditions::new().with_dtheta_deg(-25.0);
+        c.p_ref = PqReference::Terminal;
+        c.q_ref = PqReference::Terminal;
+        let mut far = c.clone();
+        far.source_x_pu = 0.3;
+        assert!(Plant::new(&far.behind_source().unwrap()).is_err());
+        let m = frozen_trace(&c, 0.05);
+        let got = fit(&c, &m, 0.1, &read(&m, 0.4));
+        assert!(got.is_some_and(|g| (g - 0.05).abs() < 2e-4), "{got:?}");
+    }
+
+    #[test]
     fn no_fit_when_declared_needless_out_of_range_or_too_shallow() {
         let c = TestConditions::new().with_dtheta_deg(-25.0);
         // A reactance the terminal-stiff prediction already explains within the tolerance.
         let m = frozen_trace(&c, 0.01);
-        assert_eq!(fit(&c, &m, 0.1, READ, (0.25, 0.4)).unwrap(), None);
+        assert_eq!(fit(&c, &m, 0.1, &read(&m, 0.4)), None);
         // Beyond the range searched: the best fit, at its end, still leaves the trace 1.6
         // times as deep as predicted.
         let m = frozen_trace(&c, 0.3);
-        assert_eq!(fit(&c, &m, 0.1, READ, (0.25, 0.1)).unwrap(), None);
+        assert_eq!(fit(&c, &m, 0.1, &read(&m, 0.1)), None);
         // Declared already.
         let mut declared = c.clone();
         declared.source_x_pu = 0.05;
-        assert_eq!(fit(&declared, &m, 0.1, READ, (0.25, 0.4)).unwrap(), None);
+        assert_eq!(fit(&declared, &m, 0.1, &read(&m, 0.4)), None);
         // A trace of the opposite sign (Δθ declared +25° for a −25° trace) has no fit.
         let wrong = TestConditions::new().with_dtheta_deg(25.0);
-        assert_eq!(
-            fit(&wrong, &frozen_trace(&c, 0.1), 0.1, READ, (0.25, 0.4)).unwrap(),
-            None
-        );
+        assert_eq!(fit(&wrong, &m, 0.1, &read(&m, 0.4)), None);
     }
 }

@@ -13,7 +13,7 @@
 //! | `i2_abc` | `IA,IB,IC` | space-vector magnitude `(2/3)|ia + a ib + a² ic|` (= phase peak) |
 //! | `q_poi` | `COL` or an expression | reactive power at the POI (Mvar, kvar, var or pu; the power base) |
 //! | `v_poi` | `COL` | POI voltage magnitude (pu) |
-//! | `v_abc`, `i_abc` | `VA,VB,VC` and `IA,IB,IC` | instantaneous phase voltages and currents at the POI: `p = Σ v·i`, `q = (1/√3)[(vb−vc)ia + (vc−va)ib + (va−vb)ic]` (each ×2/3 for peak-valued pu), `|i2|` and `|v|` their space-vector magnitudes `(2/3)|xa + a xb + a² xc|` (= phase peak), when not mapped otherwise |
+//! | `v_abc`, `i_abc` | `VA,VB,VC` and `IA,IB,IC` | instantaneous phase voltages and currents at the POI: `p = Σ v·i`, `q = (1/√3)[(vb−vc)ia + (vc−va)ib + (va−vb)ic]` (each ×2/3 for peak-valued pu), `|i2|` and `|v|` their space-vector magnitudes `(2/3)|xa + a xb + a² xc|` (= phase peak), when not mapped otherwise; `v_abc` alone gives `|v|` and the voltage's angle (`jump_angle`), `i_abc` needs `v_abc` |
 //! | `time` | `COL` | use this channel as time (s) instead of the reader's time axis (naming the reader's own time column keeps that axis) |
 //! | `angle` | `COL` | grid-angle channel (deg) to detect the jump instant |
 //!

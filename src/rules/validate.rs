@@ -30,6 +30,7 @@ impl Validator<'_> {
         self.cases(&doc.cases)?;
         self.measurement(&doc.measurement)?;
         self.current_limit(&doc.current_limit)?;
+        self.consistency(&doc.consistency)?;
         let compiled = doc
             .criteria
             .iter()
@@ -218,6 +219,24 @@ impl Validator<'_> {
             self.positive(&format!("{key}.xeff_pu"), line, c.xeff_pu)?;
         }
         Ok(())
+    }
+
+    /// Every `[consistency]` tolerance is a finite number ≥ 0, the jump angle's > 0.
+    pub(super) fn consistency(&self, c: &ConsistencyTolerances) -> Result<(), InputError> {
+        let line = self.spans.line("consistency");
+        for (key, v) in [
+            ("p_pre_pu", c.p_pre_pu),
+            ("q_pre_pu", c.q_pre_pu),
+            ("v_poi_pu", c.v_poi_pu),
+            ("jump_time_s", c.jump_time_s),
+            ("initial_excursion_rel", c.initial_excursion_rel),
+            ("i_max_pu", c.i_max_pu),
+            ("i_eq_pu", c.i_eq_pu),
+            ("source_x_max_pu", c.source_x_max_pu),
+        ] {
+            self.non_negative(&format!("consistency.{key}"), line, Some(v))?;
+        }
+        self.positive("consistency.jump_angle_deg", line, Some(c.jump_angle_deg))
     }
 
     pub(super) fn measurement(&self, m: &Measurement) -> Result<(), InputError> {
