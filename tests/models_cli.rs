@@ -19,14 +19,13 @@ fn fixture(name: &str) -> String {
     format!("{}/fixtures/models/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
-/// `check TRACE --conditions TRACE.toml EXTRA… --format json` (the conditions beside the
-/// trace): the report's JSON.
-fn check_beside(trace: &Path, extra: &[&str]) -> serde_json::Value {
+/// `check TRACE --conditions CONDITIONS EXTRA… --format json`: the report's JSON.
+fn check_json(trace: &Path, conditions: &Path, extra: &[&str]) -> serde_json::Value {
     let out = bin()
         .arg("check")
         .arg(trace)
         .arg("--conditions")
-        .arg(trace.with_extension("toml"))
+        .arg(conditions)
         .args(extra)
         .args(["--format", "json"])
         .output()
@@ -35,6 +34,11 @@ fn check_beside(trace: &Path, extra: &[&str]) -> serde_json::Value {
         let why = String::from_utf8_lossy(&out.stderr);
         panic!("{}: {e}: {why}", trace.display())
     })
+}
+
+/// The same with the conditions beside the trace (same name, `.toml`).
+fn check_beside(trace: &Path, extra: &[&str]) -> serde_json::Value {
+    check_json(trace, &trace.with_extension("toml"), extra)
 }
 
 /// The same on a fixture of this folder.
@@ -347,18 +351,6 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
         std::fs::write(&p, text).unwrap();
         p
     };
-    let check_with = |conditions: &Path, extra: &[&str]| -> serde_json::Value {
-        let o = bin()
-            .arg("check")
-            .arg(&out)
-            .arg("--conditions")
-            .arg(conditions)
-            .args(extra)
-            .args(["--format", "json"])
-            .output()
-            .unwrap();
-        serde_json::from_slice(&o.stdout).unwrap()
-    };
     let item = |r: &serde_json::Value, check: &str| {
         r["consistency"]
             .as_array()
@@ -368,7 +360,7 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
             .cloned()
             .unwrap_or_default()
     };
-    let r = check_with(&write("minimal.toml", &minimal), &[]);
+    let r = check_json(&out, &write("minimal.toml", &minimal), &[]);
     assert_eq!(r["class"], "compliant", "{}", r["reasons"]);
     assert_eq!(item(&r, "jump_angle")["outcome"], "pass");
     assert!((item(&r, "jump_angle")["measured"].as_f64().unwrap() + 25.0).abs() < 0.5);
@@ -377,7 +369,7 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
     assert!((xs - 0.1).abs() < 0.01, "inferred {xs}");
 
     let no_angle = minimal.replace(", v_abc = \"VA [pu],VB [pu],VC [pu]\"", "");
-    let r = check_with(&write("no-angle.toml", &no_angle), &[]);
+    let r = check_json(&out, &write("no-angle.toml", &no_angle), &[]);
     assert_eq!(r["class"], "data_inconsistent");
     let ie = item(&r, "initial_excursion");
     assert_eq!(ie["outcome"], "fail");
@@ -391,15 +383,7 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
         &[&run[..], &["--duration", "0.35", "--output-step", "1e-4"]].concat(),
         &short,
     );
-    let o = bin()
-        .arg("check")
-        .arg(&short)
-        .arg("--conditions")
-        .arg(dir.join("minimal.toml"))
-        .args(["--format", "json"])
-        .output()
-        .unwrap();
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r = check_json(&short, &dir.join("minimal.toml"), &[]);
     assert_eq!(item(&r, "jump_angle")["outcome"], "not_evaluated");
     let note = item(&r, "initial_excursion")["note"]
         .as_str()
@@ -410,7 +394,7 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
         "{note}"
     );
 
-    let r = check_with(&dir.join("minimal.toml"), &["--dtheta", "-15"]);
+    let r = check_json(&out, &dir.join("minimal.toml"), &["--dtheta", "-15"]);
     assert_eq!(r["class"], "data_inconsistent");
     assert_eq!(item(&r, "jump_angle")["outcome"], "fail");
 }
