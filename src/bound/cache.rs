@@ -168,12 +168,16 @@ impl BoundCache {
 }
 
 /// SHA-256 (hex) of the version, the conditions, the settings (their JSON, every number
-/// printed round-trip exactly) and the bits of `i_max_pu`.
+/// printed round-trip exactly) and the bits of `i_max_pu`. The source impedance is left out:
+/// the bound never uses it (it only predicts the geometric dip), so traces whose declared or
+/// inferred source reactances differ share their solves.
 pub fn key(conditions: &TestConditions, settings: &BoundSettings, i_max_pu: f64) -> String {
+    let mut c = conditions.clone();
+    (c.source_x_pu, c.source_r_pu) = (0.0, 0.0);
     let mut h = Sha256::new();
     h.update(env!("CARGO_PKG_VERSION").as_bytes());
     h.update(b"\0");
-    h.update(serde_json::to_vec(conditions).unwrap_or_default());
+    h.update(serde_json::to_vec(&c).unwrap_or_default());
     h.update(b"\0");
     h.update(serde_json::to_vec(settings).unwrap_or_default());
     h.update(b"\0");
@@ -297,6 +301,10 @@ mod tests {
         c2.scr *= 1.0 + f64::EPSILON;
         assert_ne!(key(&c, &s, 1.3), key(&c2, &s, 1.3));
         assert_ne!(key(&c, &s, 1.3), key(&c, &s, 1.3 + 1e-15));
+        // The source impedance, which the bound never reads, is not.
+        let mut c3 = c.clone();
+        (c3.source_x_pu, c3.source_r_pu) = (0.1, 0.02);
+        assert_eq!(key(&c, &s, 1.3), key(&c3, &s, 1.3));
         // A truncated entry is a miss, never a wrong bound.
         let file = std::fs::read_dir(&dir)
             .unwrap()
