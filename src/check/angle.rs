@@ -46,19 +46,52 @@ pub(crate) enum Unreadable {
     NotAtFnom,
 }
 
-/// `Σ v_k e^{−jω t_k} Δt_k` over the samples in `[a, b)`, as (re, im), and `Σ |v_k| Δt_k`;
-/// `Δt_k` the span to the next sample. For a positive-sequence set at f_nom the first points
-/// along the set's angle and is as long as the second.
+/// The demodulated vector `z = (α + jβ)·e^{−jωt}` and `|v|` at sample `k`.
+fn demodulated(t: &[f64], ab: &[Vec<f64>; 2], omega: f64, k: usize) -> [f64; 3] {
+    let (c, s) = ((omega * t[k]).cos(), (omega * t[k]).sin());
+    let (x, y) = (ab[0][k], ab[1][k]);
+    // (x + jy)(c − js)
+    [x * c + y * s, y * c - x * s, x.hypot(y)]
+}
+
+/// `∫ z dt` over `[a, b]` as (re, im), and `∫ |v| dt`: trapezoids between the samples, the
+/// ends interpolated linearly at `a` and `b` (clipped to the trace). For a positive-sequence
+/// set at f_nom the first points along the set's angle and is as long as the second. Exact
+/// edges keep a window's centre where it is put: summing from sample to sample moved it by
+/// up to half a step, and a slope read over 60 ms was then off by 1e-3 of itself.
 fn phasor(t: &[f64], ab: &[Vec<f64>; 2], omega: f64, a: f64, b: f64) -> ((f64, f64), f64) {
-    let (lo, hi) = (t.partition_point(|&x| x < a), t.partition_point(|&x| x < b));
-    (lo..hi).fold(((0.0, 0.0), 0.0), |((re, im), m), k| {
-        let dt = t.get(k + 1).map_or(0.0, |&n| n.min(b) - t[k]);
-        let (c, s) = ((omega * t[k]).cos(), (omega * t[k]).sin());
-        let (x, y) = (ab[0][k], ab[1][k]);
-        // (x + jy)(c − js)
-        let (re, im) = (re + (x * c + y * s) * dt, im + (y * c - x * s) * dt);
-        ((re, im), m + x.hypot(y) * dt)
-    })
+    let (lo, hi) = (
+        t.partition_point(|&x| x < a),
+        t.partition_point(|&x| x <= b),
+    );
+    if hi <= lo {
+        return ((0.0, 0.0), 0.0);
+    }
+    let at = |k: usize| demodulated(t, ab, omega, k);
+    // The value at `edge`, interpolated between samples `k − 1` and `k` (or sample `k`).
+    let edge = |k: usize, x: f64| -> (f64, [f64; 3]) {
+        match k.checked_sub(1).filter(|_| k < t.len()) {
+            Some(j) => {
+                let (zj, zk) = (at(j), at(k));
+                let u = (x - t[j]) / (t[k] - t[j]);
+                (x, [0, 1, 2].map(|i| zj[i] + u * (zk[i] - zj[i])))
+            }
+            None => (t[k.min(t.len() - 1)], at(k.min(t.len() - 1))),
+        }
+    };
+    let points = std::iter::once(edge(lo, a))
+        .chain((lo..hi).map(|k| (t[k], at(k))))
+        .chain(std::iter::once(edge(hi, b)));
+    let mut sum = [0.0; 3];
+    let mut prev: Option<(f64, [f64; 3])> = None;
+    for (x, z) in points {
+        if let Some((px, pz)) = prev {
+            let dt = (x - px).max(0.0);
+            (0..3).for_each(|i| sum[i] += 0.5 * (pz[i] + z[i]) * dt);
+        }
+        prev = Some((x, z));
+    }
+    ((sum[0], sum[1]), sum[2])
 }
 
 fn wrap(a: f64) -> f64 {
@@ -111,16 +144,20 @@ pub(crate) fn settled_shift(
     let (Some(&start), Some(&end)) = (time_s.first(), time_s.last()) else {
         return Err(Unreadable::TooShort);
     };
+    // The pre-jump window ends on the last sample before the jump: none after it enters.
+    let Some(&pre_end) = time_s[..time_s.partition_point(|&x| x < t0_s)].last() else {
+        return Err(Unreadable::TooShort);
+    };
     let cyc = 1.0 / f_nom_hz;
     let fits = |span: f64| ((span.min(WINDOW_S) + 1e-9 * cyc) / cyc).floor() as usize;
-    let cycles = fits(t0_s - start).min(fits(0.5 * (end - t0_s)));
+    let cycles = fits(pre_end - start).min(fits(0.5 * (end - t0_s)));
     if cycles < 2 {
         return Err(Unreadable::TooShort);
     }
     let w = cycles as f64 * cyc;
-    let (before, slope_pre) = angle_and_slope(time_s, v_alpha_beta, f_nom_hz, t0_s - w, cycles)?;
+    let (before, slope_pre) = angle_and_slope(time_s, v_alpha_beta, f_nom_hz, pre_end - w, cycles)?;
     let (after, slope_post) = angle_and_slope(time_s, v_alpha_beta, f_nom_hz, end - w, cycles)?;
-    let gap = (end - 0.5 * w) - (t0_s - 0.5 * w);
+    let gap = end - pre_end;
     let span = w - (cycles / 2) as f64 * cyc;
     Ok(AngleShift {
         dtheta_rad: wrap(after - before - slope_pre * gap),
@@ -251,5 +288,34 @@ mod tests {
             settled_shift(&t, &zero, 0.3, 60.0),
             Err(Unreadable::NotAtFnom)
         );
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// Any step, any starting angle and amplitude, a bus up to 0.05 Hz off f_nom, 50 or
+        /// 60 Hz, jittered sampling: the shift comes back to 1e-6 rad, the offset to 1e-6 Hz.
+        #[test]
+        fn any_step_on_any_set_is_read_back(
+            deg in -175.0f64..175.0,
+            phi0 in -3.1f64..3.1,
+            amp in 0.01f64..100.0,
+            off_hz in -0.05f64..0.05,
+            fifty in proptest::bool::ANY,
+            jitter in 0.0f64..0.9,
+        ) {
+            let f = if fifty { 50.0 } else { 60.0 };
+            let dt = 1e-4;
+            let mut t = grid(1.2, dt);
+            for (k, x) in t.iter_mut().enumerate().skip(1) {
+                *x += jitter * dt * (((k * 7919) % 101) as f64 / 101.0 - 0.5);
+            }
+            let d = deg.to_radians();
+            let w_off = 2.0 * PI * off_hz;
+            let mut ab = set(&t, f, |x| phi0 + w_off * x + if x >= 0.4 { d } else { 0.0 });
+            ab.iter_mut().for_each(|c| c.iter_mut().for_each(|v| *v *= amp));
+            let s = settled_shift(&t, &ab, 0.4, f).unwrap();
+            proptest::prop_assert!((s.dtheta_rad - d).abs() < 1e-6, "{:?}", s);
+            proptest::prop_assert!((s.offset_hz - off_hz).abs() < 1e-6, "{:?}", s);
+        }
     }
 }
