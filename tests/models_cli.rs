@@ -394,6 +394,16 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
         "{note}"
     );
 
+    // A jump declared 0.9 ms late, which `jump_time` accepts, stays out of the pre-jump
+    // window (it bent the bus-offset correction to a false −22.4° before).
+    let r = check_json(&out, &dir.join("minimal.toml"), &["--jump-time", "0.2009"]);
+    let ja = item(&r, "jump_angle");
+    assert_eq!(ja["outcome"], "pass", "{ja}");
+    assert!(
+        (ja["measured"].as_f64().unwrap() + 25.0).abs() < 0.5,
+        "{ja}"
+    );
+
     let r = check_json(&out, &dir.join("minimal.toml"), &["--dtheta", "-15"]);
     assert_eq!(r["class"], "data_inconsistent");
     assert_eq!(item(&r, "jump_angle")["outcome"], "fail");

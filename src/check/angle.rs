@@ -22,14 +22,21 @@ const WINDOW_S: f64 = 0.1;
 /// The settled angle shift of the POI voltage.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct AngleShift {
-    /// Angle after − angle before, less the turn the bus's own frequency offset makes between
-    /// the two windows, wrapped to (−π, π] (rad).
+    /// The shift: `raw_rad − correction_rad`, wrapped to (−π, π] (rad).
     pub dtheta_rad: f64,
-    /// The bus's frequency offset from f_nom, read before the jump (Hz): its turn is taken out
-    /// of the shift (a timebase 100 ppm off turns a 60 Hz set by 2° per second).
+    /// Angle at the end window's centre − angle at the pre-jump window's centre (rad).
+    pub raw_rad: f64,
+    /// The turn the bus's own frequency offset (the pre-jump slope) makes between the two
+    /// centres (rad). A timebase 100 ppm off turns a 60 Hz set by 2° per second.
+    pub correction_rad: f64,
+    /// The bus's frequency offset from f_nom (Hz), read before the jump.
     pub offset_hz: f64,
-    /// How far the voltage turns against the bus across the end window (rad, signed; the
-    /// slope after the jump less the one before, over the window): 0 once the unit has settled.
+    /// That correction's uncertainty (rad): the spread of the pre-jump slope between the
+    /// window's first and second halves of thirds, times the time between the centres.
+    /// Large when the pre-jump window is disturbed (noise, interharmonics, a step).
+    pub uncertainty_rad: f64,
+    /// How far the voltage turns against the bus across the end window (rad, signed: the end
+    /// window's slope less the pre-jump one, over the window): 0 once the unit has settled.
     pub drift_rad: f64,
     /// Length of each window (s).
     pub window_s: f64,
@@ -38,7 +45,7 @@ pub(crate) struct AngleShift {
 /// Why the shift cannot be read.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum Unreadable {
-    /// Fewer than two whole cycles before the jump or after it.
+    /// Fewer than three whole cycles before the jump or after it.
     TooShort,
     /// In a window the voltage is not a positive-sequence set at f_nom (no voltage, another
     /// frequency, the phases in the order a, c, b): its demodulated mean is below 90 % of its
@@ -103,66 +110,93 @@ fn wrap(a: f64) -> f64 {
     }
 }
 
-/// The angle over `[a, a + n·T)` (that of its centre) and its slope (rad/s, signed): the turn
-/// from the first `⌊n/2⌋` cycles to the last over the distance between their centres.
-fn angle_and_slope(
+/// A window's reading: the angle at its centre, its slope (rad/s) and the slope's spread
+/// (rad/s), from the phasors of its first, middle and last thirds (whole cycles each): the
+/// slope is the mean of the two turns between them, the spread their difference.
+struct Reading {
+    angle: f64,
+    slope: f64,
+    spread: f64,
+    /// Distance between the first and last thirds' centres (s).
+    span: f64,
+}
+
+/// The reading of the whole cycles `[a, a + n·T]` (`n ≥ 3`).
+fn read_window(
     t: &[f64],
     ab: &[Vec<f64>; 2],
     f_hz: f64,
     a: f64,
     cycles: usize,
-) -> Result<(f64, f64), Unreadable> {
+) -> Result<Reading, Unreadable> {
     let omega = 2.0 * PI * f_hz;
     let cyc = 1.0 / f_hz;
     let b = a + cycles as f64 * cyc;
-    let half = (cycles / 2) as f64 * cyc;
+    let third = (cycles / 3) as f64 * cyc;
     let read = |from: f64, to: f64| {
         let (p, m) = phasor(t, ab, omega, from, to);
         if p.0.hypot(p.1) > 0.9 * m && m > 0.0 {
-            Ok(p)
+            Ok(p.1.atan2(p.0))
         } else {
             Err(Unreadable::NotAtFnom)
         }
     };
-    let whole = read(a, b)?;
-    let (first, last) = (read(a, a + half)?, read(b - half, b)?);
-    let arg = |p: (f64, f64)| p.1.atan2(p.0);
-    Ok((arg(whole), wrap(arg(last) - arg(first)) / (b - a - half)))
+    let mid = 0.5 * (a + b);
+    let angle = read(a, b)?;
+    let (first, middle, last) = (
+        read(a, a + third)?,
+        read(mid - 0.5 * third, mid + 0.5 * third)?,
+        read(b - third, b)?,
+    );
+    let d = mid - (a + 0.5 * third);
+    let (s1, s2) = (wrap(middle - first) / d, wrap(last - middle) / d);
+    Ok(Reading {
+        angle,
+        slope: 0.5 * (s1 + s2),
+        spread: (s2 - s1).abs(),
+        span: 2.0 * d,
+    })
 }
 
 /// The shift of the POI voltage's angle from the whole cycles of f_nom just before `t0_s` to
-/// the same number at the end of the trace (at most [`WINDOW_S`], at least two cycles, and
+/// the same number at the end of the trace (at most [`WINDOW_S`], at least three cycles, and
 /// no more than fit into half the trace after the jump). The pre-jump slope is the bus's
-/// frequency offset (a timebase or f_nom slightly off); its turn between the two windows'
-/// centres is taken out.
+/// frequency offset (a timebase or f_nom slightly off): its turn between the windows'
+/// centres is taken out, with its spread over that time as the correction's uncertainty.
 pub(crate) fn settled_shift(
     time_s: &[f64],
     v_alpha_beta: &[Vec<f64>; 2],
     t0_s: f64,
+    guard_s: f64,
     f_nom_hz: f64,
 ) -> Result<AngleShift, Unreadable> {
     let (Some(&start), Some(&end)) = (time_s.first(), time_s.last()) else {
         return Err(Unreadable::TooShort);
     };
-    // The pre-jump window ends on the last sample before the jump: none after it enters.
-    let Some(&pre_end) = time_s[..time_s.partition_point(|&x| x < t0_s)].last() else {
+    // The pre-jump window ends on the last sample before `t0 − guard`: no sample of a jump
+    // declared up to `guard` late enters it.
+    let before_jump = time_s.partition_point(|&x| x < t0_s - guard_s.max(0.0));
+    let Some(&pre_end) = time_s[..before_jump].last() else {
         return Err(Unreadable::TooShort);
     };
     let cyc = 1.0 / f_nom_hz;
     let fits = |span: f64| ((span.min(WINDOW_S) + 1e-9 * cyc) / cyc).floor() as usize;
     let cycles = fits(pre_end - start).min(fits(0.5 * (end - t0_s)));
-    if cycles < 2 {
+    if cycles < 3 {
         return Err(Unreadable::TooShort);
     }
     let w = cycles as f64 * cyc;
-    let (before, slope_pre) = angle_and_slope(time_s, v_alpha_beta, f_nom_hz, pre_end - w, cycles)?;
-    let (after, slope_post) = angle_and_slope(time_s, v_alpha_beta, f_nom_hz, end - w, cycles)?;
+    let pre = read_window(time_s, v_alpha_beta, f_nom_hz, pre_end - w, cycles)?;
+    let post = read_window(time_s, v_alpha_beta, f_nom_hz, end - w, cycles)?;
     let gap = end - pre_end;
-    let span = w - (cycles / 2) as f64 * cyc;
+    let raw = post.angle - pre.angle;
     Ok(AngleShift {
-        dtheta_rad: wrap(after - before - slope_pre * gap),
-        offset_hz: slope_pre / (2.0 * PI),
-        drift_rad: (slope_post - slope_pre) * span,
+        dtheta_rad: wrap(raw - pre.slope * gap),
+        raw_rad: wrap(raw),
+        correction_rad: pre.slope * gap,
+        offset_hz: pre.slope / (2.0 * PI),
+        uncertainty_rad: pre.spread * gap,
+        drift_rad: (post.slope - pre.slope) * post.span,
         window_s: w,
     })
 }
@@ -204,10 +238,10 @@ mod tests {
         for deg in [-60.0f64, -25.0, -10.0, 10.0, 25.0, 170.0] {
             let d = deg.to_radians();
             let ab = set(&t, 60.0, |x| if x >= 0.3 { 0.4 + d } else { 0.4 });
-            let s = settled_shift(&t, &ab, 0.3, 60.0).unwrap();
+            let s = settled_shift(&t, &ab, 0.3, 0.0, 60.0).unwrap();
             assert!((s.dtheta_rad - d).abs() < 1e-9, "{deg}: {s:?}");
             assert!(
-                s.drift_rad.abs() < 1e-9 && s.offset_hz.abs() < 1e-9,
+                s.drift_rad.abs() < 1e-9 && s.uncertainty_rad < 1e-9 && s.offset_hz.abs() < 1e-9,
                 "{deg}: {s:?}"
             );
             assert!((s.window_s - 0.1).abs() < 1e-12);
@@ -230,7 +264,7 @@ mod tests {
                 d * (1.0 - (-(x - 0.2) / 0.05).exp() * (30.0 * (x - 0.2)).cos())
             }
         };
-        let s = settled_shift(&t, &set(&t, 50.0, phi), 0.2, 50.0).unwrap();
+        let s = settled_shift(&t, &set(&t, 50.0, phi), 0.2, 0.0, 50.0).unwrap();
         assert!((s.dtheta_rad - d).abs() < 1e-6, "{s:?}");
     }
 
@@ -238,17 +272,17 @@ mod tests {
     fn a_wrong_frequency_or_phase_order_is_unreadable_and_a_slow_turn_is_drift() {
         let t = grid(1.0, 5e-5);
         // 50 Hz read as 60 Hz: the phasor turns a full cycle every 0.1 s.
-        let read = settled_shift(&t, &set(&t, 50.0, |_| 0.0), 0.3, 60.0);
+        let read = settled_shift(&t, &set(&t, 50.0, |_| 0.0), 0.3, 0.0, 60.0);
         assert_eq!(read, Err(Unreadable::NotAtFnom));
         // a, c, b: a negative-sequence set turns at −2ω against the demodulation.
         let mut ab = set(&t, 60.0, |_| 0.0);
         ab[1].iter_mut().for_each(|y| *y = -*y);
         assert_eq!(
-            settled_shift(&t, &ab, 0.3, 60.0),
+            settled_shift(&t, &ab, 0.3, 0.0, 60.0),
             Err(Unreadable::NotAtFnom)
         );
-        // Still slipping at 0.1 Hz against the bus at the end: 0.1·360°·0.05 s = 1.8° across
-        // the window (the distance between the half-windows' centres).
+        // Still slipping at 0.1 Hz against the bus at the end: 36°/s over the 66.7 ms between
+        // the end window's first and last thirds (2 cycles each) is 2.4°.
         let ab = set(&t, 60.0, |x| {
             if x < 0.3 {
                 0.0
@@ -256,8 +290,25 @@ mod tests {
                 2.0 * PI * 0.1 * (x - 0.3)
             }
         });
-        let s = settled_shift(&t, &ab, 0.3, 60.0).unwrap();
-        assert!((s.drift_rad.to_degrees() - 1.8).abs() < 1e-6, "{s:?}");
+        let s = settled_shift(&t, &ab, 0.3, 0.0, 60.0).unwrap();
+        assert!((s.drift_rad.to_degrees() - 2.4).abs() < 1e-6, "{s:?}");
+    }
+
+    #[test]
+    fn a_jump_declared_late_within_the_guard_stays_out_of_the_pre_window() {
+        // The step at 0.3 s, declared at 0.3005 s: with a 1 ms guard the pre-jump window ends
+        // before the step and the shift is exact; without one, the samples after the step
+        // bend the pre-jump slope and its spread shows it (several degrees over the gap).
+        let t = grid(1.0, 5e-5);
+        let d = (-25.0f64).to_radians();
+        let ab = set(&t, 60.0, |x| if x >= 0.3 { d } else { 0.0 });
+        let s = settled_shift(&t, &ab, 0.3005, 1e-3, 60.0).unwrap();
+        assert!(
+            (s.dtheta_rad - d).abs() < 1e-9 && s.uncertainty_rad < 1e-9,
+            "{s:?}"
+        );
+        let s = settled_shift(&t, &ab, 0.3005, 0.0, 60.0).unwrap();
+        assert!(s.uncertainty_rad.to_degrees() > 2.0, "{s:?}");
     }
 
     #[test]
@@ -268,10 +319,13 @@ mod tests {
         let d = (-25.0f64).to_radians();
         let f = 60.0 * (1.0 - 3e-4);
         let ab = set(&t, f, |x| if x >= 0.3 { d } else { 0.0 });
-        let s = settled_shift(&t, &ab, 0.3, 60.0).unwrap();
+        let s = settled_shift(&t, &ab, 0.3, 0.0, 60.0).unwrap();
         assert!((s.dtheta_rad - d).abs() < 1e-6, "{s:?}");
         assert!((s.offset_hz + 60.0 * 3e-4).abs() < 1e-6, "{s:?}");
-        assert!(s.drift_rad.abs() < 1e-9, "{s:?}");
+        assert!(
+            s.uncertainty_rad < 1e-9 && s.drift_rad.abs() < 1e-9,
+            "{s:?}"
+        );
     }
 
     #[test]
@@ -279,13 +333,13 @@ mod tests {
         let t = grid(0.05, 5e-5);
         let ab = set(&t, 60.0, |_| 0.0);
         assert_eq!(
-            settled_shift(&t, &ab, 0.01, 60.0),
+            settled_shift(&t, &ab, 0.01, 0.0, 60.0),
             Err(Unreadable::TooShort)
         );
         let t = grid(1.0, 5e-5);
         let zero = [vec![0.0; t.len()], vec![0.0; t.len()]];
         assert_eq!(
-            settled_shift(&t, &zero, 0.3, 60.0),
+            settled_shift(&t, &zero, 0.3, 0.0, 60.0),
             Err(Unreadable::NotAtFnom)
         );
     }
@@ -313,7 +367,7 @@ mod tests {
             let w_off = 2.0 * PI * off_hz;
             let mut ab = set(&t, f, |x| phi0 + w_off * x + if x >= 0.4 { d } else { 0.0 });
             ab.iter_mut().for_each(|c| c.iter_mut().for_each(|v| *v *= amp));
-            let s = settled_shift(&t, &ab, 0.4, f).unwrap();
+            let s = settled_shift(&t, &ab, 0.4, 0.0, f).unwrap();
             proptest::prop_assert!((s.dtheta_rad - d).abs() < 1e-6, "{:?}", s);
             proptest::prop_assert!((s.offset_hz - off_hz).abs() < 1e-6, "{:?}", s);
         }

@@ -211,8 +211,9 @@ pub(super) struct Inputs<'a> {
 /// (`super::source::fit`).
 #[derive(Debug, Clone, PartialEq)]
 pub(super) enum SourceFit {
-    /// Declared, not needed (the terminal-stiff prediction fits), none in range fits, or the
-    /// jump angle contradicts Δθ.
+    /// Declared, not needed (the terminal-stiff prediction fits), none in range fits, the
+    /// jump angle contradicts Δθ, or `initial_excursion` would not evaluate the trace (the
+    /// pre-jump or Phase-2 window not covered, an EMT delay).
     NotFitted,
     /// Fitted and used: the jump angle confirmed Δθ (pu).
     Inferred(f64),
@@ -460,9 +461,12 @@ fn initial_current(x: &Inputs) -> Consistency {
 }
 
 /// The settled shift of the POI voltage's angle against the declared Δθ (`super::angle`),
-/// when the phase voltages are mapped; `None` otherwise. The unit must be back at its
-/// pre-jump P (within `p_pre_pu`) and its voltage still (a turn of at most half the tolerance
-/// across each window) at the end of the trace, or the shift is not evaluated.
+/// when the phase voltages are mapped; `None` otherwise. The pre-jump window ends
+/// `jump_time_s` (at least two sample steps) before t0, so a jump the `jump_time` check
+/// accepts as declared late stays out of it. Not evaluated unless the unit is back at its
+/// pre-jump P (within `p_pre_pu`) at the end, it turns against the bus by at most half the
+/// tolerance across the end window, and the bus-offset correction is good to half the
+/// tolerance (the pre-jump slope's spread over the time between the windows).
 pub(super) fn jump_angle(
     measured: &Measured,
     t0_s: f64,
@@ -474,28 +478,34 @@ pub(super) fn jump_angle(
     let f = conditions.f_nom_hz;
     let declared = conditions.dtheta_rad.to_degrees();
     let tol = tols.jump_angle_deg;
-    let s = match super::angle::settled_shift(&measured.time_s, ab, t0_s, f) {
-        Ok(s) => s,
-        Err(super::angle::Unreadable::TooShort) => {
-            return Some(c.not_evaluated(
-                "fewer than two cycles of f_nom before the jump, or in the second half of the \
+    let t = &measured.time_s;
+    let k = idx_at(t, t0_s);
+    let step = match k {
+        2.. => t[k - 1] - t[k - 2],
+        _ => 0.0,
+    };
+    let guard = tols.jump_time_s.max(2.0 * step);
+    let s =
+        match super::angle::settled_shift(t, ab, t0_s, guard, f) {
+            Ok(s) => s,
+            Err(super::angle::Unreadable::TooShort) => return Some(c.not_evaluated(
+                "fewer than three cycles of f_nom before the jump, or in the second half of the \
                  trace after it: the voltage's angle cannot be compared",
-            ))
-        }
-        Err(super::angle::Unreadable::NotAtFnom) => {
-            return Some(c.not_evaluated(format!(
+            )),
+            Err(super::angle::Unreadable::NotAtFnom) => {
+                return Some(c.not_evaluated(format!(
                 "the phase voltages are not a positive-sequence set at f_nom = {} Hz before the \
                  jump or at the end of the trace (is f_nom right? are they mapped in the order \
                  a, b, c?)",
                 short(f)
             )))
-        }
-    };
-    let shift_deg = s.dtheta_rad.to_degrees();
+            }
+        };
+    let deg = f64::to_degrees;
     let window = format!("{} ms", short(s.window_s * 1e3));
-    let end = measured.time_s.last().copied().unwrap_or(t0_s);
-    let p_end = mean_over(&measured.time_s, &measured.p_poi_pu, end - s.window_s, end);
-    let p_pre = pre_mean(&measured.time_s, &measured.p_poi_pu, t0_s);
+    let end = t.last().copied().unwrap_or(t0_s);
+    let p_end = mean_over(t, &measured.p_poi_pu, end - s.window_s, end);
+    let p_pre = pre_mean(t, &measured.p_poi_pu, t0_s);
     if let (Some(a), Some(b)) = (p_end, p_pre) {
         if (a - b).abs() > tols.p_pre_pu {
             return Some(c.not_evaluated(format!(
@@ -507,29 +517,48 @@ pub(super) fn jump_angle(
             )));
         }
     }
-    if s.drift_rad.abs().to_degrees() > 0.5 * tol {
+    if deg(s.drift_rad).abs() > 0.5 * tol {
         return Some(c.not_evaluated(format!(
             "the POI voltage still turns by {}° against the bus across the last {window} (more \
              than half the {}° tolerance): the unit has not settled by the end of the trace",
-            short(s.drift_rad.to_degrees()),
+            short(deg(s.drift_rad)),
+            short(tol)
+        )));
+    }
+    if deg(s.uncertainty_rad) > 0.5 * tol {
+        return Some(c.not_evaluated(format!(
+            "the voltage's slope in the {window} before the jump spreads by {} mHz between its \
+             thirds, {}° over the time to the end window (more than half the {}° tolerance): \
+             the bus's frequency offset cannot be taken out (noise, interharmonics, or a step \
+             in that window: is the jump instant right?)",
+            short(1e3 * s.uncertainty_rad / (2.0 * std::f64::consts::PI * (end - t0_s))),
+            short(deg(s.uncertainty_rad)),
             short(tol)
         )));
     }
     // A P back only within `p_pre_pu` turns the POI voltage by up to ΔP·|Zg| (rad) more.
     let dp = p_end.zip(p_pre).map_or(0.0, |(a, b)| (a - b).abs());
-    let tol = tol + (dp / conditions.scr).to_degrees();
-    // Compared on the circle: a shift of −179.5° is 1.5° from a declared 179°.
-    let off = (shift_deg - declared + 180.0).rem_euclid(360.0) - 180.0;
+    let tol = tol + deg(dp / conditions.scr);
+    let shift = deg(s.dtheta_rad);
     let mut c = c.compare(
         declared,
-        declared + off,
+        shift,
         tol,
         "settled shift of the POI voltage's angle",
     );
+    // Compared on the circle: a shift of −179.5° is 1.5° from a declared 179°.
+    let off = (shift - declared + 180.0).rem_euclid(360.0) - 180.0;
+    c.outcome = if off.abs() <= tol {
+        CrossOutcome::Pass
+    } else {
+        CrossOutcome::Fail
+    };
     let offset = if s.offset_hz.abs() > 1e-3 {
         format!(
-            ", less the {}° the bus's {} Hz offset from f_nom turns between the windows",
-            short((s.offset_hz * 360.0 * (end - t0_s)).abs()),
+            " ({}° less the {}° that the bus's {} Hz offset from f_nom turns between the \
+             windows)",
+            short(deg(s.raw_rad)),
+            short(deg(s.correction_rad)),
             short(s.offset_hz)
         )
     } else {
@@ -537,9 +566,9 @@ pub(super) fn jump_angle(
     };
     c.note = format!(
         "the POI voltage's angle (space vector of the phase voltages at f_nom, {window} \
-         windows) turned by {}° from before the jump to the end of the trace{offset}, where the \
+         windows) turned by {}°{offset} from before the jump to the end of the trace, where the \
          unit is back at P_pre: the infinite bus's step, whatever the impedances; declared {}°{}",
-        short(shift_deg),
+        short(shift),
         short(declared),
         match c.outcome {
             CrossOutcome::Fail => " (is Δθ right?)",

@@ -222,6 +222,24 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         t0,
     );
     let filter_ms = reading.filter_ms();
+    let curve = DipCurve::new(&plant, &s, reading.clone()).sharing(store);
+    let (opt, bound_error) = match optimum(
+        &curve,
+        &plant,
+        &s,
+        &input.mono,
+        input.i_max_pu,
+        Searches::Both,
+    ) {
+        Ok(o) => (Some(o), None),
+        Err(e @ Error::Solver { .. }) => (None, Some(e.to_string())),
+        Err(e) => return Err(e),
+    };
+    let mut bound_s = bound_start.elapsed().as_secs_f64();
+    let window = opt.as_ref().map_or(
+        (0.5 / conditions.f_nom_hz, s.horizon() - s.window_tail_s),
+        |o| o.summary.window_s,
+    );
     // The jump angle first: when the POI voltage confirms Δθ and the conditions declare no
     // source reactance, one that explains Phase 1 is inferred and used (`source`).
     let tols = input.pack.consistency();
@@ -261,24 +279,6 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         }
         _ => (conditions, SourceFit::NotFitted),
     };
-    let curve = DipCurve::new(&plant, &s, reading.clone()).sharing(store);
-    let (opt, bound_error) = match optimum(
-        &curve,
-        &plant,
-        &s,
-        &input.mono,
-        input.i_max_pu,
-        Searches::Both,
-    ) {
-        Ok(o) => (Some(o), None),
-        Err(e @ Error::Solver { .. }) => (None, Some(e.to_string())),
-        Err(e) => return Err(e),
-    };
-    let mut bound_s = bound_start.elapsed().as_secs_f64();
-    let window = opt.as_ref().map_or(
-        (0.5 / conditions.f_nom_hz, s.horizon() - s.window_tail_s),
-        |o| o.summary.window_s,
-    );
     // A declared source impedance lengthens the geometric dip (eq. vmeas behind L2 + Xs):
     // it is predicted on the plant behind the source. The measured Phase-2 window starts no
     // earlier than that dip's end as the trace's filter shows it, as the optimum's reading

@@ -223,7 +223,11 @@ impl Validator<'_> {
 
     /// Every `[consistency]` tolerance is a finite number ≥ 0, the jump angle's > 0.
     pub(super) fn consistency(&self, c: &ConsistencyTolerances) -> Result<(), InputError> {
-        let line = self.spans.line("consistency");
+        let line = |key: &str| {
+            self.spans
+                .line(&format!("consistency.{key}"))
+                .or(self.spans.line("consistency"))
+        };
         for (key, v) in [
             ("p_pre_pu", c.p_pre_pu),
             ("q_pre_pu", c.q_pre_pu),
@@ -234,9 +238,14 @@ impl Validator<'_> {
             ("i_eq_pu", c.i_eq_pu),
             ("source_x_max_pu", c.source_x_max_pu),
         ] {
-            self.non_negative(&format!("consistency.{key}"), line, Some(v))?;
+            self.non_negative(&format!("consistency.{key}"), line(key), Some(v))?;
         }
-        self.positive("consistency.jump_angle_deg", line, Some(c.jump_angle_deg))
+        let key = "jump_angle_deg";
+        self.positive(
+            &format!("consistency.{key}"),
+            line(key),
+            Some(c.jump_angle_deg),
+        )
     }
 
     pub(super) fn measurement(&self, m: &Measurement) -> Result<(), InputError> {
