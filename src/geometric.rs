@@ -14,12 +14,16 @@ const PHASE1_MAX_S: f64 = 1e-3;
 /// The end of Phase 1 as far as every voltage-source controller follows it (s after the
 /// jump): until the frozen current reaches I_th, at most 1 ms and a quarter cycle.
 pub(crate) fn phase1_end_s(plant: &Plant, i_th_pu: f64) -> f64 {
-    let cycle = 1.0 / plant.conditions.f_nom_hz;
-    IdealResponse::new(plant)
-        .t_lim_s(i_th_pu)
-        .unwrap_or(cycle)
-        .min(PHASE1_MAX_S)
-        .min(0.25 * cycle)
+    phase1_end_from(
+        IdealResponse::new(plant).t_lim_s(i_th_pu),
+        plant.conditions.f_nom_hz,
+    )
+}
+
+/// [`phase1_end_s`] from the frozen current's `t_lim` (s, `None`: it never reaches I_th).
+pub(crate) fn phase1_end_from(t_lim_s: Option<f64>, f_nom_hz: f64) -> f64 {
+    let cycle = 1.0 / f_nom_hz;
+    t_lim_s.unwrap_or(cycle).min(PHASE1_MAX_S).min(0.25 * cycle)
 }
 
 /// The trace's deviation `P − p_pre` at each sample of a prediction `(t − t0, P_pred −

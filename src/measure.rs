@@ -102,6 +102,9 @@ pub struct Measurements {
 #[error("{0}")]
 pub struct MeasureError(pub String);
 
+/// Default pre-jump window of P_pre (s).
+pub const DEFAULT_PRE_WINDOW_S: f64 = 0.1;
+
 /// Default window of the peak opposing change after t0 (s).
 pub const DEFAULT_PEAK_WINDOW_S: f64 = 0.5;
 
@@ -118,7 +121,7 @@ impl MeasureSpec {
         Self {
             dtheta_rad,
             f_nom_hz,
-            pre_window_s: 0.1,
+            pre_window_s: DEFAULT_PRE_WINDOW_S,
             initial_window_s: half_cycle,
             exempt_s: half_cycle,
             peak_window_s: DEFAULT_PEAK_WINDOW_S,

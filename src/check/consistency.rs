@@ -242,7 +242,7 @@ pub(super) fn cross_check(x: &Inputs) -> Vec<Consistency> {
 
 /// Mean of `v` over the pre-jump window `[t0 − 0.1 s, t0)` (or what the trace has of it).
 pub(super) fn pre_mean(time_s: &[f64], v: &[f64], t0: f64) -> Option<f64> {
-    mean_over(time_s, v, t0 - 0.1, t0)
+    mean_over(time_s, v, t0 - crate::measure::DEFAULT_PRE_WINDOW_S, t0)
 }
 
 fn p_pre(x: &Inputs) -> Consistency {

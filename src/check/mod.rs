@@ -11,7 +11,6 @@ mod outcome;
 mod robustness;
 mod source;
 
-use consistency::SourceFit;
 pub use consistency::{Consistency, CrossCheck, CrossOutcome};
 pub use outcome::*;
 
@@ -24,7 +23,7 @@ use crate::error::{Error, InputError, Location, Result};
 use crate::geometric::*;
 use crate::ideal::IdealResponse;
 use crate::mapping::{MappingSpec, Measured};
-use crate::measure::{measure, MeasureSpec, Measurements};
+use crate::measure::{measure, MeasureSpec, Measurements, DEFAULT_PRE_WINDOW_S};
 use crate::mono::{self, MonoSettings, MonoStatus};
 use crate::numfmt::short;
 use crate::plant::Plant;
@@ -188,10 +187,6 @@ fn load_conditions(p: &Path) -> Result<(Declaration, String)> {
     ))
 }
 
-/// The pre-jump window of the noise estimate before the measurements are made (s): the
-/// measurements' own (`MeasureSpec::pre_window_s`).
-const PRE_WINDOW_S: f64 = 0.1;
-
 /// Grid of the declared case's I_eq inversion (pu; see [`DipCurve::equivalent`]): linear
 /// interpolation in a 5e-3 pu cell is within 1e-4 pu of the root on the paper's case, two
 /// hundred times finer than the 0.02 pu the classes compare I_eq with.
@@ -246,39 +241,23 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     let jump_angle = consistency::jump_angle(&measured, t0, &conditions, &tols);
     measured.v_alpha_beta = None;
     let overrides = input.pack.measurement_overrides(conditions.f_nom_hz);
-    let pre_window_s = overrides.pre_window_s.unwrap_or(PRE_WINDOW_S);
+    let pre_window_s = overrides.pre_window_s.unwrap_or(DEFAULT_PRE_WINDOW_S);
     let noise = noise_pu(&measured, t0, pre_window_s, s.dip_tol_pu);
-    let covered = measured
-        .time_s
-        .first()
-        .is_some_and(|&a| a <= t0 - pre_window_s + 1e-12);
-    let p_pre = consistency::mean_over(&measured.time_s, &measured.p_poi_pu, t0 - pre_window_s, t0)
-        .filter(|_| covered && overrides.emt_delay_s.unwrap_or(0.0) == 0.0);
-    let fitted = p_pre.and_then(|p_pre_pu| {
-        let read = source::Read {
+    let emt_delay_s = overrides.emt_delay_s.unwrap_or(0.0);
+    let (conditions, source_fit) = source::infer(
+        conditions,
+        &measured,
+        t0,
+        jump_angle.as_ref(),
+        &source::Setting {
             i_th_pu: s.i_th_pu,
             filter_ms,
-            p_pre_pu,
             noise_pu: noise,
-            rel: tols.initial_excursion_rel,
-            min_samples: tols.geometric_samples,
-            x_max_pu: tols.source_x_max_pu,
-        };
-        source::fit(&conditions, &measured, t0, &read)
-    });
-    let (conditions, source_fit) = match (fitted, jump_angle.as_ref().map(|c| c.outcome)) {
-        (Some(x), Some(CrossOutcome::Pass)) => {
-            let mut c = conditions;
-            c.source_x_pu = x;
-            (c, SourceFit::Inferred(x))
-        }
-        (Some(x), None) => (conditions, SourceFit::Unconfirmed(x, None)),
-        (Some(x), Some(CrossOutcome::NotEvaluated)) => {
-            let why = jump_angle.as_ref().map(|c| c.note.clone());
-            (conditions, SourceFit::Unconfirmed(x, why))
-        }
-        _ => (conditions, SourceFit::NotFitted),
-    };
+            tols: &tols,
+            windows_s: (pre_window_s, window.1),
+            emt_delay_s,
+        },
+    );
     // A declared source impedance lengthens the geometric dip (eq. vmeas behind L2 + Xs):
     // it is predicted on the plant behind the source. The measured Phase-2 window starts no
     // earlier than that dip's end as the trace's filter shows it, as the optimum's reading
@@ -324,7 +303,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     );
     let geometric_predicted = non_opposing(&predicted, conditions.dtheta_rad);
     // Phase 1 as far as every voltage-source controller follows it.
-    let phase1_end = phase1_end_s(&geo_plant, s.i_th_pu);
+    let phase1_end = phase1_end_from(frozen_t_lim, conditions.f_nom_hz);
     let phase1 = predicted_deviation(
         &geo_plant,
         &measured.time_s,
@@ -351,11 +330,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         noise_pu: noise,
         i2_ripple_pu: i2_ripple,
         span_needed_s: span_needed,
-        emt_delay_s: input
-            .pack
-            .measurement_overrides(conditions.f_nom_hz)
-            .emt_delay_s
-            .unwrap_or(0.0),
+        emt_delay_s,
         jump_angle,
         source: source_fit,
     });

@@ -16,11 +16,14 @@
 //! terminal-stiff prediction already explains the trace, or when no reactance in range does
 //! (a trace of the other sign, a |Δθ| far off).
 
-use super::consistency::{follows, size_allowance};
+use super::consistency::{
+    follows, mean_over, size_allowance, Consistency, CrossOutcome, SourceFit,
+};
 use crate::conditions::TestConditions;
 use crate::geometric::{paired, phase1_end_s, predicted_deviation, scale_on};
 use crate::mapping::Measured;
 use crate::plant::Plant;
+use crate::rules::ConsistencyTolerances;
 
 /// How the trace is read and judged, as `initial_excursion` reads it.
 #[derive(Debug, Clone, Copy)]
@@ -135,6 +138,61 @@ pub(super) fn fit(c: &TestConditions, m: &Measured, t0: f64, read: &Read) -> Opt
     }
     let x = 0.5 * (a + b);
     judged(&pairs_behind(c, x, m, t0, read, None)?, read)?.then_some(x)
+}
+
+/// What [`infer`] reads the trace with.
+pub(super) struct Setting<'a> {
+    pub(super) i_th_pu: f64,
+    pub(super) filter_ms: Option<f64>,
+    pub(super) noise_pu: f64,
+    pub(super) tols: &'a ConsistencyTolerances,
+    /// The pre-jump window's length and the Phase-2 window's end after t0 (s).
+    pub(super) windows_s: (f64, f64),
+    pub(super) emt_delay_s: f64,
+}
+
+/// The conditions `check` goes on with, and what became of the fit: a reactance fitted to
+/// a trace the measurements and `initial_excursion` will read (the pre-jump and Phase-2
+/// windows covered, no EMT delay) replaces the undeclared one when `jump_angle` passed; is
+/// only named when it could not run (`None`) or was not evaluated (its note says why); and
+/// is dropped when it failed (Δθ is wrong).
+pub(super) fn infer(
+    conditions: TestConditions,
+    m: &Measured,
+    t0: f64,
+    jump_angle: Option<&Consistency>,
+    set: &Setting,
+) -> (TestConditions, SourceFit) {
+    let (pre_s, window_end_s) = set.windows_s;
+    let covered = m.time_s.first().is_some_and(|&a| a <= t0 - pre_s + 1e-12)
+        && m.time_s.last().is_some_and(|&b| b >= t0 + window_end_s)
+        && set.emt_delay_s == 0.0;
+    let fitted = mean_over(&m.time_s, &m.p_poi_pu, t0 - pre_s, t0)
+        .filter(|_| covered)
+        .and_then(|p_pre_pu| {
+            let read = Read {
+                i_th_pu: set.i_th_pu,
+                filter_ms: set.filter_ms,
+                p_pre_pu,
+                noise_pu: set.noise_pu,
+                rel: set.tols.initial_excursion_rel,
+                min_samples: set.tols.geometric_samples,
+                x_max_pu: set.tols.source_x_max_pu,
+            };
+            fit(&conditions, m, t0, &read)
+        });
+    match (fitted, jump_angle) {
+        (Some(x), Some(c)) if c.outcome == CrossOutcome::Pass => {
+            let mut c = conditions;
+            c.source_x_pu = x;
+            (c, SourceFit::Inferred(x))
+        }
+        (Some(x), None) => (conditions, SourceFit::Unconfirmed(x, None)),
+        (Some(x), Some(c)) if c.outcome == CrossOutcome::NotEvaluated => {
+            (conditions, SourceFit::Unconfirmed(x, Some(c.note.clone())))
+        }
+        _ => (conditions, SourceFit::NotFitted),
+    }
 }
 
 #[cfg(test)]
