@@ -56,8 +56,7 @@ pub(crate) fn scale_on(pairs: &[(f64, f64)]) -> Option<f64> {
 
 /// The predicted deviation `P_pred − P_pre` (signed, pu) after the declared filter at the
 /// trace's samples in `[t0, t0 + window_s]`, as `(t − t0, deviation)`: the frozen-voltage
-/// P_poi (eq. vmeas on the closed form), with the pre-jump value before t0 so that the filter
-/// starts in steady state.
+/// P_poi (eq. vmeas on the closed form).
 pub(crate) fn predicted_deviation(
     plant: &Plant,
     time_s: &[f64],
@@ -67,42 +66,47 @@ pub(crate) fn predicted_deviation(
 ) -> Vec<(f64, f64)> {
     let ideal = IdealResponse::new(plant);
     let p_pre = plant.p_poi_pu(plant.steady.vc_pu, plant.steady.i2_pu, plant.steady.vg_pu);
-    let (t, mut p): (Vec<f64>, Vec<f64>) = time_s
-        .iter()
-        .filter(|&&x| x >= t0 - 0.01 && x <= t0 + window_s)
-        .map(|&x| {
-            let v = if x < t0 {
-                p_pre
-            } else {
-                ideal.powers_at(x - t0).p_poi_pu
-            };
-            (x, v)
-        })
-        .unzip();
-    if let Some(ms) = filter_ms.filter(|&m| m > 0.0) {
-        low_pass(&t, &mut p, ms * 1e-3);
-    }
-    t.iter()
-        .zip(&p)
-        .filter(|(&x, _)| x >= t0)
-        .map(|(&x, &v)| (x - t0, v - p_pre))
-        .collect()
+    let at = |dt: f64| ideal.powers_at(dt).p_poi_pu;
+    predicted_through((time_s, t0, window_s), filter_ms, p_pre, at)
 }
 
-/// The predicted frozen-voltage change of |i2| (pu) at the trace's samples in `[t0, t0 +
-/// window_s]`, as `(t − t0, |i2|_pred − |i2(0−)|)` (|i2| is compared unfiltered).
+/// The predicted frozen-voltage change of |i2| (pu) after the filter the trace's |i2| went
+/// through (`filter_ms`, `None` when it is raw) at the trace's samples in `[t0, t0 +
+/// window_s]`, as `(t − t0, |i2|_pred − |i2(0−)|)`.
 pub(crate) fn predicted_current(
     plant: &Plant,
     time_s: &[f64],
     t0: f64,
     window_s: f64,
+    filter_ms: Option<f64>,
 ) -> Vec<(f64, f64)> {
     let ideal = IdealResponse::new(plant);
     let i_pre = plant.steady.i2_pu.norm();
-    time_s
+    let at = |dt: f64| ideal.i2_mag_at(dt);
+    predicted_through((time_s, t0, window_s), filter_ms, i_pre, at)
+}
+
+/// `at(t − t0)` after the filter at the trace's samples in `[t0, t0 + window_s]`, less
+/// `pre`, as `(t − t0, deviation)`; `pre` before t0, so that the filter starts in steady
+/// state.
+fn predicted_through(
+    (time_s, t0, window_s): (&[f64], f64, f64),
+    filter_ms: Option<f64>,
+    pre: f64,
+    at: impl Fn(f64) -> f64,
+) -> Vec<(f64, f64)> {
+    let (t, mut v): (Vec<f64>, Vec<f64>) = time_s
         .iter()
-        .filter(|&&x| x >= t0 && x <= t0 + window_s)
-        .map(|&x| (x - t0, ideal.i2_mag_at(x - t0) - i_pre))
+        .filter(|&&x| x >= t0 - 0.01 && x <= t0 + window_s)
+        .map(|&x| (x, if x < t0 { pre } else { at(x - t0) }))
+        .unzip();
+    if let Some(ms) = filter_ms.filter(|&m| m > 0.0) {
+        low_pass(&t, &mut v, ms * 1e-3);
+    }
+    t.iter()
+        .zip(&v)
+        .filter(|(&x, _)| x >= t0)
+        .map(|(&x, &y)| (x - t0, y - pre))
         .collect()
 }
 

@@ -23,16 +23,30 @@ pub fn held_above(
     level: f64,
     min_duration_s: f64,
 ) -> bool {
+    held_above_where(time_s, i2_pu, t0_s, level, min_duration_s, |_| true)
+}
+
+/// [`held_above`] on a run of samples at least one of which satisfies `at(k)` (sample
+/// index): e.g. a current held while the power dips.
+pub fn held_above_where(
+    time_s: &[f64],
+    i2_pu: &[f64],
+    t0_s: f64,
+    level: f64,
+    min_duration_s: f64,
+    at: impl Fn(usize) -> bool,
+) -> bool {
     let n = time_s.len().min(i2_pu.len());
-    let mut run_start: Option<usize> = None;
+    let mut run: Option<(usize, bool)> = None;
     for k in idx_at(&time_s[..n], t0_s)..n {
         if i2_pu[k] >= level {
-            let s = *run_start.get_or_insert(k);
-            if time_s[k] - time_s[s] >= min_duration_s - 1e-12 {
+            let (s, seen) = run.get_or_insert((k, false));
+            *seen |= at(k);
+            if *seen && time_s[k] - time_s[*s] >= min_duration_s - 1e-12 {
                 return true;
             }
         } else {
-            run_start = None;
+            run = None;
         }
     }
     false

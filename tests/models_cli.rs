@@ -322,10 +322,15 @@ fn a_limiter_inside_the_geometric_dip_is_not_geometry() {
 ///   ("is |Δθ| right?"); with that check loosened, the terminal-stiff geometric dip ended too
 ///   early, its filtered tail read as a Phase-2 dip, and the VSM at 2.0 pu was a control
 ///   deficiency.
-/// - Without them the two explanations cannot be told apart: `initial_excursion` fails and
-///   names both, with the fix (map the phase voltages; or, mapped on a trace that ends
-///   before the unit is back at P_pre, why the angle could not confirm Δθ).
-/// - A wrong Δθ is caught by the angle, whatever the impedances.
+/// - Without them, Phase 1 of P_poi and |i2| read together confirms Δθ (the current tells a
+///   larger jump from a larger reactance: it rises faster after the one, slower behind the
+///   other), and the class and the reactance are the same. The same reading takes over when
+///   the voltages are mapped on a trace that ends before the unit is back at P_pre.
+/// - On P_poi alone the two explanations cannot be told apart: `initial_excursion` fails and
+///   names both, with the fix.
+/// - A wrong Δθ is caught by the angle or by Phase 1, whatever the impedances. A |Δθ| of
+///   −35° on this −25° trace passed `initial_excursion` before (the terminal-stiff
+///   prediction at −35° dips about as much as this unit at −25°) and made the VSM a finding.
 #[test]
 fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump() {
     let dir = temp_dir("models-source");
@@ -369,7 +374,30 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
     assert!((xs - 0.1).abs() < 0.01, "inferred {xs}");
 
     let no_angle = minimal.replace(", v_abc = \"VA [pu],VB [pu],VC [pu]\"", "");
-    let r = check_json(&out, &write("no-angle.toml", &no_angle), &[]);
+    let phase1 = write("no-angle.toml", &no_angle);
+    let r = check_json(&out, &phase1, &[]);
+    assert_eq!(r["class"], "compliant", "{}", r["reasons"]);
+    let ja = item(&r, "jump_angle");
+    assert_eq!(ja["outcome"], "pass", "{ja}");
+    assert!(ja["note"].as_str().unwrap().starts_with("Phase 1"), "{ja}");
+    assert!(
+        (ja["measured"].as_f64().unwrap() + 25.0).abs() < 0.5,
+        "{ja}"
+    );
+    let xs = r["conditions"]["source_x_pu"].as_f64().unwrap();
+    assert!((xs - 0.1).abs() < 0.01, "inferred {xs}");
+    for wrong in ["-15", "-35"] {
+        let r = check_json(&out, &phase1, &["--dtheta", wrong]);
+        assert_eq!(r["class"], "data_inconsistent", "{wrong}: {}", r["reasons"]);
+        let ja = item(&r, "jump_angle");
+        assert_eq!(ja["outcome"], "fail", "{wrong}: {ja}");
+        assert!(
+            (ja["measured"].as_f64().unwrap() + 25.0).abs() < 0.5,
+            "{ja}"
+        );
+    }
+
+    let r = check_json(&out, &phase1, &["--no-current"]);
     assert_eq!(r["class"], "data_inconsistent");
     let ie = item(&r, "initial_excursion");
     assert_eq!(ie["outcome"], "fail");
@@ -377,20 +405,19 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
     assert!(note.contains("network.source_x_pu") && note.contains("map the phase voltages"));
     assert_eq!(r["conditions"]["source_x_pu"], 0.0);
 
-    // Mapped but unreadable: 150 ms after the jump the VSM is not back at P_pre.
+    // Mapped but unreadable: 150 ms after the jump the VSM is not back at P_pre; Phase 1
+    // takes over and says why the voltages could not.
     let short = dir.join("short.csv");
     simulate(
         &[&run[..], &["--duration", "0.35", "--output-step", "1e-4"]].concat(),
         &short,
     );
     let r = check_json(&short, &dir.join("minimal.toml"), &[]);
-    assert_eq!(item(&r, "jump_angle")["outcome"], "not_evaluated");
-    let note = item(&r, "initial_excursion")["note"]
-        .as_str()
-        .unwrap()
-        .to_string();
+    let ja = item(&r, "jump_angle");
+    assert_eq!(ja["outcome"], "pass", "{ja}");
+    let note = ja["note"].as_str().unwrap();
     assert!(
-        note.contains("could not confirm Δθ: P_poi over the last"),
+        note.starts_with("the phase voltages cannot confirm Δθ (P_poi over the last"),
         "{note}"
     );
 

@@ -452,3 +452,37 @@ fn dycov_curve_passes_the_matching_rte_pack_with_its_declared_unit() {
         }
     }
 }
+
+/// `i_max_plateau` holds a current flat below the declared I_max against the test only while
+/// P_poi dips. The 1.3 pu optimum declared at 2.0 pu: its |i2| is held at 1.3 pu through the
+/// dip, so the check fails. With a later current of 1.9 pu held for 50 ms while P_poi is
+/// above P_pre (a slow controller releasing its current, not a limiter at the dip), the
+/// largest current's plateau is not during a dip: the check passes, and the dip the unit
+/// did not use its current against is a finding, not a data problem.
+#[test]
+fn a_current_held_after_the_dip_is_no_limiter_plateau() {
+    let dir = tmp("plateau");
+    let s = BoundSettings::default();
+    let held = synthetic(1.3, &s, 50e-6);
+    let r = check(&write_trace(&dir, "held", &held), 2.0, 0.0);
+    assert_eq!(r.class, Class::DataInconsistent, "{:?}", r.reasons);
+    let outcome = |r: &CheckReport| {
+        r.consistency
+            .iter()
+            .find(|c| c.check.as_str() == "i_max_plateau")
+            .map(|c| c.outcome)
+    };
+    assert_eq!(outcome(&r), Some(CrossOutcome::Fail));
+
+    let mut late = held.clone();
+    let t = late.time_s.clone();
+    for (k, &tk) in t.iter().enumerate() {
+        if (0.45..0.50).contains(&tk) {
+            late.channels[0].values[k] = 1.05;
+            late.channels[1].values[k] = 1.9;
+        }
+    }
+    let r = check(&write_trace(&dir, "late", &late), 2.0, 0.0);
+    assert_eq!(outcome(&r), Some(CrossOutcome::Pass), "{:?}", r.consistency);
+    assert_ne!(r.class, Class::DataInconsistent, "{:?}", r.reasons);
+}

@@ -215,12 +215,21 @@ pub(super) enum SourceFit {
     /// jump angle contradicts Δθ, or `initial_excursion` would not evaluate the trace (the
     /// pre-jump or Phase-2 window not covered, an EMT delay).
     NotFitted,
-    /// Fitted and used: the jump angle confirmed Δθ (pu).
-    Inferred(f64),
+    /// Fitted and used: the jump angle confirmed Δθ (pu), read where it says.
+    Inferred(f64, AngleFrom),
     /// Fitted but not used: Δθ is unconfirmed, so another |Δθ| explains the trace as well
     /// (pu); with the `jump_angle` note when the phase voltages are mapped but could not
     /// confirm it.
     Unconfirmed(f64, Option<String>),
+}
+
+/// What confirmed Δθ for an inferred source reactance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum AngleFrom {
+    /// The settled angle of the POI voltage (`super::angle`).
+    Voltage,
+    /// Phase 1 of P_poi and |i2| read together (`super::phase1`).
+    Phase1,
 }
 
 /// Every cross-check, in a fixed order.
@@ -578,6 +587,77 @@ pub(super) fn jump_angle(
     Some(c)
 }
 
+/// The jump angle as Phase 1 of P_poi and |i2| shows it (`super::phase1`), when the phase
+/// voltages cannot (`voltage`: why not, when they are mapped). Not evaluated unless the
+/// reading's uncertainty is within half the tolerance and both signals follow the fitted
+/// frozen-voltage response to `initial_excursion_rel` (RMS); compared with the tolerance.
+pub(super) fn jump_angle_in_phase1(
+    reading: std::result::Result<super::phase1::Phase1Angle, super::phase1::Unread>,
+    conditions: &TestConditions,
+    tols: &ConsistencyTolerances,
+    voltage: Option<&str>,
+) -> Consistency {
+    use super::phase1::Unread;
+    let c = Consistency::new(CrossCheck::JumpAngle, "deg");
+    let prefix = voltage.map_or(String::new(), |v| {
+        format!("the phase voltages cannot confirm Δθ ({v}); ")
+    });
+    let tol = tols.jump_angle_deg;
+    let r = match reading {
+        Ok(r) => r,
+        Err(Unread::TooFew(n)) => {
+            return c.not_evaluated(format!(
+                "{prefix}Phase 1 holds {n} samples, too few to read Δθ from P_poi and |i2|"
+            ))
+        }
+        Err(_) => {
+            return c.not_evaluated(format!(
+                "{prefix}no frozen-voltage response fits Phase 1 of P_poi and |i2|"
+            ))
+        }
+    };
+    let deg = f64::to_degrees;
+    let window = format!("{} ms", short(r.window_s * 1e3));
+    let rel = tols.initial_excursion_rel;
+    if r.misfit > rel * rel {
+        return c.not_evaluated(format!(
+            "{prefix}over the first {window} P_poi and |i2| do not follow the response of a \
+             voltage stiff behind a reactance (RMS misfit {} of the excursion, more than {}): \
+             Δθ cannot be read from Phase 1",
+            short(r.misfit.sqrt()),
+            short(rel)
+        ));
+    }
+    let u = deg(r.uncertainty_rad);
+    if u.is_nan() || u > 0.5 * tol {
+        return c.not_evaluated(format!(
+            "{prefix}Phase 1 of P_poi and |i2| reads Δθ only to ±{}° (more than half the {}° \
+             tolerance): noise, or a response the frozen-voltage model explains only roughly",
+            short(u),
+            short(tol)
+        ));
+    }
+    let (declared, read) = (deg(conditions.dtheta_rad), deg(r.dtheta_rad));
+    let mut c = c.compare(declared, read, tol, "");
+    c.note = format!(
+        "{prefix}Phase 1 (P_poi and |i2| over the first {window}, {} samples, read together \
+         through a {} ms filter) follows a voltage stiff behind {} pu after a jump of {}{}° \
+         (±{}°): declared {}°{}",
+        r.samples,
+        short(super::phase1::READ_FILTER_S * 1e3),
+        short(r.x_pu),
+        if r.at_edge { "at least " } else { "" },
+        short(read),
+        short(u),
+        short(declared),
+        match c.outcome {
+            CrossOutcome::Fail => " (is Δθ right? The reading also rests on the declared network)",
+            _ => "",
+        }
+    );
+    c
+}
+
 /// Mean of `v` over `[a, b)`, `None` without samples there.
 pub(super) fn mean_over(time_s: &[f64], v: &[f64], a: f64, b: f64) -> Option<f64> {
     let (lo, hi) = (idx_at(time_s, a), idx_at(time_s, b));
@@ -660,22 +740,26 @@ fn initial_excursion(x: &Inputs) -> Consistency {
                      declare ({} pu explains the excursion): declare `network.source_x_pu`{}",
                     short(*xs),
                     match angle {
-                        None => ", or map the phase voltages (`v_abc`) so that gfmcheck \
-                                 measures the jump angle"
+                        None => ", or map the phase voltages (`v_abc`) or |i2| so that \
+                                 gfmcheck measures the jump angle"
                             .to_string(),
                         Some(why) => format!(
-                            ", or give a trace in which the jump angle can be read (the \
-                             mapped phase voltages could not confirm Δθ: {why})"
+                            ", or give a trace in which the jump angle can be read \
+                             (`jump_angle`: {why})"
                         ),
                     }
                 ),
                 _ => ": the size does not match (is |Δθ| right?)".into(),
             }
-        } else if let SourceFit::Inferred(xs) = &x.source {
+        } else if let SourceFit::Inferred(xs, by) = &x.source {
             format!(
                 ", behind a source reactance of {} pu inferred from this excursion (the \
-                 conditions declare none; the settled angle of the POI voltage confirms Δθ)",
-                short(*xs)
+                 conditions declare none; {} confirms Δθ: `jump_angle`)",
+                short(*xs),
+                match by {
+                    AngleFrom::Voltage => "the settled angle of the POI voltage",
+                    AngleFrom::Phase1 => "Phase 1 of P_poi and |i2| read together",
+                }
             )
         } else {
             String::new()
@@ -709,9 +793,14 @@ fn i_max_exceeded(x: &Inputs) -> Consistency {
     }
 }
 
-/// |i2| held within 0.5 % of its largest value for at least 2 ms after the jump.
-fn plateau(time_s: &[f64], i2: &[f64], t0: f64, level: f64) -> bool {
-    crate::series::held_above(time_s, i2, t0, 0.995 * level, 2e-3)
+/// |i2| held within 0.5 % of its largest value for at least 2 ms after the jump, on a run
+/// during which P_poi dips below P_pre by more than the noise (a current held once P is back,
+/// or while it overshoots, is not the limiter acting on the dip).
+fn plateau(x: &Inputs, i2: &[f64], p_pre: f64, level: f64) -> bool {
+    let (t, p) = (&x.measured.time_s, &x.measured.p_poi_pu);
+    let dir = crate::conditions::opposing_sign(x.plant.conditions.dtheta_rad);
+    let dipping = |k: usize| p.get(k).is_some_and(|&v| dir * (p_pre - v) > x.noise_pu);
+    crate::series::held_above_where(t, i2, x.t0_s, 0.995 * level, 2e-3, dipping)
 }
 
 fn i_max_plateau(x: &Inputs) -> Consistency {
@@ -728,7 +817,7 @@ fn i_max_plateau(x: &Inputs) -> Consistency {
     // unit has settled (after a jump that lowers the current) is no plateau.
     let k0 = idx_at(&x.measured.time_s, x.t0_s).saturating_sub(1);
     let raised = i2.get(k0).is_some_and(|&pre| top > pre + tol);
-    let flat = raised && plateau(&x.measured.time_s, i2, x.t0_s, top);
+    let flat = raised && plateau(x, i2, m.p_pre_pu, top);
     let c = Consistency {
         declared: Some(x.i_max_pu),
         measured: Some(top),

@@ -8,6 +8,7 @@ mod angle;
 mod consistency;
 mod optimum;
 mod outcome;
+mod phase1;
 mod robustness;
 mod source;
 
@@ -238,20 +239,21 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     // The jump angle first: when the POI voltage confirms Δθ and the conditions declare no
     // source reactance, one that explains Phase 1 is inferred and used (`source`).
     let tols = input.pack.consistency();
-    let jump_angle = consistency::jump_angle(&measured, t0, &conditions, &tols);
+    let voltage_angle = consistency::jump_angle(&measured, t0, &conditions, &tols);
     measured.v_alpha_beta = None;
     let overrides = input.pack.measurement_overrides(conditions.f_nom_hz);
     let pre_window_s = overrides.pre_window_s.unwrap_or(DEFAULT_PRE_WINDOW_S);
     let noise = noise_pu(&measured, t0, pre_window_s, s.dip_tol_pu);
     let emt_delay_s = overrides.emt_delay_s.unwrap_or(0.0);
-    let (conditions, source_fit) = source::infer(
+    let (conditions, source_fit, jump_angle) = source::infer(
         conditions,
         &measured,
         t0,
-        jump_angle.as_ref(),
+        voltage_angle,
         &source::Setting {
             i_th_pu: s.i_th_pu,
             filter_ms,
+            current_filter_ms: mapping.current_filter_ms(),
             noise_pu: noise,
             tols: &tols,
             windows_s: (pre_window_s, window.1),
@@ -311,7 +313,13 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         phase1_end,
         reading.filter_ms(),
     );
-    let phase1_current = predicted_current(&geo_plant, &measured.time_s, t0, phase1_end);
+    let phase1_current = predicted_current(
+        &geo_plant,
+        &measured.time_s,
+        t0,
+        phase1_end,
+        mapping.current_filter_ms(),
+    );
     let i2_ripple = measured.i2_pu.as_deref().map_or(0.0, |i| {
         ripple(&measured.time_s, i, t0 - spec.pre_window_s, t0).max(0.0)
     });

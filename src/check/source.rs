@@ -9,16 +9,19 @@
 //! and the longer geometric dip behind it spills into the Phase-2 window, where it reads as
 //! a dip the unit does not have. A wrong |Δθ| changes the same excursion, so on P_poi alone
 //! the two cannot be told apart. This module finds the `Xs` in `[0, source_x_max_pu]` whose
-//! frozen-voltage response fits the trace's Phase 1 best. `check` uses it only when the
-//! settled shift of the POI voltage's angle has confirmed the declared Δθ (`jump_angle`);
-//! otherwise the fit is named in the failed `initial_excursion` as the other possible
-//! explanation, with the fix. It fits nothing when a reactance is declared, when the
+//! frozen-voltage response fits the trace's Phase 1 best. `check` uses it only when
+//! `jump_angle` has confirmed the declared Δθ: from the settled shift of the POI voltage's
+//! angle, or, without it, from Phase 1 of P_poi and |i2| read together (`super::phase1`:
+//! the current tells the two apart). Otherwise the fit is named in the failed
+//! `initial_excursion` as the other possible explanation, with the fix. It fits nothing when a reactance is declared, when the
 //! terminal-stiff prediction already explains the trace, or when no reactance in range does
 //! (a trace of the other sign, a |Δθ| far off).
 
 use super::consistency::{
-    follows, mean_over, size_allowance, Consistency, CrossOutcome, SourceFit,
+    follows, jump_angle_in_phase1, mean_over, size_allowance, AngleFrom, Consistency, CrossOutcome,
+    SourceFit,
 };
+use super::phase1;
 use crate::conditions::TestConditions;
 use crate::geometric::{paired, phase1_end_s, predicted_deviation, scale_on};
 use crate::mapping::Measured;
@@ -144,6 +147,8 @@ pub(super) fn fit(c: &TestConditions, m: &Measured, t0: f64, read: &Read) -> Opt
 pub(super) struct Setting<'a> {
     pub(super) i_th_pu: f64,
     pub(super) filter_ms: Option<f64>,
+    /// The filter the trace's |i2| went through (ms; `None`: raw).
+    pub(super) current_filter_ms: Option<f64>,
     pub(super) noise_pu: f64,
     pub(super) tols: &'a ConsistencyTolerances,
     /// The pre-jump window's length and the Phase-2 window's end after t0 (s).
@@ -151,18 +156,21 @@ pub(super) struct Setting<'a> {
     pub(super) emt_delay_s: f64,
 }
 
-/// The conditions `check` goes on with, and what became of the fit: a reactance fitted to
-/// a trace the measurements and `initial_excursion` will read (the pre-jump and Phase-2
-/// windows covered, no EMT delay) replaces the undeclared one when `jump_angle` passed; is
-/// only named when it could not run (`None`) or was not evaluated (its note says why); and
-/// is dropped when it failed (Δθ is wrong).
+/// The conditions `check` goes on with, what became of the fit, and the `jump_angle`
+/// cross-check. Δθ is confirmed or contradicted by the settled angle of the POI voltage
+/// (`voltage_angle`) or, when that is not mapped or not readable, by Phase 1 of P_poi and
+/// |i2| read together (`super::phase1`, which then becomes the `jump_angle` row). A
+/// reactance fitted to a trace the measurements and `initial_excursion` will read (the
+/// pre-jump and Phase-2 windows covered, no EMT delay) replaces the undeclared one when Δθ
+/// is confirmed; it is only named when Δθ stays unconfirmed (with the reason, when a reading
+/// was tried), and dropped when Δθ is contradicted.
 pub(super) fn infer(
     conditions: TestConditions,
     m: &Measured,
     t0: f64,
-    jump_angle: Option<&Consistency>,
+    voltage_angle: Option<Consistency>,
     set: &Setting,
-) -> (TestConditions, SourceFit) {
+) -> (TestConditions, SourceFit, Option<Consistency>) {
     let (pre_s, window_end_s) = set.windows_s;
     let covered = m.time_s.first().is_some_and(|&a| a <= t0 - pre_s + 1e-12)
         && m.time_s.last().is_some_and(|&b| b >= t0 + window_end_s)
@@ -181,18 +189,52 @@ pub(super) fn infer(
             };
             fit(&conditions, m, t0, &read)
         });
-    match (fitted, jump_angle) {
-        (Some(x), Some(c)) if c.outcome == CrossOutcome::Pass => {
-            let mut c = conditions;
-            c.source_x_pu = x;
-            (c, SourceFit::Inferred(x))
+    let (angle, by) = match voltage_angle {
+        Some(c) if c.outcome != CrossOutcome::NotEvaluated => (Some(c), AngleFrom::Voltage),
+        _ if m.i2_pu.is_none() || set.emt_delay_s > 0.0 => (voltage_angle, AngleFrom::Voltage),
+        _ => (
+            Some(in_phase1(&conditions, m, t0, voltage_angle, set)),
+            AngleFrom::Phase1,
+        ),
+    };
+    let fit = match (fitted, angle.as_ref().map(|c| c.outcome)) {
+        (None, _) | (Some(_), Some(CrossOutcome::Fail)) => SourceFit::NotFitted,
+        (Some(x), Some(CrossOutcome::Pass)) => SourceFit::Inferred(x, by),
+        (Some(x), Some(CrossOutcome::NotEvaluated)) => {
+            SourceFit::Unconfirmed(x, angle.as_ref().map(|c| c.note.clone()))
         }
-        (Some(x), None) => (conditions, SourceFit::Unconfirmed(x, None)),
-        (Some(x), Some(c)) if c.outcome == CrossOutcome::NotEvaluated => {
-            (conditions, SourceFit::Unconfirmed(x, Some(c.note.clone())))
-        }
-        _ => (conditions, SourceFit::NotFitted),
+        (Some(x), None) => SourceFit::Unconfirmed(x, None),
+    };
+    let mut conditions = conditions;
+    if let SourceFit::Inferred(x, _) = fit {
+        conditions.source_x_pu = x;
     }
+    (conditions, fit, angle)
+}
+
+/// The `jump_angle` row read from Phase 1, carrying the voltage's reason when it was tried.
+fn in_phase1(
+    conditions: &TestConditions,
+    m: &Measured,
+    t0: f64,
+    voltage_angle: Option<Consistency>,
+    set: &Setting,
+) -> Consistency {
+    let reading = phase1::read(
+        conditions,
+        m,
+        t0,
+        &phase1::Setting {
+            i_th_pu: set.i_th_pu,
+            filter_ms: set.filter_ms,
+            current_filter_ms: set.current_filter_ms,
+            pre_window_s: set.windows_s.0,
+            min_samples: set.tols.geometric_samples,
+            x_max_pu: set.tols.source_x_max_pu,
+        },
+    );
+    let voltage_note = voltage_angle.map(|c| c.note);
+    jump_angle_in_phase1(reading, conditions, set.tols, voltage_note.as_deref())
 }
 
 #[cfg(test)]

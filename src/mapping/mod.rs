@@ -162,6 +162,12 @@ impl Source {
 }
 
 impl MappingSpec {
+    /// The filter this mapping applies to |i2| (ms): `filter_ms`, unless the vendor filtered
+    /// the data (then |i2| is taken as recorded).
+    pub fn current_filter_ms(&self) -> Option<f64> {
+        self.filter_ms.filter(|&m| m > 0.0 && !self.vendor_filtered)
+    }
+
     fn get(&self, key: &str) -> Option<&str> {
         self.map
             .iter()
