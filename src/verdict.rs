@@ -234,14 +234,14 @@ pub fn classify(
         reasons,
         findings,
     };
-    let failed = |class: Class| -> Vec<String> {
+    let failed = |keep: &dyn Fn(&Consistency) -> bool| -> Vec<String> {
         consistency
             .iter()
-            .filter(|c| c.outcome == CrossOutcome::Fail && c.check.consequence() == class)
+            .filter(|c| c.outcome == CrossOutcome::Fail && keep(c))
             .map(|c| format!("cross-check `{}` failed: {}", c.check, c.note))
             .collect()
     };
-    let mut data = failed(Class::DataInconsistent);
+    let mut data = failed(&|c| c.check.consequence() == Class::DataInconsistent);
     data.extend(mapped(criteria, Class::DataInconsistent));
     if !data.is_empty() {
         return v(Class::DataInconsistent, data, findings);
@@ -250,10 +250,7 @@ pub fn classify(
         let r = vec![format!("the bound could not be computed: {err}")];
         return v(Class::Inconclusive, r, findings);
     }
-    let short = failed(Class::Inconclusive)
-        .into_iter()
-        .filter(|r| r.contains("`duration`"))
-        .collect::<Vec<_>>();
+    let short = failed(&|c| c.check.stops_the_verdict());
     if !short.is_empty() {
         return v(Class::Inconclusive, short, findings);
     }

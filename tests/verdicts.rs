@@ -486,3 +486,36 @@ fn a_current_held_after_the_dip_is_no_limiter_plateau() {
     assert_eq!(outcome(&r), Some(CrossOutcome::Pass), "{:?}", r.consistency);
     assert_ne!(r.class, Class::DataInconsistent, "{:?}", r.reasons);
 }
+
+/// Rows missing right after the jump hide the dip: the 1.3 pu optimum (`insufficient_margin`)
+/// with 20 ms of rows deleted after t0 read `compliant` before; it is `inconclusive` on
+/// `sample_gap` now. A trace whose step coarsens only after the Phase-2 window (a
+/// variable-step export) keeps its class.
+#[test]
+fn a_gap_after_the_jump_is_inconclusive() {
+    let dir = tmp("gap");
+    let s = BoundSettings::default();
+    let full = synthetic(1.3, &s, 50e-6);
+    let thinned = |keep: &dyn Fn(f64) -> bool| {
+        let mut t = full.clone();
+        let k: Vec<usize> = (0..t.time_s.len()).filter(|&k| keep(t.time_s[k])).collect();
+        t.time_s = k.iter().map(|&i| full.time_s[i]).collect();
+        for c in &mut t.channels {
+            c.values = k.iter().map(|&i| c.values[i]).collect();
+        }
+        t
+    };
+    let gap = thinned(&|x| !(0.2001..0.22).contains(&x));
+    let r = check(&write_trace(&dir, "gap", &gap), 1.3, 0.0);
+    assert_eq!(r.class, Class::Inconclusive, "{:?}", r.reasons);
+    assert!(
+        r.reasons.iter().any(|x| x.contains("`sample_gap`")),
+        "{:?}",
+        r.reasons
+    );
+
+    // Every 20th row kept from 0.3 s on: 1 ms steps, after the window (t0 + 51 ms).
+    let coarse = thinned(&|x| x < 0.3 || ((x / 50e-6).round() as i64) % 20 == 0);
+    let r = check(&write_trace(&dir, "coarse", &coarse), 1.3, 0.0);
+    assert_eq!(r.class, Class::InsufficientMargin, "{:?}", r.reasons);
+}

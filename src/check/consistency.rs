@@ -33,6 +33,8 @@ pub enum CrossCheck {
     IMaxPlateau,
     /// The trace resolves the geometric-dip window.
     Sampling,
+    /// No gap in the samples between the jump and the Phase-2 window's end.
+    SampleGap,
     /// The trace covers the Phase-2 window and the pack's longest criterion window.
     Duration,
 }
@@ -51,6 +53,7 @@ impl CrossCheck {
             Self::IMaxExceeded => "i_max_exceeded",
             Self::IMaxPlateau => "i_max_plateau",
             Self::Sampling => "sampling",
+            Self::SampleGap => "sample_gap",
             Self::Duration => "duration",
         }
     }
@@ -59,9 +62,18 @@ impl CrossCheck {
     /// cannot support a verdict.
     pub fn consequence(self) -> Class {
         match self {
-            Self::Sampling | Self::Duration => Class::Inconclusive,
+            Self::Sampling | Self::SampleGap | Self::Duration => Class::Inconclusive,
             _ => Class::DataInconsistent,
         }
+    }
+}
+
+impl CrossCheck {
+    /// A failure leaves no class but `inconclusive`: the trace is too short, or has a gap
+    /// where the test is decided. (A trace too coarse for the geometric dip, `sampling`,
+    /// only stops the analyses that need it.)
+    pub fn stops_the_verdict(self) -> bool {
+        matches!(self, Self::Duration | Self::SampleGap)
     }
 }
 
@@ -245,6 +257,7 @@ pub(super) fn cross_check(x: &Inputs) -> Vec<Consistency> {
     out.push(i_max_exceeded(x));
     out.push(i_max_plateau(x));
     out.push(sampling);
+    out.push(sample_gap(x));
     out.push(duration(x));
     out
 }
@@ -858,6 +871,58 @@ fn sampling(x: &Inputs) -> Consistency {
         }
     );
     Consistency::new(CrossCheck::Sampling, "samples").at_least(need as f64, n as f64, note)
+}
+
+/// The longest sample step from the jump to the Phase-2 window's end against `max_step_ms`
+/// (or four times the median step there, if longer): rows missing there (a cut, a decimated
+/// export, a logger's gap) hide the dip, and what is read across them is an interpolation.
+fn sample_gap(x: &Inputs) -> Consistency {
+    let c = Consistency::new(CrossCheck::SampleGap, "ms");
+    let t = &x.measured.time_s;
+    let (a, b) = (idx_at(t, x.t0_s), idx_at(t, x.t0_s + x.span_needed_s));
+    let mut steps: Vec<(f64, f64)> = (a.max(1)..b.min(t.len()))
+        .map(|k| (t[k] - t[k - 1], t[k - 1]))
+        .collect();
+    if steps.len() < 2 {
+        return c.not_evaluated(
+            "fewer than two sample steps between the jump and the Phase-2 window's end",
+        );
+    }
+    let (longest, at) = steps
+        .iter()
+        .copied()
+        .fold((0.0, 0.0), |m, s| if s.0 > m.0 { s } else { m });
+    steps.sort_by(|p, q| p.0.total_cmp(&q.0));
+    let median = steps[steps.len() / 2].0;
+    let allowed = (x.tol.max_step_ms * 1e-3).max(4.0 * median);
+    let ok = longest <= allowed;
+    let note =
+        format!(
+        "longest sample step between the jump and the Phase-2 window's end ({} ms after it): {} \
+         ms, from t = {} s (allowed {} ms{}){}",
+        short(x.span_needed_s * 1e3),
+        short(longest * 1e3),
+        short(at),
+        short(allowed * 1e3),
+        if allowed > x.tol.max_step_ms * 1e-3 { ": four times the median step" } else { "" },
+        if ok {
+            ""
+        } else {
+            ": rows are missing there, so the dip and the recovery are not seen (is the file \
+             complete?)"
+        }
+    );
+    Consistency {
+        declared: Some(allowed * 1e3),
+        measured: Some(longest * 1e3),
+        outcome: if ok {
+            CrossOutcome::Pass
+        } else {
+            CrossOutcome::Fail
+        },
+        note,
+        ..c
+    }
 }
 
 fn duration(x: &Inputs) -> Consistency {

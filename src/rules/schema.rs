@@ -489,9 +489,9 @@ pub struct ConsistencyTolerances {
     pub v_poi_pu: f64,
     /// Declared vs detected jump instant (s), at least two sample steps. Default 0.001.
     pub jump_time_s: f64,
-    /// Declared Δθ vs the settled shift of the POI voltage's angle, when the phase voltages
-    /// are mapped (degrees); a turn of more than half this across the end window means the
-    /// unit has not settled (not evaluated). Default 2.
+    /// Declared Δθ vs the jump angle the trace shows: the settled shift of the POI voltage's
+    /// angle, when the phase voltages are mapped, or Phase 1 of P_poi and |i2| read together
+    /// (degrees); a reading uncertain by more than half this is not evaluated. Default 2.
     pub jump_angle_deg: f64,
     /// How far the trace's least-squares scale on the predicted frozen-voltage response may
     /// be from 1 over Phase 1 (plus the noise relative to the prediction). Default 0.25.
@@ -507,6 +507,9 @@ pub struct ConsistencyTolerances {
     /// excursion is then matched by a stiff voltage behind some reactance in `[0, this]`.
     /// Default 0.4 (the top of the REGFM models' Xe range, 0.04–0.40 pu).
     pub source_x_max_pu: f64,
+    /// Longest sample step allowed between the jump and the Phase-2 window's end (ms), or
+    /// four times the median step there if that is longer: a gap hides the dip. Default 1.
+    pub max_step_ms: f64,
 }
 
 impl Default for ConsistencyTolerances {
@@ -522,6 +525,7 @@ impl Default for ConsistencyTolerances {
             i_eq_pu: 0.02,
             geometric_samples: 3,
             source_x_max_pu: 0.4,
+            max_step_ms: 1.0,
         }
     }
 }

@@ -240,12 +240,13 @@ impl Validator<'_> {
         ] {
             self.non_negative(&format!("consistency.{key}"), line(key), Some(v))?;
         }
-        let key = "jump_angle_deg";
-        self.positive(
-            &format!("consistency.{key}"),
-            line(key),
-            Some(c.jump_angle_deg),
-        )
+        for (key, v) in [
+            ("jump_angle_deg", c.jump_angle_deg),
+            ("max_step_ms", c.max_step_ms),
+        ] {
+            self.positive(&format!("consistency.{key}"), line(key), Some(v))?;
+        }
+        Ok(())
     }
 
     pub(super) fn measurement(&self, m: &Measurement) -> Result<(), InputError> {
