@@ -152,6 +152,24 @@ fn campaign_shards_merge_and_resume() {
     assert_eq!((third.stats.checked, third.stats.unchanged), (1, 8));
     // Its OCPs come from the disk cache of the first run.
     assert_eq!(third.stats.cache.solved, 0);
+    // Other I_mono search settings change results: every test is checked again, and shards
+    // run with different settings are not merged.
+    let coarse = AuditOptions {
+        mono: gfmcheck::mono::MonoSettings {
+            grid_step_pu: 0.2,
+            ..Default::default()
+        },
+        ..opts(&single)
+    };
+    let fourth = audit::run(&c, &coarse, &|_| {}).unwrap();
+    assert_eq!((fourth.stats.checked, fourth.stats.unchanged), (9, 0));
+    let mixed = [single.clone(), shard_dirs[0].clone()];
+    let e = audit::merge(&mixed, &tmp("mixed")).unwrap_err().to_string();
+    assert!(e.contains("other I_mono settings"), "{e}");
+    let e = audit::merge(&shard_dirs, &shard_dirs[1])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("one of the shard folders"), "{e}");
     for d in shard_dirs.iter().chain([&root, &single, &merged]) {
         let _ = std::fs::remove_dir_all(d);
     }

@@ -248,7 +248,7 @@ fn check_one(
 ) -> (Row, StageTimes, f64) {
     let pack = opts.rules.as_deref();
     let failed = |input: Option<&CheckInput>, e: &Error| {
-        let row = results::error_row(t, pack, input, &RowError::from_error(e));
+        let row = results::error_row(t, opts, input, &RowError::from_error(e));
         (row, StageTimes::default(), 0.0)
     };
     let input = match input {

@@ -10,6 +10,7 @@
 use super::{AuditOptions, RowError, TestSpec};
 use crate::check::{CheckInput, CheckReport};
 use crate::error::{Error, InputError, Result};
+use crate::mono::MonoSettings;
 use crate::report::ReportFormat;
 use crate::trace::source::{sha256_hex, Stream};
 use serde_json::{json, Map, Value};
@@ -131,9 +132,16 @@ fn pack_identity(t: &TestSpec, default_pack: Option<&str>) -> (String, String) {
 }
 
 /// What decides whether a row may be kept: the gfmcheck build, the test's description, its
-/// pack and every input file with its SHA-256.
-fn input_key(t: &TestSpec, pack_sha: &str, inputs: &[(String, String)]) -> String {
+/// pack, every input file with its SHA-256, and the run's I_mono search settings (the
+/// `audit` flags that change a result).
+fn input_key(
+    t: &TestSpec,
+    pack_sha: &str,
+    inputs: &[(String, String)],
+    mono: &MonoSettings,
+) -> String {
     let material = json!({
+        "mono": mono,
         "gfmcheck": env!("CARGO_PKG_VERSION"),
         "git_commit": option_env!("GFMCHECK_GIT_COMMIT").unwrap_or("unknown"),
         "test": {"id": t.id, "plant": t.plant, "trace": t.trace, "conditions_files": t.conditions_files,
@@ -175,7 +183,8 @@ pub fn unchanged(row: &Row, t: &TestSpec, default_pack: Option<&str>, opts: &Aud
         });
     now == recorded
         && reports_exist
-        && row.audit()["input_key"].as_str() == Some(input_key(t, &pack_sha, &now).as_str())
+        && row.audit()["input_key"].as_str()
+            == Some(input_key(t, &pack_sha, &now, &opts.mono).as_str())
 }
 
 /// File extension of a report format.
@@ -236,9 +245,9 @@ struct Meta<'a> {
 
 impl Meta<'_> {
     /// The `audit` object (docs/audit.md), with the key that decides whether a rerun keeps it.
-    fn into_value(self, t: &TestSpec, default_pack: Option<&str>) -> Value {
+    fn into_value(self, t: &TestSpec, default_pack: Option<&str>, mono: &MonoSettings) -> Value {
         let (pack, pack_sha) = pack_identity(t, default_pack);
-        let key = input_key(t, &pack_sha, &self.inputs);
+        let key = input_key(t, &pack_sha, &self.inputs, mono);
         json!({
             "plant": t.plant,
             "status": self.status,
@@ -250,6 +259,7 @@ impl Meta<'_> {
             "pack": {"arg": pack, "sha256": pack_sha},
             "inputs": self.inputs,
             "input_key": key,
+            "settings": {"mono": mono},
             "reports": self.reports,
             "overlay": self.overlay,
         })
@@ -277,7 +287,7 @@ pub fn checked_row(
                 kind: "output",
                 message: format!("cannot write {}: {e}", path.display()),
             };
-            return error_row(t, default_pack, Some(input), &e);
+            return error_row(t, opts, Some(input), &e);
         }
         reports.insert(ext(f).into(), Value::String(rel));
     }
@@ -296,14 +306,14 @@ pub fn checked_row(
         reports: Value::Object(reports),
         overlay: overlay(r),
     };
-    row.insert("audit".into(), meta.into_value(t, default_pack));
+    row.insert("audit".into(), meta.into_value(t, default_pack, &opts.mono));
     Row::tidy(row)
 }
 
 /// The row of a test that could not be checked: its error, and what it would have read.
 pub fn error_row(
     t: &TestSpec,
-    default_pack: Option<&str>,
+    opts: &AuditOptions,
     input: Option<&CheckInput>,
     e: &RowError,
 ) -> Row {
@@ -325,7 +335,10 @@ pub fn error_row(
         reports: json!({}),
         overlay: Value::Null,
     };
-    row.insert("audit".into(), meta.into_value(t, default_pack));
+    row.insert(
+        "audit".into(),
+        meta.into_value(t, opts.rules.as_deref(), &opts.mono),
+    );
     Row::tidy(row)
 }
 
@@ -420,8 +433,21 @@ pub fn write_all(out_dir: &Path, rows: &[Row]) -> Result<()> {
 /// writes the combined outputs. A test found in two folders with different rows is an error
 /// (the shards were of different campaigns or runs).
 pub fn merge(dirs: &[PathBuf], out_dir: &Path) -> Result<Vec<Row>> {
+    let same = |a: &Path| match (a.canonicalize(), out_dir.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if let Some(d) = dirs.iter().find(|d| same(d)) {
+        return Err(Error::Input(InputError::new(
+            &d.display().to_string(),
+            None,
+            "-o is one of the shard folders being merged: its results would be overwritten",
+            "merge into a new folder",
+        )));
+    }
     prepare(out_dir)?;
     let mut by_id: HashMap<String, (Row, PathBuf)> = HashMap::new();
+    let mut settings: Option<(Value, PathBuf)> = None;
     for d in dirs {
         let path = d.join(RESULTS_JSONL);
         let rows = read_rows(&path).map_err(|e| {
@@ -433,6 +459,24 @@ pub fn merge(dirs: &[PathBuf], out_dir: &Path) -> Result<Vec<Row>> {
             ))
         })?;
         for r in rows {
+            let these = r.audit()["settings"].clone();
+            match &settings {
+                Some((s, from)) if s != &these => {
+                    return Err(Error::Input(InputError::new(
+                        &path.display().to_string(),
+                        None,
+                        format!(
+                            "test `{}` was checked with other I_mono settings than {} ({these} \
+                             vs {s})",
+                            r.id(),
+                            from.display()
+                        ),
+                        "run every shard with the same audit flags",
+                    )))
+                }
+                Some(_) => {}
+                None => settings = Some((these, d.clone())),
+            }
             if let Some((other, from)) = by_id.get(r.id()) {
                 if other != &r {
                     return Err(Error::Input(InputError::new(
