@@ -471,9 +471,11 @@ fn run_check(a: &crate::cli::CheckArgs) -> Result<gfmcheck::check::CheckReport> 
     }
     // The report is never written over a file the check reads: the trace, the conditions,
     // the pack (here), the trace's companion files (after reading, below).
+    let companions = gfmcheck::trace::companion_paths(&a.trace);
     let declared_inputs: Vec<&Path> = std::iter::once(a.trace.as_path())
         .chain(a.conditions_file.as_deref())
         .chain(a.rules.as_deref().map(Path::new))
+        .chain(companions.iter().map(|p| p.as_path()))
         .collect();
     if let Some(out) = &a.output {
         crate::output::refuse_input("-o", out, &declared_inputs)?;

@@ -479,3 +479,39 @@ fn check_help_is_grouped() {
     within("--format", "Input and output:");
     assert!(help.contains("Examples:"));
 }
+
+/// `-o` naming a file of the trace's set that this run does not read (a PSCAD `.out` that
+/// `--keep` skips) is refused too: it is the vendor's data, not a report.
+#[test]
+fn output_naming_an_unread_companion_is_refused() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("gfmcheck-companion-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in ["SIM3.inf", "SIM3_01.out", "SIM3_02.out", "SIM3_03.out"] {
+        std::fs::copy(
+            root.join("fixtures/external/cleitoncmf-minicurso-sim3")
+                .join(f),
+            dir.join(f),
+        )
+        .unwrap();
+    }
+    let out = dir.join("SIM3_03.out");
+    let before = std::fs::read(&out).unwrap();
+    let o = run(&[
+        "check",
+        dir.join("SIM3.inf").to_str().unwrap(),
+        "--keep",
+        "Main:Ia:1",
+        "--map",
+        "p_poi=Main:Ia:1",
+        "--i-max",
+        "1.5",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("this is the input"), "{err}");
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

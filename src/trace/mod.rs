@@ -170,6 +170,44 @@ fn with_files(mut trace: Trace, files: Vec<(PathBuf, Option<String>)>) -> Trace 
     trace
 }
 
+/// The files beside `trace` that belong to it, whether a read opens them or not (`--keep`
+/// may skip a PSCAD `.out`): PSCAD's `<stem>_NN.out`, COMTRADE's `<stem>.cfg/.dat/.hdr/.inf/
+/// .cff`. Outputs must not be written there.
+pub fn companion_paths(trace: &Path) -> Vec<PathBuf> {
+    let (Some(stem), Some(dir)) = (trace.file_stem().and_then(|s| s.to_str()), trace.parent())
+    else {
+        return Vec::new();
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let belongs = |name: &str| {
+        let lower = name.to_ascii_lowercase();
+        let Some((base, ext)) = lower.rsplit_once('.') else {
+            return false;
+        };
+        let stem = stem.to_ascii_lowercase();
+        let pscad = ext == "out"
+            && base
+                .strip_prefix(&stem)
+                .and_then(|r| r.strip_prefix('_'))
+                .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+        let comtrade = base == stem && ["cfg", "dat", "hdr", "inf", "cff"].contains(&ext);
+        pscad || comtrade
+    };
+    std::fs::read_dir(dir)
+        .map(|entries| {
+            entries
+                .flatten()
+                .filter(|e| e.file_name().to_str().is_some_and(belongs))
+                .map(|e| dir.join(e.file_name()))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// Reads a whole file, read-only, with an error naming it (see [`source::load`]).
 pub fn read_file(path: &Path) -> InputResult<Vec<u8>> {
     Ok(source::load(path)?.bytes)
