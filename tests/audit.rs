@@ -194,7 +194,19 @@ fn case_sheet_and_manifest_describe_the_same_tests() {
     std::fs::create_dir_all(root.join("audit-out/tests/x")).unwrap();
     let with_out = Campaign::load(&root, Some(&root.join("audit-out"))).unwrap();
     assert_eq!(with_out.tests.len(), dirs.tests.len());
+    // Nor into a plant or test folder (existing or not): its tests would silently be left
+    // out, and a rerun would read the outputs as tests.
     let t = &dirs.tests[0];
+    let test_dir = t.trace.parent().unwrap();
+    let plant_dir = test_dir.parent().unwrap();
+    for (out, why) in [
+        (plant_dir.to_path_buf(), "is a plant folder"),
+        (test_dir.to_path_buf(), "inside a plant or test folder"),
+        (plant_dir.join("new-out"), "inside a plant or test folder"),
+    ] {
+        let e = Campaign::load(&root, Some(&out)).unwrap_err().to_string();
+        assert!(e.contains(why), "{out:?}: {e}");
+    }
     let rel = t.trace.strip_prefix(&root).unwrap().display().to_string();
     std::fs::write(
         root.join("sheet.csv"),
@@ -228,4 +240,18 @@ fn case_sheet_and_manifest_describe_the_same_tests() {
         .to_string();
     assert!(e.contains("scrr"), "{e}");
     let _ = std::fs::remove_dir_all(&root);
+}
+
+/// Two runs writing one output folder would interleave their rows and reports: the second is
+/// refused while the first holds the folder, and may run once it is done.
+#[test]
+fn one_run_at_a_time_writes_an_output_folder() {
+    let d = tmp("lock");
+    std::fs::create_dir_all(&d).unwrap();
+    let first = gfmcheck::audit::results::lock(&d).unwrap();
+    let e = gfmcheck::audit::results::lock(&d).err().unwrap().to_string();
+    assert!(e.contains("another gfmcheck audit is writing"), "{e}");
+    drop(first);
+    assert!(gfmcheck::audit::results::lock(&d).is_ok());
+    let _ = std::fs::remove_dir_all(&d);
 }

@@ -190,14 +190,33 @@ const TRACE_EXTENSIONS: &[&str] = &["inf", "cfg", "cff", "mcap", "csv", "txt", "
 /// with optional shared defaults in `ROOT/<plant>/conditions.toml`. Hidden folders and
 /// `exclude` are skipped.
 fn from_folders(root: &Path, exclude: Option<&Path>) -> Result<Campaign, InputError> {
-    let exclude = exclude.and_then(|e| e.canonicalize().ok());
-    if exclude.is_some() && exclude == root.canonicalize().ok() {
-        return Err(InputError::new(
+    let exclude = exclude.and_then(planned_path);
+    let refuse = |why: &str| {
+        Err(InputError::new(
             &root.display().to_string(),
             None,
-            "the output folder is the campaign folder: its reports would be read as plants",
-            "write the outputs elsewhere, or into a subfolder of the campaign (-o CAMPAIGN/audit)",
-        ));
+            why,
+            "write the outputs elsewhere, or into a new subfolder of the campaign (-o CAMPAIGN/audit)",
+        ))
+    };
+    if let (Some(e), Some(r)) = (&exclude, root.canonicalize().ok()) {
+        match e.strip_prefix(&r).map(|rel| rel.components().count()) {
+            Ok(0) => {
+                return refuse(
+                    "the output folder is the campaign folder: its reports would be read as plants",
+                )
+            }
+            Ok(1) if holds_tests(e) => return refuse(
+                "the output folder is a plant folder of the campaign: its tests would be skipped",
+            ),
+            Ok(2..) => {
+                return refuse(
+                    "the output folder is inside a plant or test folder of the campaign: those \
+                     tests would be skipped, and a rerun would read the outputs as tests",
+                )
+            }
+            _ => {}
+        }
     }
     let skip = |p: &Path| {
         let hidden = p
@@ -268,6 +287,32 @@ fn entries(dir: &Path, keep: fn(&Path) -> bool) -> Result<Vec<PathBuf>, InputErr
         .collect();
     out.sort();
     Ok(out)
+}
+
+/// `p` made absolute with its links resolved, also when it does not exist yet (its nearest
+/// existing ancestor resolved, the rest appended).
+fn planned_path(p: &Path) -> Option<PathBuf> {
+    if let Ok(c) = p.canonicalize() {
+        return Some(c);
+    }
+    let (parent, name) = (p.parent()?, p.file_name()?);
+    let parent = if parent.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        parent
+    };
+    Some(planned_path(parent)?.join(name))
+}
+
+/// A folder that is a plant's (shared conditions, or a test folder with its conditions) and
+/// not a previous audit's output.
+fn holds_tests(dir: &Path) -> bool {
+    !dir.join(super::results::RESULTS_JSONL).is_file()
+        && (dir.join(CONDITIONS_FILE).is_file()
+            || subfolders(dir)
+                .unwrap_or_default()
+                .iter()
+                .any(|t| t.join(CONDITIONS_FILE).is_file()))
 }
 
 fn subfolders(dir: &Path) -> Result<Vec<PathBuf>, InputError> {

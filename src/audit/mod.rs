@@ -110,6 +110,7 @@ pub fn run(
         None => campaign.tests.iter().collect(),
     };
     results::prepare(&opts.out_dir)?;
+    let _lock = results::lock(&opts.out_dir)?;
     let previous = if opts.force {
         Default::default()
     } else {

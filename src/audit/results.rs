@@ -83,6 +83,33 @@ pub fn prepare(out_dir: &Path) -> Result<()> {
     std::fs::create_dir_all(out_dir).map_err(|e| out_err(out_dir, "create the folder", e))
 }
 
+/// The lock a run holds on its output folder (`DIR/.lock`, released when dropped): two runs
+/// writing one folder would interleave their rows and reports.
+pub struct OutputLock {
+    _file: std::fs::File,
+}
+
+/// Takes the output folder's lock, or refuses when another run holds it.
+pub fn lock(out_dir: &Path) -> Result<OutputLock> {
+    let path = out_dir.join(".lock");
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| out_err(&path, "open the folder's lock", e))?;
+    match file.try_lock() {
+        Ok(()) => Ok(OutputLock { _file: file }),
+        Err(std::fs::TryLockError::WouldBlock) => Err(Error::Input(InputError::new(
+            &out_dir.display().to_string(),
+            None,
+            "another gfmcheck audit is writing this folder",
+            "wait for it to finish, or give this run another -o folder",
+        ))),
+        Err(std::fs::TryLockError::Error(e)) => Err(out_err(&path, "lock the folder", e)),
+    }
+}
+
 /// The rows of a previous run in `out_dir`, by id (none when there is no readable file;
 /// unreadable lines are dropped, so those tests are checked again).
 pub fn previous(out_dir: &Path) -> HashMap<String, Row> {
@@ -446,6 +473,7 @@ pub fn merge(dirs: &[PathBuf], out_dir: &Path) -> Result<Vec<Row>> {
         )));
     }
     prepare(out_dir)?;
+    let _lock = lock(out_dir)?;
     let mut by_id: HashMap<String, (Row, PathBuf)> = HashMap::new();
     let mut settings: Option<(Value, PathBuf)> = None;
     for d in dirs {
