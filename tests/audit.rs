@@ -249,7 +249,10 @@ fn one_run_at_a_time_writes_an_output_folder() {
     let d = tmp("lock");
     std::fs::create_dir_all(&d).unwrap();
     let first = gfmcheck::audit::results::lock(&d).unwrap();
-    let e = gfmcheck::audit::results::lock(&d).err().unwrap().to_string();
+    let e = gfmcheck::audit::results::lock(&d)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("another gfmcheck audit is writing"), "{e}");
     drop(first);
     assert!(gfmcheck::audit::results::lock(&d).is_ok());

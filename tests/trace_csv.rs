@@ -328,3 +328,34 @@ fn files_are_hashed_unless_the_caller_skips_it() {
         }
     }
 }
+
+/// A last line without a line end is left out with a warning naming it: a file cut while it
+/// was written ends so, and a number cut inside its digits still parses (here `5.0915` of
+/// `5.0915e-1`, ten times the value). A final blank line without one changes nothing.
+#[test]
+fn an_unterminated_last_line_is_left_out_with_a_warning() {
+    let whole = "t,p\n0,5.0915e-1\n0.1,5.0915e-1\n0.2,5.0915e-1\n";
+    let t = parse(whole).unwrap();
+    assert_eq!((t.samples(), t.meta.warnings.len()), (3, 0));
+    let cut = parse(&whole[..whole.len() - 4]).unwrap();
+    assert_eq!(cut.samples(), 2);
+    assert!(cut
+        .channel("p")
+        .unwrap()
+        .values
+        .iter()
+        .all(|&v| v == 0.50915));
+    assert!(
+        cut.meta
+            .warnings
+            .iter()
+            .any(|w| w.starts_with("line 4, the last, has no line end")),
+        "{:?}",
+        cut.meta.warnings
+    );
+    let blank_tail = parse(&format!("{whole}   ")).unwrap();
+    assert_eq!(
+        (blank_tail.samples(), blank_tail.meta.warnings.len()),
+        (3, 0)
+    );
+}

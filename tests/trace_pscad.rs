@@ -316,3 +316,31 @@ fn value_errors_name_the_out_file_and_its_line() {
     );
     assert!(e.message.contains("differs from s_01.out"), "{e}");
 }
+
+/// An `.out` cut inside its last line loses that row, with a warning naming the file.
+#[test]
+fn a_cut_out_file_loses_its_last_row_with_a_warning() {
+    let dir = std::env::temp_dir().join(format!("gfmcheck-pscad-cut-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in ["SIM3.inf", "SIM3_01.out", "SIM3_02.out", "SIM3_03.out"] {
+        std::fs::copy(fixture("cleitoncmf-minicurso-sim3").join(f), dir.join(f)).unwrap();
+    }
+    let whole = read(&dir.join("SIM3.inf"), &ReadOptions::default()).unwrap();
+    for f in ["SIM3_01.out", "SIM3_02.out", "SIM3_03.out"] {
+        let bytes = std::fs::read(dir.join(f)).unwrap();
+        let end = bytes
+            .iter()
+            .rposition(|&b| !b.is_ascii_whitespace())
+            .unwrap();
+        std::fs::write(dir.join(f), &bytes[..end - 3]).unwrap();
+    }
+    let cut = read(&dir.join("SIM3.inf"), &ReadOptions::default()).unwrap();
+    assert_eq!(cut.samples(), whole.samples() - 1);
+    assert_eq!(cut.meta.warnings.len(), 3, "{:?}", cut.meta.warnings);
+    assert!(
+        cut.meta.warnings[0].contains("SIM3_01.out: line"),
+        "{:?}",
+        cut.meta.warnings
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

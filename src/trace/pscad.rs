@@ -72,6 +72,7 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
     let mut channels = Vec::new();
     let mut files = vec![inf_path.clone()];
     let mut sha256: Vec<String> = inf.sha256.into_iter().collect();
+    let mut warnings = Vec::new();
     for k in needed_files(&chans, keep.as_ref()) {
         let p = out_path(&stem, k);
         let single = stem.with_extension("out");
@@ -87,6 +88,11 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
         let name = p.display().to_string();
         let len = out.len;
         let (t, mut chs) = read_out(&name, &mut out.reader, len, k, &chans, keep.as_ref())?;
+        warnings.extend(
+            t.lines
+                .cut_warning()
+                .map(|w| format!("{}: {w}", sanitize(&name))),
+        );
         sha256.extend(out.finish()?);
         merge_time(&mut time, t)?;
         channels.append(&mut chs);
@@ -100,6 +106,7 @@ pub fn read(path: &Path, given: Stream, opts: &ReadOptions) -> InputResult<Trace
         ),
         files,
         sha256,
+        warnings,
         ..TraceMeta::default()
     };
     assemble(&inf_file, time, channels, meta, opts)

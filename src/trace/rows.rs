@@ -59,14 +59,28 @@ pub(crate) struct Input<'a> {
 }
 
 /// Line numbers of the rows, stored as breakpoints: `(sample index, line)` where the
-/// one-line-per-sample progression restarts (after blank or comment lines, at each block).
-pub(crate) struct Lines(Vec<(usize, usize)>);
+/// one-line-per-sample progression restarts (after blank or comment lines, at each block);
+/// and the line left out at the end, if the input ended inside it.
+pub(crate) struct Lines(Vec<(usize, usize)>, Option<usize>);
 
 impl Lines {
     /// The (1-based) line of row `k`.
     pub(crate) fn line_of(&self, k: usize) -> usize {
         let i = self.0.partition_point(|&(s, _)| s <= k).saturating_sub(1);
         self.0.get(i).map_or(0, |&(s, l)| l + (k - s))
+    }
+
+    /// The warning for a last line without a line end, which was left out: a file cut while
+    /// it was written ends so, and a number cut short still parses (`5.0915` of
+    /// `5.0915e-1`).
+    pub(crate) fn cut_warning(&self) -> Option<String> {
+        self.1.map(|line| {
+            format!(
+                "line {line}, the last, has no line end and was left out: a file cut while \
+                 written ends so, and a number cut short would still read (if the file is \
+                 complete, end it with a line break)"
+            )
+        })
     }
 }
 
@@ -128,6 +142,8 @@ struct Batch {
     lines: Vec<usize>,
     long_line: bool,
     end: bool,
+    /// The input ended inside a line (not blank), which was left out.
+    cut: bool,
 }
 
 /// Reads every row of `input` with `parser`: the output columns and the line of each row.
@@ -143,7 +159,7 @@ pub(crate) fn read(
     parser: &impl RowParser,
 ) -> InputResult<(Vec<Vec<f64>>, Lines)> {
     let mut cols: Vec<Vec<f64>> = (0..src.columns).map(|_| zeroed_column(rows_hint)).collect();
-    let mut lines = Lines(Vec::new());
+    let mut lines = Lines(Vec::new(), None);
     let (mut line, mut samples) = (src.first_line, 0);
     // Buffers are reused from batch to batch (fresh memory costs a page fault per page).
     let mut spare: Vec<Vec<u8>> = Vec::new();
@@ -194,6 +210,9 @@ pub(crate) fn read(
         }));
         if batch.long_line {
             return Err(parser.long_line(line));
+        }
+        if batch.cut {
+            lines.1 = Some(line);
         }
         batch = next?;
     }
@@ -266,6 +285,13 @@ fn read_batch(
             if (block.len() - start) as u64 > MAX_LINE_BYTES {
                 block.truncate(start);
                 batch.long_line = true;
+            } else if block.last() != Some(&b'\n')
+                && !block[start..].iter().all(u8::is_ascii_whitespace)
+            {
+                // The input ends inside this line.
+                block.truncate(start);
+                batch.cut = true;
+                batch.end = true;
             }
         }
         if !block.is_empty() {

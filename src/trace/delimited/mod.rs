@@ -128,6 +128,7 @@ pub fn parse(
         ));
     }
     meta.warnings.extend(header.warnings.iter().cloned());
+    meta.warnings.extend(lines.cut_warning());
     let mut time_s = std::mem::take(&mut cols[time_pos]);
     if scale != 1.0 {
         time_s.iter_mut().for_each(|t| *t *= scale);
