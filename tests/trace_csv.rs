@@ -359,3 +359,19 @@ fn an_unterminated_last_line_is_left_out_with_a_warning() {
         (3, 0)
     );
 }
+
+/// A time column named with its unit as a suffix (`time_ms`, `t_us`, `time_s`) is read in
+/// that unit: `time_ms` read as seconds stretched the trace a thousandfold.
+#[test]
+fn time_unit_suffixes_are_read() {
+    for (name, scale) in [
+        ("time_ms", 1e-3),
+        ("t_ms", 1e-3),
+        ("time_us", 1e-6),
+        ("t_us", 1e-6),
+        ("time_s", 1.0),
+    ] {
+        let t = parse(&format!("{name},p\n0,1\n200,1\n400,1\n")).unwrap();
+        assert_eq!(t.time_s[1], 200.0 * scale, "{name}");
+    }
+}

@@ -876,6 +876,9 @@ fn sampling(x: &Inputs) -> Consistency {
 /// The longest sample step from the jump to the Phase-2 window's end against `max_step_ms`
 /// (or four times the median step there, if longer): rows missing there (a cut, a decimated
 /// export, a logger's gap) hide the dip, and what is read across them is an interpolation.
+/// Fewest sample steps the Phase-2 window (from the jump to its end) must hold.
+const MIN_PHASE2_STEPS: usize = 4;
+
 fn sample_gap(x: &Inputs) -> Consistency {
     let c = Consistency::new(CrossCheck::SampleGap, "ms");
     let t = &x.measured.time_s;
@@ -883,10 +886,14 @@ fn sample_gap(x: &Inputs) -> Consistency {
     let mut steps: Vec<(f64, f64)> = (a.max(1)..b.min(t.len()))
         .map(|k| (t[k] - t[k - 1], t[k - 1]))
         .collect();
-    if steps.len() < 2 {
-        return c.not_evaluated(
-            "fewer than two sample steps between the jump and the Phase-2 window's end",
-        );
+    if steps.len() < MIN_PHASE2_STEPS {
+        return c.failed(format!(
+            "{} sample step(s) between the jump and the Phase-2 window's end ({} ms after it), \
+             {MIN_PHASE2_STEPS} needed: the trace does not resolve the test (is the time axis \
+             in seconds?)",
+            steps.len(),
+            short(x.span_needed_s * 1e3)
+        ));
     }
     let (longest, at) = steps
         .iter()

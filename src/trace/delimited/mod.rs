@@ -459,7 +459,20 @@ fn is_time_name(n: &str) -> bool {
         .trim();
     matches!(
         base,
-        "time" | "t" | "b:tnow" | "tnow" | "domain" | "time_s" | "t_s" | "seconds" | "sec" | "zeit"
+        "time"
+            | "t"
+            | "b:tnow"
+            | "tnow"
+            | "domain"
+            | "time_s"
+            | "t_s"
+            | "time_ms"
+            | "t_ms"
+            | "time_us"
+            | "t_us"
+            | "seconds"
+            | "sec"
+            | "zeit"
     )
 }
 
@@ -491,9 +504,15 @@ fn unit_of(name: &str) -> String {
             }
         }
     }
-    n.rsplit_once(" in ")
-        .map(|(_, u)| u.trim().to_string())
-        .unwrap_or_default()
+    if let Some((_, u)) = n.rsplit_once(" in ") {
+        return u.trim().to_string();
+    }
+    // `time_ms`, `t_us`: the unit as a suffix of a time column's name.
+    let lower = n.to_ascii_lowercase();
+    match lower.rsplit_once('_') {
+        Some(("time" | "t", u @ ("s" | "ms" | "us"))) => u.to_string(),
+        _ => String::new(),
+    }
 }
 
 fn has_duplicates(names: &[String]) -> bool {
