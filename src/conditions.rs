@@ -250,7 +250,14 @@ impl TestConditions {
                 return Err(bad(field, v, "must be a finite number of pu"));
             }
         }
-        positive("f_nom_hz", self.f_nom_hz)?;
+        if !(1.0..=1000.0).contains(&self.f_nom_hz) {
+            return Err(bad(
+                "f_nom_hz",
+                self.f_nom_hz,
+                "the nominal frequency must be from 1 to 1000 Hz (50 or 60 on a grid, 16.7 or 25 \
+                 on a railway, 400 on an aircraft)",
+            ));
+        }
         Ok(self)
     }
 }

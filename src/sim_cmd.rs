@@ -57,6 +57,15 @@ pub fn simulate(a: &SimulateArgs) -> Result<(String, u8)> {
     crate::output::refuse_input("-o (its .toml conditions file)", &conditions_path, &inputs)?;
     let resolved = a.resolve();
     let bound = resolved.bound.validate()?;
+    // The conditions file beside the trace must be one `check` takes as it is.
+    let top = gfmcheck::mono::MAX_I_MAX_HI_PU;
+    if !(a.i_max_pu.is_finite() && a.i_max_pu >= bound.i_th_pu && a.i_max_pu <= top) {
+        bail!(
+            "--i-max {}: must be a finite number from I_th = {} pu (Phase 2 starts at |i2| = I_th; `check` bounds no limit below it) to {top} pu (fix: a larger --i-max, or --i-th at most --i-max)",
+            a.i_max_pu,
+            bound.i_th_pu
+        );
+    }
     let sim = a.run.resolve(SimSettings::default());
     let (plant, rec) = model.simulate(&resolved.conditions, a.i_max_pu, &sim)?;
     let trace = to_trace(&rec, a.filter_ms);

@@ -438,3 +438,33 @@ fn item8_messages_name_the_setting_the_user_typed() {
     );
     assert_eq!(rows.count(), 2, "{out}");
 }
+
+/// Declarations that cannot describe a test are refused with exit 2 naming the setting: a
+/// limiter that engages above its own limit (it read as `compliant`: no limiting phase), and
+/// a nominal frequency no grid has (it gave a control deficiency).
+#[test]
+fn contradictory_or_absurd_declarations_are_refused() {
+    let demo = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/demo/compliant");
+    let (csv, toml) = (format!("{demo}.csv"), format!("{demo}.toml"));
+    let base = ["check", csv.as_str(), "--conditions", toml.as_str()];
+    let with = |extra: &[&'static str]| {
+        base.iter()
+            .copied()
+            .chain(extra.iter().copied())
+            .collect::<Vec<_>>()
+    };
+    refused(
+        &with(&["--i-th", "2.0"]),
+        2,
+        &[
+            "`--i-th` = 2",
+            "must not exceed the declared I_max = 1.5 pu",
+        ],
+    );
+    refused(
+        &with(&["--f-nom", "1e9"]),
+        2,
+        &["`--f-nom`", "from 1 to 1000 Hz"],
+    );
+    refused(&with(&["--f-nom", "0.5"]), 2, &["`--f-nom`"]);
+}

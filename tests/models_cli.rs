@@ -151,7 +151,7 @@ fn simulate_reproduces_a_fixture_byte_for_byte() {
 #[test]
 fn simulate_refuses_bad_requests_with_exit_2() {
     let dir = temp_dir("models-bad");
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 7] = [
         (
             &["--model", "droop", "--i-max", "1.4", "-o", "x.txt"],
             "unknown output format",
@@ -161,8 +161,19 @@ fn simulate_refuses_bad_requests_with_exit_2() {
             "neither a built-in model",
         ),
         (
-            &["--model", "droop", "--i-max", "0.5", "-o", "x.csv"],
+            &[
+                "--model", "droop", "--i-max", "0.5", "--i-th", "0.5", "-o", "x.csv",
+            ],
             "pre-jump current",
+        ),
+        // A limit `check` would refuse in the conditions file beside the trace.
+        (
+            &["--model", "droop", "--i-max", "1.15", "-o", "x.csv"],
+            "from I_th = 1.2 pu",
+        ),
+        (
+            &["--model", "droop", "--i-max", "1e9", "-o", "x.csv"],
+            "to 100 pu",
         ),
         (
             &[

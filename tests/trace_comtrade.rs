@@ -725,3 +725,14 @@ fn non_growing_endsamp_is_read_as_counts_with_a_warning() {
     let e = parse_ascii(&zero, &dat).unwrap_err();
     assert!(e.message.contains("neither grow"), "{e}");
 }
+
+/// A sample rate no recording has (1e308 Hz) collapses the time axis to nothing; it is
+/// refused at its line, with the accepted range.
+#[test]
+fn an_absurd_sample_rate_is_refused_at_its_line() {
+    let dat = bytes("dparrini-python-comtrade/sample_ascii.dat");
+    let cfg = ascii_cfg().replace("\n1\n1200,40\n", "\n1\n1e308,40\n");
+    let e = parse_ascii(&cfg, &dat).unwrap_err();
+    assert!(e.message.contains("'1e308,40' is not samp,endsamp"), "{e}");
+    assert!(e.fix.contains("0 to 1e9"), "{e}");
+}

@@ -129,6 +129,17 @@ impl CheckInput {
                 ),
             });
         }
+        if r.bound.i_th_pu > i_max_pu {
+            return Err(Error::Settings {
+                field: "i_th_pu",
+                value: r.bound.i_th_pu,
+                reason: format!(
+                    "the limiter engagement threshold must not exceed the declared I_max = \
+                     {i_max_pu} pu (the limiter engages at its limit at the latest; declare \
+                     `i_th_pu` at most I_max)"
+                ),
+            });
+        }
         req.mono.validate(r.bound.i_th_pu)?;
         if req.mono.i_max_hi_pu < i_max_pu {
             return Err(Error::Settings {

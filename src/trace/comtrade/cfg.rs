@@ -272,9 +272,16 @@ fn counts_as_cumulative(
     Ok(out)
 }
 
+/// The highest sample rate a rate line may give (Hz).
+const MAX_RATE_HZ: f64 = 1e9;
+
 fn rate_line(file: &str, no: usize, line: &str) -> InputResult<Rate> {
     let f = fields(line);
-    let samp = f.first().and_then(|s| finite(s)).filter(|&s| s >= 0.0);
+    // Above 1 GHz a rate is no recording's: its time axis would collapse to nothing.
+    let samp = f
+        .first()
+        .and_then(|s| finite(s))
+        .filter(|&s| (0.0..=MAX_RATE_HZ).contains(&s));
     let end = f.get(1).and_then(|s| {
         s.parse::<u64>().ok().or_else(|| {
             finite(s)
@@ -288,7 +295,7 @@ fn rate_line(file: &str, no: usize, line: &str) -> InputResult<Rate> {
             file,
             no,
             format!("sample-rate line '{}' is not samp,endsamp", sanitize(line)),
-            "write the rate in Hz (≥ 0) and the last sample number, e.g. '1200,40'",
+            "write the rate in Hz (0 to 1e9) and the last sample number, e.g. '1200,40'",
         )),
     }
 }
