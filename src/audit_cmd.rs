@@ -9,11 +9,17 @@ use std::io::IsTerminal;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+/// Most worker threads `--jobs` starts.
+const MAX_JOBS: usize = 1024;
+
 /// Runs the audit (or the merge); returns what to print on stdout and the exit code.
 pub fn run(a: &AuditArgs) -> Result<(String, u8)> {
     if let Some(n) = a.jobs {
         if n == 0 {
             bail!("--jobs 0: give at least one worker thread");
+        }
+        if n > MAX_JOBS {
+            bail!("--jobs {n}: at most {MAX_JOBS} worker threads (each holds a check's series; more than the cores only wait)");
         }
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
