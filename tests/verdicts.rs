@@ -519,3 +519,32 @@ fn a_gap_after_the_jump_is_inconclusive() {
     let r = check(&write_trace(&dir, "coarse", &coarse), 1.3, 0.0);
     assert_eq!(r.class, Class::InsufficientMargin, "{:?}", r.reasons);
 }
+
+/// A trace on twice the power base with Q mapped: its measured operating point (P = 2 pu) has
+/// no steady state on the declared network. That was an input error (exit 2, "raise the
+/// SCR"); the declared point is used instead and `p_pre` names the mismatch.
+#[test]
+fn a_trace_on_another_power_base_is_data_inconsistent() {
+    let dir = tmp("base2");
+    let mut t = synthetic(1.3, &BoundSettings::default(), 50e-6);
+    t.channels[0].values.iter_mut().for_each(|v| *v *= 2.0);
+    let n = t.time_s.len();
+    t.channels.push(gfmcheck::trace::Channel {
+        name: "Q_POI".into(),
+        unit: "pu".into(),
+        values: vec![0.0; n],
+    });
+    let path = write_trace(&dir, "base2", &t);
+    let text = "[test]\ndtheta_deg = -25.0\njump_time_s = 0.2\ni_max_pu = 1.3\n\
+                [operating_point]\np_pre_pu = 1.0\nq_pre_pu = 0.0\np_ref = \"poi\"\nq_ref = \"grid\"\n\
+                [trace]\nmap = { p_poi = \"P_POI [pu]\", i2 = \"I2 [pu]\", q_poi = \"Q_POI [pu]\" }\n";
+    let input = CheckInput::resolve(CheckRequest {
+        trace_path: path,
+        flags: Declaration::parse("test", text).unwrap(),
+        ..CheckRequest::default()
+    })
+    .unwrap();
+    let r = run(&input).unwrap();
+    assert_eq!(r.class, Class::DataInconsistent, "{:?}", r.reasons);
+    assert!(r.reasons[0].contains("`p_pre`"), "{:?}", r.reasons);
+}

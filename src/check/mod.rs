@@ -571,27 +571,29 @@ fn operating_point(input: &CheckInput, measured: &Measured, t0: f64) -> (TestCon
     let pre = |v: &[f64]| consistency::pre_mean(&measured.time_s, v, t0);
     let p = pre(&measured.p_poi_pu);
     let q = measured.q_poi_pu.as_deref().and_then(pre);
-    match (p, q) {
-        (Some(p), Some(q)) => {
-            let mut m = c.clone();
-            m.p_pre_pu = p;
-            m.q_pre_pu = q;
-            m.p_ref = PqReference::Poi;
-            m.q_ref = PqReference::Poi;
-            let text = format!("measured at the POI before the jump: P = {} pu, Q = {} pu (the bound uses these; the P/Q reference convention was not needed)", short(p), short(q));
-            (m, text)
-        }
-        _ => (
-            c.clone(),
-            format!(
-                "declared: P_pre = {} pu at the {}, Q_pre = {} pu at the {}",
-                short(c.p_pre_pu),
-                c.p_ref,
-                short(c.q_pre_pu),
-                c.q_ref
-            ),
-        ),
+    let declared = format!(
+        "declared: P_pre = {} pu at the {}, Q_pre = {} pu at the {}",
+        short(c.p_pre_pu),
+        c.p_ref,
+        short(c.q_pre_pu),
+        c.q_ref
+    );
+    let (Some(p), Some(q)) = (p, q) else {
+        return (c.clone(), declared);
+    };
+    let mut m = c.clone();
+    m.p_pre_pu = p;
+    m.q_pre_pu = q;
+    m.p_ref = PqReference::Poi;
+    m.q_ref = PqReference::Poi;
+    if Plant::new(&m).is_err() {
+        // A trace on another power base, or a network declared too weak: the declared point
+        // is used, and `p_pre` / `q_pre` hold the trace against it.
+        let text = format!("{declared} (the trace's P = {} pu, Q = {} pu before the jump have no steady state on the declared network)", short(p), short(q));
+        return (c.clone(), text);
     }
+    let text = format!("measured at the POI before the jump: P = {} pu, Q = {} pu (the bound uses these; the P/Q reference convention was not needed)", short(p), short(q));
+    (m, text)
 }
 
 /// The trace's pre-jump ripple (max − min of P_poi in the pre-window), at least `dip_tol_pu`.
