@@ -6,7 +6,9 @@ use crate::table::Format;
 use anyhow::{bail, Context, Result};
 use gfmcheck::error::sanitize;
 use gfmcheck::sim::model::Model;
-use gfmcheck::sim::output::{conditions_toml, to_trace, Declared, I2, P_POI, Q_POI, V_ABC, V_POI};
+use gfmcheck::sim::output::{
+    conditions_toml, to_trace, Declared, I2, I_ABC, P_POI, Q_POI, V_ABC, V_POI,
+};
 use gfmcheck::sim::validate::{self, ValidateSettings};
 use gfmcheck::sim::SimSettings;
 use gfmcheck::trace::save::{save, SaveFormat};
@@ -83,6 +85,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<(String, u8)> {
             ("q_poi", Q_POI),
             ("v_poi", V_POI),
             ("v_abc", &V_ABC.join(",")),
+            ("i_abc", &I_ABC.join(",")),
         ]),
         filter_ms: a.filter_ms,
     };

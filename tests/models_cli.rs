@@ -384,7 +384,9 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
     let xs = r["conditions"]["source_x_pu"].as_f64().unwrap();
     assert!((xs - 0.1).abs() < 0.01, "inferred {xs}");
 
-    let no_angle = minimal.replace(", v_abc = \"VA [pu],VB [pu],VC [pu]\"", "");
+    let no_angle = minimal
+        .replace(", i_abc = \"IA [pu],IB [pu],IC [pu]\"", "")
+        .replace(", v_abc = \"VA [pu],VB [pu],VC [pu]\"", "");
     let phase1 = write("no-angle.toml", &no_angle);
     let r = check_json(&out, &phase1, &[]);
     assert_eq!(r["class"], "compliant", "{}", r["reasons"]);
@@ -445,4 +447,54 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
     let r = check_json(&out, &dir.join("minimal.toml"), &["--dtheta", "-15"]);
     assert_eq!(r["class"], "data_inconsistent");
     assert_eq!(item(&r, "jump_angle")["outcome"], "fail");
+}
+
+/// With the POI phase currents mapped beside the voltages, the grid impedance the trace
+/// shows is held against the declared SCR and X/R (`grid_impedance`). On the droop's run at
+/// SCR 3, X/R 6 (Lg = 1/3 pu): the fit is within 0.5 % of it. Declared SCR 4, 2.5 or X/R 3,
+/// each of which passes every other check on this trace, is `data_inconsistent` naming the
+/// impedance; a wrong SCR moved the bound and made the class a finding before.
+#[test]
+fn a_mis_declared_grid_is_caught_by_the_phase_quantities() {
+    let dir = temp_dir("models-grid");
+    let out = dir.join("droop.csv");
+    simulate(
+        &[
+            "--model",
+            "droop",
+            "--i-max",
+            "1.6",
+            "--dtheta",
+            "-25",
+            "--duration",
+            "0.6",
+            "--output-step",
+            "5e-5",
+        ],
+        &out,
+    );
+    let declared = std::fs::read_to_string(out.with_extension("toml")).unwrap();
+    assert!(declared.contains("i_abc"), "{declared}");
+    let grid = |r: &serde_json::Value| {
+        r["consistency"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["check"] == "grid_impedance")
+            .cloned()
+            .unwrap()
+    };
+    let r = check_beside(&out, &[]);
+    let g = grid(&r);
+    assert_eq!(g["outcome"], "pass", "{g}");
+    let z = (1.0f64 / 3.0).hypot(1.0 / 18.0);
+    assert!(
+        (g["measured"].as_f64().unwrap() - z).abs() < 0.005 * z,
+        "{g}"
+    );
+    for wrong in [["--scr", "4"], ["--scr", "2.5"], ["--xr", "3"]] {
+        let r = check_beside(&out, &wrong);
+        assert_eq!(r["class"], "data_inconsistent", "{wrong:?}");
+        assert_eq!(grid(&r)["outcome"], "fail", "{wrong:?}: {}", grid(&r));
+    }
 }

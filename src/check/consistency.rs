@@ -18,6 +18,8 @@ pub enum CrossCheck {
     QPre,
     /// Declared |v_poi(0−)| vs the pre-jump mean of |v_poi| (when mapped).
     VPoi,
+    /// Declared grid impedance vs the one the POI phase voltages and currents show.
+    GridImpedance,
     /// Declared jump instant vs the one the trace shows.
     JumpTime,
     /// Declared Δθ vs the settled shift of the POI voltage's angle (phase voltages mapped).
@@ -46,6 +48,7 @@ impl CrossCheck {
             Self::PPre => "p_pre",
             Self::QPre => "q_pre",
             Self::VPoi => "v_poi",
+            Self::GridImpedance => "grid_impedance",
             Self::JumpTime => "jump_time",
             Self::JumpAngle => "jump_angle",
             Self::InitialExcursion => "initial_excursion",
@@ -212,6 +215,9 @@ pub(super) struct Inputs<'a> {
     pub(super) span_needed_s: f64,
     /// The pack's EMT measurement delay (s): the trace's response starts this long after t0.
     pub(super) emt_delay_s: f64,
+    /// The `grid_impedance` cross-check, made while the phase vectors were at hand; `None`
+    /// without phase voltages and currents.
+    pub(super) grid_impedance: Option<Consistency>,
     /// The `jump_angle` cross-check, made first (it decides whether a source reactance may be
     /// inferred); `None` without phase voltages.
     pub(super) jump_angle: Option<Consistency>,
@@ -249,6 +255,7 @@ pub(super) fn cross_check(x: &Inputs) -> Vec<Consistency> {
     let mut out = vec![p_pre(x)];
     out.extend(q_pre(x));
     out.extend(v_poi(x));
+    out.extend(x.grid_impedance.clone());
     let sampling = sampling(x);
     out.push(jump_time(x));
     out.extend(x.jump_angle.clone());
@@ -669,6 +676,118 @@ pub(super) fn jump_angle_in_phase1(
         }
     );
     c
+}
+
+/// The grid impedance the POI phase voltages and currents show (`super::grid`) against the
+/// declared `Rg + jXg`, when both are mapped and the trace was measured at the POI; `None`
+/// otherwise. Not evaluated when the fit cannot be made, when the voltage misses `v_bus +
+/// Zg·i` by more than 2 % (RMS: the measurement point is not the POI, or the bus is not
+/// stiff), or when the fit is uncertain by more than half the tolerance.
+pub(super) fn grid_impedance(
+    measured: &Measured,
+    t0_s: f64,
+    plant: &Plant,
+    tols: &ConsistencyTolerances,
+) -> Option<Consistency> {
+    use super::grid::{fit, Phasors, Unfit};
+    let (v, i) = (
+        measured.v_alpha_beta.as_ref()?,
+        measured.i_alpha_beta.as_ref()?,
+    );
+    let c = Consistency::new(CrossCheck::GridImpedance, "pu");
+    let t = &measured.time_s;
+    let pre = |x: Option<&Vec<f64>>| x.and_then(|x| pre_mean(t, x, t0_s));
+    let (Some(v_pre_pu), Some(i_pre_pu), Some(p_pre_pu)) = (
+        pre(measured.v_poi_pu.as_ref()),
+        pre(measured.i2_pu.as_ref()),
+        pre(Some(&measured.p_poi_pu)),
+    ) else {
+        return Some(
+            c.not_evaluated("no pre-jump |v_poi| and |i2| in pu to scale the phase quantities"),
+        );
+    };
+    let ph = Phasors {
+        time_s: t,
+        v,
+        i,
+        v_pre_pu,
+        i_pre_pu,
+        p_pre_pu,
+    };
+    let cond = &plant.conditions;
+    let g = match fit(&ph, t0_s, cond.f_nom_hz, cond.dtheta_rad) {
+        Ok(g) => g,
+        Err(Unfit::TooShort) => {
+            return Some(c.not_evaluated(
+                "fewer than two cycles before the jump, or too few samples after it",
+            ))
+        }
+        Err(Unfit::NoScale) => {
+            return Some(c.not_evaluated(
+                "no pre-jump power (or |v_poi|, |i2|) to scale the phase quantities and give \
+                 the current's direction",
+            ))
+        }
+        Err(Unfit::Singular) => {
+            return Some(c.not_evaluated(
+                "the current does not change enough after the jump to separate the grid's \
+                 impedance from the bus voltage",
+            ))
+        }
+    };
+    let (rd, xd) = (plant.rg_pu, plant.lg_pu);
+    let zd = rd.hypot(xd);
+    let tol = tols.grid_impedance_rel * zd;
+    let z = g.r_pu.hypot(g.x_pu);
+    // The SCR by the declared convention (`zg`): 1/Xg or 1/|Zg|.
+    let scr = match cond.zg {
+        crate::conditions::GridImpedance::Reactance => 1.0 / g.x_pu,
+        crate::conditions::GridImpedance::Magnitude => 1.0 / z,
+    };
+    let shown = format!(
+        "Rg + jXg = {} + j{} pu (SCR {}, X/R {})",
+        short(g.r_pu),
+        short(g.x_pu),
+        short(scr),
+        short(g.x_pu / g.r_pu)
+    );
+    if g.residual_rel > 0.02 {
+        return Some(c.not_evaluated(format!(
+            "the POI voltage misses v_bus + Zg·i2 by {} % (RMS) with the best {shown}: the \
+             measurement point is not the POI, or the bus is not stiff",
+            short(100.0 * g.residual_rel)
+        )));
+    }
+    if g.uncertainty_pu > 0.5 * tol {
+        return Some(c.not_evaluated(format!(
+            "the fit gives {shown} only to ±{} pu (more than half the tolerance)",
+            short(g.uncertainty_pu)
+        )));
+    }
+    let off = (g.r_pu - rd).hypot(g.x_pu - xd);
+    let mut c = c.compare(zd, z, tol, "");
+    c.outcome = if off <= tol {
+        CrossOutcome::Pass
+    } else {
+        CrossOutcome::Fail
+    };
+    c.note = format!(
+        "the POI phase voltages and currents over the 2 cycles before the jump and 100 ms \
+         after it follow v_bus + Zg·i2 with {shown}, ±{} pu; declared {} + j{} pu (SCR {}, X/R \
+         {}): {} % apart (tolerance {} %){}",
+        short(g.uncertainty_pu),
+        short(rd),
+        short(xd),
+        short(cond.scr),
+        short(cond.xr),
+        short(100.0 * off / zd),
+        short(100.0 * tols.grid_impedance_rel),
+        match c.outcome {
+            CrossOutcome::Fail => " (are the SCR, X/R and `zg` right?)",
+            _ => "",
+        }
+    );
+    Some(c)
 }
 
 /// Mean of `v` over `[a, b)`, `None` without samples there.

@@ -6,6 +6,7 @@
 
 mod angle;
 mod consistency;
+mod grid;
 mod optimum;
 mod outcome;
 mod phase1;
@@ -16,7 +17,7 @@ pub use consistency::{Consistency, CrossCheck, CrossOutcome};
 pub use outcome::*;
 
 use crate::bound::{self, cache::BoundCache, solve::SolveStatus, BoundSettings};
-use crate::conditions::{PqReference, TestConditions};
+use crate::conditions::{MeasurementPoint, PqReference, TestConditions};
 use crate::declaration::Declaration;
 use crate::dip::{proposition1, Dip};
 use crate::equivalent::{CurvePoint, DipCurve, Equivalent, Reading};
@@ -251,7 +252,14 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     // source reactance, one that explains Phase 1 is inferred and used (`source`).
     let tols = input.pack.consistency();
     let voltage_angle = consistency::jump_angle(&measured, t0, &conditions, &tols);
+    let grid_impedance = match input.measurement_point {
+        None | Some(MeasurementPoint::Poi) => {
+            consistency::grid_impedance(&measured, t0, &declared, &tols)
+        }
+        Some(_) => None,
+    };
     measured.v_alpha_beta = None;
+    measured.i_alpha_beta = None;
     let overrides = input.pack.measurement_overrides(conditions.f_nom_hz);
     let pre_window_s = overrides.pre_window_s.unwrap_or(DEFAULT_PRE_WINDOW_S);
     let noise = noise_pu(&measured, t0, pre_window_s, s.dip_tol_pu);
@@ -351,6 +359,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         span_needed_s: span_needed,
         emt_delay_s,
         jump_angle,
+        grid_impedance,
         source: source_fit,
     });
     let cases = case_check(input);

@@ -273,6 +273,7 @@ mod tests {
             q_poi_pu: None,
             v_poi_pu: None,
             v_alpha_beta: None,
+            i_alpha_beta: None,
             jump_time_s: Some(0.1),
             provenance: Vec::new(),
         }

@@ -109,6 +109,9 @@ pub struct Measured {
     /// The α and β components of the POI voltage space vector (unfiltered, the file's unit:
     /// only the angle is used) when the phase voltages are mapped (`v_abc`, or `p_abc`).
     pub v_alpha_beta: Option<[Vec<f64>; 2]>,
+    /// The α and β components of the grid-side current's space vector (unfiltered, the
+    /// file's unit and sign) when the phase currents are mapped (`i_abc`, or `p_abc`).
+    pub i_alpha_beta: Option<[Vec<f64>; 2]>,
     /// Jump instant (s), declared or detected; `None` when neither.
     pub jump_time_s: Option<f64>,
     /// Every choice and conversion, in order, as sentences.
@@ -415,6 +418,7 @@ impl MappingSpec {
         let q_poi_pu = self.reactive(file, &chans, time_s, abc.as_deref(), sign, &mut prov)?;
         let v_poi_pu = self.voltage(file, &chans, time_s, &mut prov)?;
         let v_alpha_beta = self.voltage_vector(file, &chans, n, &mut prov)?;
+        let i_alpha_beta = self.current_vector(file, &chans, n)?;
         // i_abc gives |i2| only when no current is mapped otherwise.
         let i2_abc = self.get("i2_abc").or_else(|| {
             (self.get("i2_dq").is_none() && self.get("i2").is_none())
@@ -547,6 +551,7 @@ impl MappingSpec {
             q_poi_pu,
             v_poi_pu,
             v_alpha_beta,
+            i_alpha_beta,
             jump_time_s,
             provenance: prov,
         })

@@ -114,8 +114,7 @@ impl MappingSpec {
         }
     }
     /// The α and β components of the POI phase voltages, `(2/3)(va + a·vb + a²·vc)`, in the
-    /// file's unit (only their angle is used), from `v_abc` or the voltages of `p_abc`;
-    /// `None` when neither is mapped.
+    /// file's unit, from `v_abc` or the voltages of `p_abc`; `None` when neither is mapped.
     pub(super) fn voltage_vector(
         &self,
         file: &str,
@@ -123,16 +122,41 @@ impl MappingSpec {
         n: usize,
         prov: &mut Vec<String>,
     ) -> InputResult<Option<[Vec<f64>; 2]>> {
-        let c = if let Some(e) = self.get("v_abc") {
-            columns(file, chans, e, 3, "v_abc")?
+        let v = self.phase_vector(file, chans, n, "v_abc", 0..3)?;
+        if v.is_some() {
+            prov.push("the POI voltage's angle from the space vector of its phase voltages".into());
+        }
+        Ok(v)
+    }
+
+    /// The same for the grid-side phase currents, from `i_abc` or the currents of `p_abc`.
+    pub(super) fn current_vector(
+        &self,
+        file: &str,
+        chans: &Channels<'_>,
+        n: usize,
+    ) -> InputResult<Option<[Vec<f64>; 2]>> {
+        self.phase_vector(file, chans, n, "i_abc", 3..6)
+    }
+
+    /// `(2/3)(xa + a·xb + a²·xc)` of the three channels mapped as `key`, or of columns
+    /// `of_p_abc` of `p_abc` (`va,vb,vc,ia,ib,ic`).
+    fn phase_vector(
+        &self,
+        file: &str,
+        chans: &Channels<'_>,
+        n: usize,
+        key: &str,
+        of_p_abc: std::ops::Range<usize>,
+    ) -> InputResult<Option<[Vec<f64>; 2]>> {
+        let c = if let Some(e) = self.get(key) {
+            columns(file, chans, e, 3, key)?
         } else if let Some(e) = self.get("p_abc") {
-            let mut c = columns(file, chans, e, 6, "p_abc")?;
-            c.truncate(3);
-            c
+            let c = columns(file, chans, e, 6, "p_abc")?;
+            c[of_p_abc].to_vec()
         } else {
             return Ok(None);
         };
-        prov.push("the POI voltage's angle from the space vector of its phase voltages".into());
         let (a, b, cc) = (&c[0].values, &c[1].values, &c[2].values);
         let alpha = (0..n)
             .map(|k| (2.0 / 3.0) * (a[k] - 0.5 * (b[k] + cc[k])))

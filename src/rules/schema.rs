@@ -510,6 +510,10 @@ pub struct ConsistencyTolerances {
     /// Longest sample step allowed between the jump and the Phase-2 window's end (ms), or
     /// four times the median step there if that is longer: a gap hides the dip. Default 1.
     pub max_step_ms: f64,
+    /// Declared grid impedance vs the one the POI phase voltages and currents show, relative
+    /// to the declared |Zg| (complex difference). Default 0.05 (SCR 3 declared for SCR 3.2
+    /// passes; SCR 4, or X/R 3 for 6, fails).
+    pub grid_impedance_rel: f64,
 }
 
 impl Default for ConsistencyTolerances {
@@ -526,6 +530,7 @@ impl Default for ConsistencyTolerances {
             geometric_samples: 3,
             source_x_max_pu: 0.4,
             max_step_ms: 1.0,
+            grid_impedance_rel: 0.05,
         }
     }
 }

@@ -20,6 +20,8 @@ pub const Q_POI: &str = "Q_POI";
 pub const V_POI: &str = "V_POI";
 /// The POI phase voltages (mapped as `v_abc`, so `check` measures the jump angle).
 pub const V_ABC: [&str; 3] = ["VA", "VB", "VC"];
+/// The grid-side phase currents (mapped as `i_abc`, so `check` measures the grid impedance).
+pub const I_ABC: [&str; 3] = ["IA", "IB", "IC"];
 
 /// The run as a trace; `filter_ms` (> 0) low-passes P_POI and Q_POI.
 pub fn to_trace(rec: &Record, filter_ms: Option<f64>) -> Trace {
@@ -42,9 +44,9 @@ pub fn to_trace(rec: &Record, filter_ms: Option<f64>) -> Trace {
             pu(V_ABC[0], va),
             pu(V_ABC[1], vb),
             pu(V_ABC[2], vc),
-            pu("IA", ia),
-            pu("IB", ib),
-            pu("IC", ic),
+            pu(I_ABC[0], ia),
+            pu(I_ABC[1], ib),
+            pu(I_ABC[2], ic),
             pu("I_REF", rec.i_ref_pu.clone()),
             ("LIMITED".to_string(), String::new(), rec.limited.clone()),
         ],
