@@ -23,7 +23,7 @@ use std::sync::{Arc, Mutex};
 
 /// First bytes of a disk entry (format version 2: `opposing_sign`, and P_min^ph2 as the
 /// non-opposing extreme for positive jumps).
-const MAGIC: &[u8; 8] = b"GFMBND02";
+const MAGIC: &[u8; 8] = b"GFMBND03";
 
 /// Bytes per trajectory sample on disk: five `f64` and the phase byte.
 const SAMPLE_BYTES: usize = 5 * 8 + 1;
@@ -185,8 +185,18 @@ pub fn key(conditions: &TestConditions, settings: &BoundSettings, i_max_pu: f64)
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// SHA-256 of an entry's name (its key) and its bytes: a damaged or edited entry, or one
+/// copied under another key, is a miss.
+fn seal(path: &Path, body: &[u8]) -> [u8; 32] {
+    let mut h = Sha256::new();
+    h.update(path.file_stem().map_or(&[][..], |s| s.as_encoded_bytes()));
+    h.update(body);
+    h.finalize().into()
+}
+
 /// Entry layout: MAGIC, u64 length of the JSON header, the bound as JSON (without its
-/// trajectory), u64 sample count, the samples (five little-endian `f64`, the phase byte).
+/// trajectory), u64 sample count, the samples (five little-endian `f64`, the phase byte),
+/// then the [`seal`] of all that.
 fn write_entry(path: &Path, b: &Bound) -> std::io::Result<()> {
     let head = serde_json::to_vec(b).map_err(std::io::Error::other)?;
     let mut out = Vec::with_capacity(32 + head.len() + b.trajectory.len() * SAMPLE_BYTES);
@@ -200,6 +210,8 @@ fn write_entry(path: &Path, b: &Bound) -> std::io::Result<()> {
         }
         out.push(s.phase);
     }
+    let sealed = seal(path, &out);
+    out.extend_from_slice(&sealed);
     if let Some(parent) = path.parent() {
         std::fs::create_dir_all(parent)?;
     }
@@ -211,7 +223,11 @@ fn write_entry(path: &Path, b: &Bound) -> std::io::Result<()> {
 
 fn read_entry(path: &Path) -> Option<Bound> {
     let bytes = std::fs::read(path).ok()?;
-    let rest = bytes.strip_prefix(MAGIC.as_slice())?;
+    let (body, sealed) = bytes.split_last_chunk::<32>()?;
+    if seal(path, body) != *sealed {
+        return None;
+    }
+    let rest = body.strip_prefix(MAGIC.as_slice())?;
     let (head_len, rest) = take_u64(rest)?;
     let head_len = usize::try_from(head_len).ok()?;
     let head = rest.get(..head_len)?;
@@ -315,6 +331,16 @@ mod tests {
         let bytes = std::fs::read(&file).unwrap();
         std::fs::write(&file, &bytes[..bytes.len() - 3]).unwrap();
         assert!(read_entry(&file).is_none());
+        // Nor is an edited one (a value's last byte flipped), or one under another key.
+        let mut edited = bytes.clone();
+        edited[bytes.len() - 40] ^= 1;
+        std::fs::write(&file, &edited).unwrap();
+        assert!(read_entry(&file).is_none());
+        std::fs::write(&file, &bytes).unwrap();
+        assert!(read_entry(&file).is_some());
+        let moved = file.with_file_name("0000.bin");
+        std::fs::rename(&file, &moved).unwrap();
+        assert!(read_entry(&moved).is_none());
         std::fs::remove_dir_all(&dir).ok();
     }
 }
