@@ -1306,4 +1306,11 @@ fn fuzz_found_inputs_are_errors() {
     let e = parse_err(&std::fs::read(path).unwrap(), &ReadOptions::default());
     assert_eq!(e.location, Some(Location::Byte(158)), "{e}");
     assert!(e.message.contains("damaged MCAP data"), "{e}");
+    // Its channel's topic claims 4 GiB: refused before the crate allocates for it (that
+    // aborted the process under a 4 GB address-space limit).
+    assert!(
+        e.message
+            .contains("a length inside the record (opcode 0x04)"),
+        "{e}"
+    );
 }

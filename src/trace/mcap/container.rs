@@ -1,15 +1,21 @@
-//! The MCAP container: the magic at byte 0, then every message streamed through the `mcap`
-//! crate's sans-IO reader (chunks decompressed record by record) with chunk, data-section and
-//! summary CRCs checked, the end magic required, records capped in length and the total
-//! decompressed size capped relative to the file's. A truncated or damaged file, bytes after
+//! The MCAP container: the magic at byte 0, then every record streamed through the `mcap`
+//! crate's sans-IO linear reader (chunks decompressed record by record) with chunk,
+//! data-section and summary CRCs checked, the end magic required, records capped in length,
+//! the lengths nested in each record checked before it is parsed (`lengths`), and the total
+//! decompressed size capped relative to the file's; schemas and channels are collected as
+//! they come, and a message after the data end record is refused. A truncated or damaged file, bytes after
 //! the end magic, or a decompression bomb is an error naming a byte offset.
 //!
 //! It does not decode message payloads (that is `json` and `proto`) and ignores attachments and
 //! metadata records.
 
+use super::lengths;
 use crate::trace::{sanitize, InputError, InputResult, Location};
-use mcap::sans_io::{LinearReaderOptions, MessageReadEvent, MessageReader};
+use mcap::read::ChannelAccumulator;
+use mcap::records::{op, Record};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::{McapError, Message, MAGIC};
+use std::borrow::Cow;
 use std::io::Read;
 
 /// Largest record, or record inside a chunk, that is read (bytes): a damaged length cannot
@@ -80,13 +86,15 @@ pub(super) fn for_each_message(
         .with_record_length_limit(
             RECORD_LIMIT.min(usize::try_from(allowance).unwrap_or(RECORD_LIMIT)),
         );
-    let mut reader = MessageReader::new_with_options(options);
+    let mut reader = LinearReader::new_with_options(options.with_emit_chunks(false));
+    let mut channels = ChannelAccumulator::default();
+    let mut past_data_end = false;
     let mut fed = &head[..];
     let mut read = 0u64;
     let mut expanded = 0u64;
     while let Some(event) = reader.next_event() {
         match event.map_err(|e| container_error(file, len, read, &e))? {
-            MessageReadEvent::ReadRequest(want) => {
+            LinearReadEvent::ReadRequest(want) => {
                 let buf = reader.insert(want);
                 let n = if fed.is_empty() {
                     input.read(buf).map_err(|e| read_error(file, read, &e))?
@@ -99,12 +107,62 @@ pub(super) fn for_each_message(
                 reader.notify_read(n);
                 read += n as u64;
             }
-            MessageReadEvent::Message(message) => {
-                expanded += message.data.len() as u64 + MESSAGE_OVERHEAD;
-                if expanded > allowance {
-                    return Err(bomb(file, len, read, allowance));
+            LinearReadEvent::Record { opcode, data } => {
+                if !lengths::fit(opcode, data) {
+                    return Err(InputError::new(
+                        file,
+                        Some(Location::Byte(read)),
+                        format!(
+                            "damaged MCAP data at or before this byte: a length inside the \
+                             record (opcode 0x{opcode:02x}) runs past its end"
+                        ),
+                        HINT_DAMAGED,
+                    ));
                 }
-                on_message(message)?;
+                let bad = |e: McapError| container_error(file, len, read, &e);
+                if opcode == op::DATA_END {
+                    past_data_end = true;
+                    continue;
+                }
+                let record = mcap::parse_record(opcode, data).map_err(bad)?;
+                match record {
+                    // The summary repeats schemas and channels: not checked again.
+                    _ if past_data_end && opcode != op::MESSAGE => {}
+                    Record::Message { .. } if past_data_end => {
+                        return Err(InputError::new(
+                            file,
+                            Some(Location::Byte(read)),
+                            "a message after the data end record",
+                            HINT_DAMAGED,
+                        ))
+                    }
+                    Record::Schema { header, data } => {
+                        channels
+                            .add_schema(header, Cow::Owned(data.into_owned()))
+                            .map_err(bad)?;
+                    }
+                    Record::Channel(channel) => channels.add_channel(channel).map_err(bad)?,
+                    Record::Message { header, data } => {
+                        let channel = channels.get(header.channel_id).ok_or_else(|| {
+                            bad(McapError::UnknownChannel(
+                                header.sequence,
+                                header.channel_id,
+                            ))
+                        })?;
+                        expanded += data.len() as u64 + MESSAGE_OVERHEAD;
+                        if expanded > allowance {
+                            return Err(bomb(file, len, read, allowance));
+                        }
+                        on_message(Message {
+                            channel,
+                            sequence: header.sequence,
+                            log_time: header.log_time,
+                            publish_time: header.publish_time,
+                            data: Cow::Owned(data.into_owned()),
+                        })?;
+                    }
+                    _ => {}
+                }
             }
         }
     }

@@ -58,6 +58,7 @@
 
 mod container;
 mod json;
+mod lengths;
 mod proto;
 mod table;
 mod time;
