@@ -867,6 +867,31 @@ fn a_trip_and_a_current_block_are_detected_from_the_series() {
     assert!(result(&r, "I-no-trip").note.contains("not evaluated"));
 }
 
+/// P not back at the end, the current flowing: a fail on a trace running 2 s past the jump,
+/// inconclusive on one that ends 0.3 s after it (before `return_within`, 0.5 s by default),
+/// and a fail on that short trace again once |i2| shows the trip.
+#[test]
+fn p_not_back_on_a_short_trace_is_no_trip() {
+    let p = pack("miso-bpm015-i");
+    let away = Measurements {
+        returns: false,
+        ..good()
+    };
+    let outcome = |n: usize, i2: &[f64]| {
+        let time: Vec<f64> = (0..n).map(|k| k as f64 * 1e-3).collect();
+        let p_poi = vec![1.0; n];
+        let mut c = ctx(&away, -25.0, 1.0, false);
+        (c.time_s, c.p_poi_pu, c.i2_pu) = (&time, &p_poi, &i2[..n]);
+        result(&p.evaluate(&c), "I-no-trip").result
+    };
+    let flowing = vec![1.0; 3000];
+    assert_eq!(outcome(3000, &flowing), Outcome::Fail);
+    assert_eq!(outcome(1300, &flowing), Outcome::Inconclusive);
+    let mut cut = flowing.clone();
+    cut[1150..].iter_mut().for_each(|x| *x = 0.0);
+    assert_eq!(outcome(1300, &cut), Outcome::Fail);
+}
+
 #[test]
 fn info_criteria_warn_but_never_classify() {
     let p = pack("aemo-gfm");

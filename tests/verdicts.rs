@@ -514,10 +514,29 @@ fn a_gap_after_the_jump_is_inconclusive() {
         r.reasons
     );
 
+    // A gap that straddles the window's end (t0 + 51 ms) hides the recovery too.
+    let late = thinned(&|x| !(0.23..0.28).contains(&x));
+    let r = check(&write_trace(&dir, "late", &late), 1.3, 0.0);
+    assert!(
+        r.reasons.iter().any(|x| x.contains("`sample_gap`")),
+        "{:?}",
+        r.reasons
+    );
+
     // Every 20th row kept from 0.3 s on: 1 ms steps, after the window (t0 + 51 ms).
     let coarse = thinned(&|x| x < 0.3 || ((x / 50e-6).round() as i64) % 20 == 0);
     let r = check(&write_trace(&dir, "coarse", &coarse), 1.3, 0.0);
     assert_eq!(r.class, Class::InsufficientMargin, "{:?}", r.reasons);
+    // Exact 1 ms steps from 10 ms after the jump (a recorder's second rate): no gap, though
+    // 0.208 − 0.207 exceeds 1e-3 in floating point.
+    let two_rate = thinned(&|x| x < 0.21 || ((x / 50e-6).round() as i64) % 20 == 0);
+    let r = check(&write_trace(&dir, "two-rate", &two_rate), 1.3, 0.0);
+    let gap = r
+        .consistency
+        .iter()
+        .find(|c| c.check.as_str() == "sample_gap")
+        .unwrap();
+    assert_eq!(gap.outcome, CrossOutcome::Pass, "{}", gap.note);
 }
 
 /// A trace on twice the power base with Q mapped: its measured operating point (P = 2 pu) has

@@ -661,11 +661,10 @@ pub(super) fn jump_angle_in_phase1(
     let mut c = c.compare(declared, read, tol, "");
     c.note = format!(
         "{prefix}Phase 1 (P_poi and |i2| over the first {window}, {} samples, read together \
-         through a {} ms filter) follows a voltage stiff behind {} pu after a jump of {}{}° \
-         (±{}°): declared {}°{}",
+         through a {} ms filter) follows a voltage stiff behind a source reactance after a \
+         jump of {}{}° (±{}°): declared {}°{}",
         r.samples,
         short(super::phase1::READ_FILTER_S * 1e3),
-        short(r.x_pu),
         if r.at_edge { "at least " } else { "" },
         short(read),
         short(u),
@@ -706,6 +705,13 @@ pub(super) fn grid_impedance(
             c.not_evaluated("no pre-jump |v_poi| and |i2| in pu to scale the phase quantities"),
         );
     };
+    let cond = &plant.conditions;
+    // The bus's own frequency offset, as the jump angle reads it (none when unreadable).
+    let k = idx_at(t, t0_s);
+    let step = if k >= 2 { t[k - 1] - t[k - 2] } else { 0.0 };
+    let guard = tols.jump_time_s.max(2.0 * step);
+    let offset_hz =
+        super::angle::settled_shift(t, v, t0_s, guard, cond.f_nom_hz).map_or(0.0, |s| s.offset_hz);
     let ph = Phasors {
         time_s: t,
         v,
@@ -713,9 +719,9 @@ pub(super) fn grid_impedance(
         v_pre_pu,
         i_pre_pu,
         p_pre_pu,
+        offset_hz,
     };
-    let cond = &plant.conditions;
-    let g = match fit(&ph, t0_s, cond.f_nom_hz, cond.dtheta_rad) {
+    let g = match fit(&ph, t0_s, cond.f_nom_hz) {
         Ok(g) => g,
         Err(Unfit::TooShort) => {
             return Some(c.not_evaluated(
@@ -753,8 +759,9 @@ pub(super) fn grid_impedance(
     );
     if g.residual_rel > 0.02 {
         return Some(c.not_evaluated(format!(
-            "the POI voltage misses v_bus + Zg·i2 by {} % (RMS) with the best {shown}: the \
-             measurement point is not the POI, or the bus is not stiff",
+            "the POI voltage misses v_bus + Zg·i2 by {} % (RMS) with the best {shown}: noise \
+             on the phase quantities, a measurement point other than the POI, or a bus that is \
+             not stiff",
             short(100.0 * g.residual_rel)
         )));
     }
@@ -992,17 +999,18 @@ fn sampling(x: &Inputs) -> Consistency {
     Consistency::new(CrossCheck::Sampling, "samples").at_least(need as f64, n as f64, note)
 }
 
-/// The longest sample step from the jump to the Phase-2 window's end against `max_step_ms`
-/// (or four times the median step there, if longer): rows missing there (a cut, a decimated
-/// export, a logger's gap) hide the dip, and what is read across them is an interpolation.
 /// Fewest sample steps the Phase-2 window (from the jump to its end) must hold.
 const MIN_PHASE2_STEPS: usize = 4;
 
+/// The longest sample step from the jump to the Phase-2 window's end against `max_step_ms`
+/// (or four times the median step there, if longer): rows missing there (a cut, a decimated
+/// export, a logger's gap) hide the dip, and what is read across them is an interpolation.
 fn sample_gap(x: &Inputs) -> Consistency {
     let c = Consistency::new(CrossCheck::SampleGap, "ms");
     let t = &x.measured.time_s;
     let (a, b) = (idx_at(t, x.t0_s), idx_at(t, x.t0_s + x.span_needed_s));
-    let mut steps: Vec<(f64, f64)> = (a.max(1)..b.min(t.len()))
+    // The step that crosses the window's end counts too.
+    let mut steps: Vec<(f64, f64)> = (a.max(1)..(b + 1).min(t.len()))
         .map(|k| (t[k] - t[k - 1], t[k - 1]))
         .collect();
     if steps.len() < MIN_PHASE2_STEPS {
@@ -1021,7 +1029,8 @@ fn sample_gap(x: &Inputs) -> Consistency {
     steps.sort_by(|p, q| p.0.total_cmp(&q.0));
     let median = steps[steps.len() / 2].0;
     let allowed = (x.tol.max_step_ms * 1e-3).max(4.0 * median);
-    let ok = longest <= allowed;
+    // An exact 1 ms step is 0.208 − 0.207 in floating point: a relative ε more is no gap.
+    let ok = longest <= allowed * (1.0 + 1e-9);
     let note =
         format!(
         "longest sample step between the jump and the Phase-2 window's end ({} ms after it): {} \

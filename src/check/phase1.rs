@@ -19,13 +19,13 @@
 //! correlated as a first-order filter correlates white noise (`exp(−|Δt|/τ)`): so neither
 //! noise nor a response the frozen model does not explain passes for precision.
 //!
-//! It does not judge the reading (`consistency::jump_angle_in_phase1` does), and `check`
-//! consults it only when the terminal-stiff prediction fails and a reactance explains the
-//! excursion (`source::infer`): a unit that follows its terminal-stiff prediction is not
-//! held to a frozen-voltage model it need not follow beyond that.
+//! It does not judge the reading (`consistency::jump_angle_in_phase1` does). `check` makes
+//! it whenever |i2| is mapped and the phase voltages cannot decide Δθ (none mapped, or not
+//! readable), with or without a declared source reactance (`source::infer`); a reading the
+//! frozen-voltage model does not explain, or an uncertain one, is not evaluated.
 
 use crate::conditions::TestConditions;
-use crate::geometric::phase1_end_s;
+use crate::geometric::{phase1_end_from, phase1_end_s};
 use crate::ideal::IdealResponse;
 use crate::mapping::Measured;
 use crate::plant::Plant;
@@ -34,6 +34,12 @@ use crate::series::{idx_at, low_pass};
 /// The time constant both the trace and the prediction are read through (s): the paper's
 /// 1 ms measurement filter, about ten periods of the LC resonances it takes out.
 pub(crate) const READ_FILTER_S: f64 = 1e-3;
+
+/// Fewest samples of Phase 1 the reading is made on. On fewer, the LC filter's ringing
+/// aliased into them bends the two-parameter fit without showing in its residual: on the
+/// reference models sampled every 0.2–0.3 ms (3–4 samples) the reading was off by up to 1.7°
+/// while claiming ±0.4°; from 8 samples (every 100 µs at −25°) it was within 0.5°.
+const MIN_SAMPLES: usize = 8;
 
 /// At most this many samples of Phase 1 enter the fit (a finer trace is read at a stride).
 const MAX_SAMPLES: usize = 200;
@@ -273,8 +279,11 @@ fn golden(mut a: f64, mut b: f64, tol: f64, f: impl Fn(f64) -> f64) -> f64 {
 }
 
 /// Reads Δθ and `Xs` from Phase 1 of P_poi and |i2| (see the module's doc). Phase 1 ends
-/// where the terminal-stiff frozen current under the declared Δθ reaches I_th (at most 1 ms
-/// and a quarter cycle), or earlier where the trace's |i2| does.
+/// where the trace's |i2| reaches I_th, or earlier where the terminal-stiff frozen current
+/// under Δθ does (at most 1 ms and a quarter cycle). Δθ is the declared one; where that
+/// leaves too few samples (a declared jump larger than the trace's ends Phase 1 early), the
+/// trace's own Phase 1 is read, then reread over the window of the angle read, so a wrong
+/// declaration cannot shorten the window into an unreadable one.
 pub(crate) fn read(
     c: &TestConditions,
     m: &Measured,
@@ -283,18 +292,51 @@ pub(crate) fn read(
 ) -> Result<Phase1Angle, Unread> {
     let i2 = m.i2_pu.as_deref().ok_or(Unread::NoCurrent)?;
     let t = &m.time_s;
-    let stiff = Plant::new(c).map_err(|_| Unread::NoFit)?;
     let first = idx_at(t, t0);
     let reached = (first..t.len()).find(|&k| i2[k] >= set.i_th_pu);
-    let mut window_s = phase1_end_s(&stiff, set.i_th_pu);
-    if let Some(k) = reached {
-        window_s = window_s.min(t[k] - t0);
+    let traced_s = reached.map_or(f64::INFINITY, |k| t[k] - t0);
+    let need = set.min_samples.max(MIN_SAMPLES);
+    let count = |w: f64| idx_at(t, t0 + w + 1e-12).saturating_sub(first);
+    let stiff_s = |dtheta_rad: f64| -> Result<f64, Unread> {
+        let c = TestConditions {
+            dtheta_rad,
+            ..c.clone()
+        };
+        let plant = Plant::new(&c).map_err(|_| Unread::NoFit)?;
+        Ok(phase1_end_s(&plant, set.i_th_pu).min(traced_s))
+    };
+    let declared_s = stiff_s(c.dtheta_rad)?;
+    if count(declared_s) >= need {
+        return read_over(c, m, t0, set, declared_s);
     }
+    let own_s = phase1_end_from(None, c.f_nom_hz).min(traced_s);
+    if count(own_s) < need {
+        return Err(Unread::TooFew(count(declared_s)));
+    }
+    let first_read = read_over(c, m, t0, set, own_s)?;
+    let window_s = stiff_s(first_read.dtheta_rad)?;
+    if count(window_s) < need {
+        return Err(Unread::TooFew(count(window_s)));
+    }
+    if window_s < own_s {
+        return read_over(c, m, t0, set, window_s);
+    }
+    Ok(first_read)
+}
+
+/// [`read`] over `[t0, t0 + window_s]`.
+fn read_over(
+    c: &TestConditions,
+    m: &Measured,
+    t0: f64,
+    set: &Setting,
+    window_s: f64,
+) -> Result<Phase1Angle, Unread> {
+    let i2 = m.i2_pu.as_deref().ok_or(Unread::NoCurrent)?;
+    let t = &m.time_s;
+    let first = idx_at(t, t0);
     let last = idx_at(t, t0 + window_s + 1e-12);
     let count = last.saturating_sub(first);
-    if count < set.min_samples.max(3) {
-        return Err(Unread::TooFew(count));
-    }
     let pre = idx_at(t, t0 - set.pre_window_s);
     if first < pre + 2 {
         return Err(Unread::NoFit);
@@ -432,6 +474,30 @@ mod tests {
             );
             assert!(!r.at_edge);
         }
+    }
+
+    /// Declared −60° on a −25° trace every 50 µs: the declared jump's Phase 1 (its frozen
+    /// current reaches I_th within about 0.3 ms) holds too few samples; the trace's own
+    /// Phase 1 is read instead and reread over the window of the angle found, which is the
+    /// window a right declaration reads over (within a microsecond: the angles differ by
+    /// 0.001°), with the same result.
+    #[test]
+    fn a_declared_jump_too_large_does_not_shorten_the_reading_away() {
+        let m = frozen(-25.0, 0.1, 50e-6, 0.0);
+        let right = read(&declared(-25.0), &m, 0.1, &setting()).unwrap();
+        let stiff = Plant::new(&declared(-60.0)).unwrap();
+        let short = phase1_end_s(&stiff, 1.2);
+        assert!(short < MIN_SAMPLES as f64 * 50e-6, "{short}");
+        let wrong = read(&declared(-60.0), &m, 0.1, &setting()).unwrap();
+        assert!(
+            (wrong.window_s - right.window_s).abs() < 1e-6,
+            "{wrong:?} {right:?}"
+        );
+        assert!(
+            (wrong.dtheta_rad - right.dtheta_rad).abs().to_degrees() < 0.01
+                && (right.dtheta_rad.to_degrees() + 25.0).abs() < 0.05,
+            "{wrong:?} {right:?}"
+        );
     }
 
     #[test]

@@ -595,12 +595,18 @@ pub(super) fn eval_damping(b: Option<&Bounds>, ctx: &Context) -> Eval {
 }
 
 /// `no_trip`: not (|i2| < `i_min_pu` over the last `tail` while the pre-disturbance |i2| was
-/// ≥ `i_min_pu`), and, with `require_return` (default), `m.returns`.
+/// ≥ `i_min_pu`), and, with `require_return` (default), `m.returns`. P not yet back on a trace
+/// that ends before `return_within` after the jump (default 0.5 s) decides nothing: the
+/// current shows no trip, and a longer trace could show the return.
 pub(super) fn eval_trip(p: &TripParams, ctx: &Context) -> Eval {
     let m = ctx.m;
     let i_min = p.i_min_pu.unwrap_or(0.05);
     let tail = p.tail.and_then(|q| q.seconds(ctx.f_nom_hz)).unwrap_or(0.1);
     let require_return = p.require_return.unwrap_or(true);
+    let return_within = p
+        .return_within
+        .and_then(|q| q.seconds(ctx.f_nom_hz))
+        .unwrap_or(0.5);
     let return_ok = !require_return || m.returns;
     let mut threshold = format!("|i2| ≥ {} pu over the last {} s", num(i_min), num(tail));
     if require_return {
@@ -622,7 +628,7 @@ pub(super) fn eval_trip(p: &TripParams, ctx: &Context) -> Eval {
         pre.iter().sum::<f64>() / pre.len() as f64
     };
     let tripped = final_i < i_min && pre_i >= i_min;
-    Eval {
+    let eval = Eval {
         value: Some(final_i),
         unit: "pu",
         met: (!tripped && return_ok).into(),
@@ -640,6 +646,11 @@ pub(super) fn eval_trip(p: &TripParams, ctx: &Context) -> Eval {
         ),
         band: None,
         short: false,
+    };
+    if tripped {
+        eval
+    } else {
+        eval.within_trace(ctx, Some(return_within))
     }
 }
 

@@ -116,7 +116,7 @@ impl Metric {
             Metric::SustainedDisplacement => "band_pu, from",
             Metric::SettlesToPre => "band_pu",
             Metric::DampingRatio => "(none)",
-            Metric::NoTrip => "i_min_pu, tail, require_return",
+            Metric::NoTrip => "i_min_pu, tail, require_return, return_within",
             Metric::NoMomentaryCessation => "i_min_pu, exempt_initial",
             Metric::CurrentWithinDeclaredLimit => "require_not_engaged, tolerance_pu",
             Metric::Envelope => {
@@ -206,6 +206,7 @@ pub(super) struct TripParams {
     pub(super) i_min_pu: Option<f64>,
     pub(super) tail: Option<Quantity>,
     pub(super) require_return: Option<bool>,
+    pub(super) return_within: Option<Quantity>,
 }
 
 #[derive(Debug, Clone, Copy, Default, Deserialize)]

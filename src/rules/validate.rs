@@ -546,6 +546,7 @@ impl Validator<'_> {
                 let p: TripParams = self.typed(key, line, c)?;
                 nn("i_min_pu", p.i_min_pu)?;
                 time("tail", p.tail)?;
+                time("return_within", p.return_within)?;
                 Compiled::Trip(p)
             }
             Metric::NoMomentaryCessation => {
