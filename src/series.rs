@@ -23,26 +23,33 @@ pub fn held_above(
     level: f64,
     min_duration_s: f64,
 ) -> bool {
-    held_above_where(time_s, i2_pu, t0_s, level, min_duration_s, |_| true)
+    held_above_where(time_s, i2_pu, t0_s, level, min_duration_s, 0.0, |_| true)
 }
 
-/// [`held_above`] on a run of samples at least one of which satisfies `at(k)` (sample
-/// index): e.g. a current held while the power dips.
+/// [`held_above`] on a run of samples during which `at(k)` (sample index) holds over at
+/// least `overlap_s` (from the first such sample of the run to its last): e.g. a current held
+/// while the power dips, not one that reaches its level as the power comes back.
 pub fn held_above_where(
     time_s: &[f64],
     i2_pu: &[f64],
     t0_s: f64,
     level: f64,
     min_duration_s: f64,
+    overlap_s: f64,
     at: impl Fn(usize) -> bool,
 ) -> bool {
     let n = time_s.len().min(i2_pu.len());
-    let mut run: Option<(usize, bool)> = None;
+    // (start of the run, first and last sample of it where `at` holds)
+    let mut run: Option<(usize, Option<(usize, usize)>)> = None;
     for k in idx_at(&time_s[..n], t0_s)..n {
         if i2_pu[k] >= level {
-            let (s, seen) = run.get_or_insert((k, false));
-            *seen |= at(k);
-            if *seen && time_s[k] - time_s[*s] >= min_duration_s - 1e-12 {
+            let (s, seen) = run.get_or_insert((k, None));
+            if at(k) {
+                *seen = Some(seen.map_or((k, k), |(a, _)| (a, k)));
+            }
+            let long = time_s[k] - time_s[*s] >= min_duration_s - 1e-12;
+            let overlaps = seen.is_some_and(|(a, b)| time_s[b] - time_s[a] >= overlap_s - 1e-12);
+            if long && overlaps {
                 return true;
             }
         } else {

@@ -70,7 +70,8 @@ pub fn simulate(a: &SimulateArgs) -> Result<(String, u8)> {
     }
     let sim = a.run.resolve(SimSettings::default());
     let (plant, rec) = model.simulate(&resolved.conditions, a.i_max_pu, &sim)?;
-    let trace = to_trace(&rec, a.filter_ms);
+    let mut trace = to_trace(&rec, a.filter_ms);
+    trace.meta.line_frequency_hz = Some(resolved.conditions.f_nom_hz);
     let files = save(&a.output, &trace, format)
         .with_context(|| format!("cannot write {}", a.output.display()))?;
     let declared = Declared {

@@ -31,11 +31,14 @@ fn cell(v: &Value, rounded: bool) -> String {
             Some(x) if n.is_f64() => format_sig(x),
             _ => n.to_string(),
         },
-        Value::Array(a) => a
-            .iter()
-            .map(|x| cell(x, rounded))
-            .collect::<Vec<_>>()
-            .join(" "),
+        // Numbers read as a list apart by spaces; sentences (warnings, notes) need a mark.
+        Value::Array(a) => a.iter().map(|x| cell(x, rounded)).collect::<Vec<_>>().join(
+            if a.iter().any(Value::is_string) {
+                "; "
+            } else {
+                " "
+            },
+        ),
         other => other.to_string(),
     }
 }

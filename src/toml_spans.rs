@@ -61,7 +61,20 @@ impl<'a> Spans<'a> {
     /// The line of the deepest entry of `path` that exists: the key's own line for a key, the
     /// header's line for an array-of-tables element.
     pub fn line(&self, path: &str) -> Option<usize> {
+        self.walk(path).map(|(line, _)| line)
+    }
+
+    /// The line of `path`'s own entry, only when the whole path exists.
+    pub fn line_of_key(&self, path: &str) -> Option<usize> {
+        self.walk(path)
+            .filter(|&(_, whole)| whole)
+            .map(|(line, _)| line)
+    }
+
+    /// The line of the deepest entry of `path` that exists, and whether that is all of it.
+    fn walk(&self, path: &str) -> Option<(usize, bool)> {
         let doc = self.doc.as_ref()?;
+        let mut whole = true;
         let mut span: Option<Span<usize>> = None;
         let mut value: Option<&DeValue> = None;
         let mut table: Option<&DeTable> = Some(doc.get_ref());
@@ -74,12 +87,15 @@ impl<'a> Spans<'a> {
                 (Step::Index(i), _, Some(DeValue::Array(a))) => a.get(i).map(|v| (v.span(), v)),
                 _ => None,
             };
-            let Some((s, v)) = next else { break };
+            let Some((s, v)) = next else {
+                whole = false;
+                break;
+            };
             span = Some(s);
             value = Some(v.get_ref());
             table = v.get_ref().as_table();
         }
-        span.map(|s| self.line_at(s.start))
+        span.map(|s| (self.line_at(s.start), whole))
     }
 
     /// The key path of the innermost entry at `at`: an entry whose key or value span contains

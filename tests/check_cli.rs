@@ -428,3 +428,68 @@ fn demo_writes_reports_for_every_class() {
     assert!(String::from_utf8_lossy(&out.stdout).contains(&dir.display().to_string()));
     std::fs::remove_dir_all(Path::new(&dir)).unwrap();
 }
+
+/// A value out of range in the conditions file is shown in the file (its name, the key and
+/// its line; exit 2), and the flag that overrides it is named as the other fix; the same
+/// value given by the flag is shown with the flag.
+#[test]
+fn an_out_of_range_value_is_placed_where_it_was_declared() {
+    let dir = tmp("placed");
+    let good = std::fs::read_to_string(root().join("fixtures/demo/compliant.toml")).unwrap();
+    let trace = root().join("fixtures/demo/compliant.csv");
+    for (from, to, key, line, flag) in [
+        ("scr = 3.0", "scr = 0.0", "network.scr", 11, "--scr"),
+        (
+            "i_max_pu = 1.5",
+            "i_max_pu = -1.5",
+            "test.i_max_pu",
+            7,
+            "--i-max",
+        ),
+        (
+            "dtheta_deg = -10.0",
+            "dtheta_deg = 0.0",
+            "test.dtheta_deg",
+            5,
+            "--dtheta",
+        ),
+        (
+            "f_nom_hz = 60.0",
+            "f_nom_hz = 5000.0",
+            "network.f_nom_hz",
+            14,
+            "--f-nom",
+        ),
+    ] {
+        assert!(good.contains(from));
+        let cond = dir.join(format!("{}.toml", key.replace('.', "-")));
+        std::fs::write(&cond, good.replace(from, to)).unwrap();
+        let out = run(&[
+            "check",
+            trace.to_str().unwrap(),
+            "--conditions",
+            cond.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        let place = format!("{}: line {line}, key `{key}`: ", cond.display());
+        assert!(err.contains(&place), "{place} in {err}");
+        assert!(err.contains(&format!("`{flag}`")), "{err}");
+    }
+    // Declared by the flag, the flag is named and no file is.
+    let cond = root().join("fixtures/demo/compliant.toml");
+    let out = run(&[
+        "check",
+        trace.to_str().unwrap(),
+        "--conditions",
+        cond.to_str().unwrap(),
+        "--scr",
+        "0",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("`--scr` = 0") && !err.contains("compliant.toml"),
+        "{err}"
+    );
+}

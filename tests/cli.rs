@@ -515,3 +515,24 @@ fn output_naming_an_unread_companion_is_refused() {
     assert_eq!(std::fs::read(&out).unwrap(), before);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `inspect`'s text lists a file's warnings apart (`; `), not run together by a space.
+#[test]
+fn inspect_text_keeps_warnings_apart() {
+    let dir = std::env::temp_dir().join(format!("gfmcheck-inspect-warn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("two-warnings.csv");
+    let rows: String = (0..50)
+        .map(|k| format!("{},1.0,1.0\n", k as f64 * 0.1))
+        .collect();
+    std::fs::write(&path, format!("time_ms,P,P\n{rows}")).unwrap();
+    let out = run(&["inspect", path.to_str().unwrap()]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().find(|l| l.starts_with("warnings")).unwrap();
+    assert!(
+        line.contains("converted to seconds; column 3 header"),
+        "{line}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

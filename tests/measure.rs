@@ -96,3 +96,32 @@ fn damping_ratio_reads_half_waves_not_ripple() {
         .ratio;
     assert!((z - zeta).abs() < 0.05, "with ripple: {z}");
 }
+
+/// A held run counts only when the condition holds over `overlap_s` of it: a current held
+/// for 3 ms (samples every 0.1 ms) with P dipping in its first sample only is no plateau on
+/// the dip; dipping over its first 1.2 ms, it is; with no overlap asked, one sample does.
+#[test]
+fn a_held_current_must_coincide_with_the_condition_for_the_overlap() {
+    use gfmcheck::series::held_above_where;
+    let t: Vec<f64> = (0..100).map(|k| k as f64 * 1e-4).collect();
+    let i2: Vec<f64> = t
+        .iter()
+        .map(|&x| if (2e-3..5e-3).contains(&x) { 1.5 } else { 1.0 })
+        .collect();
+    let k_start = 20;
+    let one = |k: usize| k == k_start;
+    let early = |k: usize| (k_start..=k_start + 12).contains(&k);
+    assert!(!held_above_where(&t, &i2, 0.0, 1.49, 2e-3, 1e-3, one));
+    assert!(held_above_where(&t, &i2, 0.0, 1.49, 2e-3, 1e-3, early));
+    assert!(held_above_where(&t, &i2, 0.0, 1.49, 2e-3, 0.0, one));
+    // Held 1.5 ms only: too short whatever the overlap.
+    assert!(!held_above_where(
+        &t[..36],
+        &i2[..36],
+        0.0,
+        1.49,
+        2e-3,
+        0.0,
+        early
+    ));
+}

@@ -498,3 +498,35 @@ fn a_mis_declared_grid_is_caught_by_the_phase_quantities() {
         assert_eq!(grid(&r)["outcome"], "fail", "{wrong:?}: {}", grid(&r));
     }
 }
+
+/// A COMTRADE trace whose cfg states a line frequency other than the declared f_nom gets a
+/// trace warning naming both; `simulate` states the f_nom it ran at, so its own does not.
+#[test]
+fn a_stated_line_frequency_other_than_f_nom_is_warned() {
+    let dir = temp_dir("models-lf");
+    let cfg = std::fs::read_to_string(fixture("droop-2.0.cfg")).unwrap();
+    let lines: Vec<&str> = cfg.split("\r\n").collect();
+    // The lf line follows the 2 header lines and the analog lines (no digital channels).
+    let analogs: usize = lines[1].split(',').next().unwrap().parse().unwrap();
+    let lf = 2 + analogs;
+    assert_eq!(lines[lf], "60", "{cfg}");
+    std::fs::copy(fixture("droop-2.0.dat"), dir.join("run.dat")).unwrap();
+    let warned = |r: &serde_json::Value| {
+        r["trace_warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("line frequency of 50 Hz"))
+    };
+    for (stated, expect) in [("60", false), ("50", true)] {
+        let mut edited = lines.clone();
+        edited[lf] = stated;
+        std::fs::write(dir.join("run.cfg"), edited.join("\r\n")).unwrap();
+        let r = check_json(
+            &dir.join("run.cfg"),
+            Path::new(&fixture("droop-2.0.toml")),
+            &[],
+        );
+        assert_eq!(warned(&r), expect, "{stated}: {}", r["trace_warnings"]);
+    }
+}

@@ -100,6 +100,27 @@ fn dparrini_ascii_2013_pair() {
     );
 }
 
+/// The cfg's line frequency is kept (60 Hz in dparrini's sample), written back as the trace
+/// states it, and `0` (no frequency) when it states none.
+#[test]
+fn the_line_frequency_is_read_and_written() {
+    let t = read("dparrini-python-comtrade/sample_ascii.cfg");
+    assert_eq!(t.meta.line_frequency_hz, Some(60.0));
+    let mut u = Trace::from_columns(
+        vec![0.0, 1e-3, 2e-3],
+        [("v".to_string(), "V".to_string(), vec![1.0, 2.0, 3.0])],
+    );
+    assert_eq!(
+        round_trip(&u, DatFormat::Ascii).meta.line_frequency_hz,
+        None
+    );
+    u.meta.line_frequency_hz = Some(50.0);
+    assert_eq!(
+        round_trip(&u, DatFormat::Ascii).meta.line_frequency_hz,
+        Some(50.0)
+    );
+}
+
 #[test]
 fn dparrini_ascii_cff_equals_the_pair() {
     let cff = read("dparrini-python-comtrade/sample_ascii.cff");

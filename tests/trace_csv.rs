@@ -331,7 +331,8 @@ fn files_are_hashed_unless_the_caller_skips_it() {
 
 /// A last line without a line end is left out with a warning naming it: a file cut while it
 /// was written ends so, and a number cut inside its digits still parses (here `5.0915` of
-/// `5.0915e-1`, ten times the value). A final blank line without one changes nothing.
+/// `5.0915e-1`, ten times the value). A final blank line without one changes nothing, nor
+/// does DOS end-of-file padding.
 #[test]
 fn an_unterminated_last_line_is_left_out_with_a_warning() {
     let whole = "t,p\n0,5.0915e-1\n0.1,5.0915e-1\n0.2,5.0915e-1\n";
@@ -353,11 +354,16 @@ fn an_unterminated_last_line_is_left_out_with_a_warning() {
         "{:?}",
         cut.meta.warnings
     );
-    let blank_tail = parse(&format!("{whole}   ")).unwrap();
-    assert_eq!(
-        (blank_tail.samples(), blank_tail.meta.warnings.len()),
-        (3, 0)
-    );
+    // Nor does DOS end-of-file padding (Ctrl-Z) after the last line end.
+    for tail in ["   ", "\u{1a}", " \u{1a}\u{1a}"] {
+        let padded = parse(&format!("{whole}{tail}")).unwrap();
+        assert_eq!(
+            (padded.samples(), padded.meta.warnings.len()),
+            (3, 0),
+            "{tail:?}: {:?}",
+            padded.meta.warnings
+        );
+    }
 }
 
 /// A time column named with its unit as a suffix (`time_ms`, `t_us`, `time_s`) is read in

@@ -933,13 +933,14 @@ fn i_max_exceeded(x: &Inputs) -> Consistency {
 }
 
 /// |i2| held within 0.5 % of its largest value for at least 2 ms after the jump, on a run
-/// during which P_poi dips below P_pre by more than the noise (a current held once P is back,
-/// or while it overshoots, is not the limiter acting on the dip).
+/// during which P_poi dips below P_pre by more than the noise for at least 1 ms (a current
+/// held once P is back, or while it overshoots, is not the limiter acting on the dip; nor is
+/// one that reaches its level in the dip's last sample).
 fn plateau(x: &Inputs, i2: &[f64], p_pre: f64, level: f64) -> bool {
     let (t, p) = (&x.measured.time_s, &x.measured.p_poi_pu);
     let dir = crate::conditions::opposing_sign(x.plant.conditions.dtheta_rad);
     let dipping = |k: usize| p.get(k).is_some_and(|&v| dir * (p_pre - v) > x.noise_pu);
-    crate::series::held_above_where(t, i2, x.t0_s, 0.995 * level, 2e-3, dipping)
+    crate::series::held_above_where(t, i2, x.t0_s, 0.995 * level, 2e-3, 1e-3, dipping)
 }
 
 fn i_max_plateau(x: &Inputs) -> Consistency {

@@ -6,6 +6,7 @@
 
 mod angle;
 mod consistency;
+mod declared;
 mod grid;
 mod optimum;
 mod outcome;
@@ -97,15 +98,23 @@ impl CheckInput {
     pub fn resolve(req: CheckRequest) -> Result<CheckInput> {
         let mut conditions_files = Vec::new();
         let mut layers = Vec::new();
+        let mut texts = Vec::new();
         for p in req.defaults_paths.iter().chain(&req.conditions_path) {
-            let (decl, sha256) = load_conditions(p)?;
+            let (decl, sha256, text) = load_conditions(p)?;
             conditions_files.push((p.clone(), sha256));
+            texts.push(declared::DeclaredFile {
+                name: p.display().to_string(),
+                text,
+            });
             layers.push(decl);
         }
         layers.extend(req.inline.iter().cloned());
         layers.push(req.flags.clone());
         let r = Declaration::resolve(&layers);
         r.mapping.check_ranges()?;
+        // A value out of range is shown where it was declared: the file's key and line.
+        let placed = |e| declared::place(e, &layers, &texts, declared::declares_invalid);
+        r.conditions.clone().validate().map_err(placed)?;
         // The last layer that declares a value wins, as in `Declaration::resolve`.
         let last = |f: &dyn Fn(&Declaration) -> Option<f64>| layers.iter().rev().find_map(f);
         let i_max_pu = last(&|d| d.test.i_max_pu).ok_or_else(|| {
@@ -121,14 +130,17 @@ impl CheckInput {
             .at_key("test.i_max_pu")
         })?;
         if !(i_max_pu.is_finite() && i_max_pu > 0.0 && i_max_pu <= mono::MAX_I_MAX_HI_PU) {
-            return Err(Error::Conditions {
+            let e = Error::Conditions {
                 field: "i_max_pu",
                 value: i_max_pu,
                 reason: format!(
                     "the declared current limit must be a finite number in (0, {}] pu",
                     mono::MAX_I_MAX_HI_PU
                 ),
-            });
+            };
+            return Err(declared::place(e, &layers, &texts, |d, _| {
+                d.test.i_max_pu.is_some()
+            }));
         }
         if r.bound.i_th_pu > i_max_pu {
             return Err(Error::Settings {
@@ -181,8 +193,9 @@ impl CheckInput {
     }
 }
 
-/// Reads and parses one conditions file; returns it with the SHA-256 of its bytes.
-fn load_conditions(p: &Path) -> Result<(Declaration, String)> {
+/// Reads and parses one conditions file; returns it with the SHA-256 of its bytes and its
+/// text.
+fn load_conditions(p: &Path) -> Result<(Declaration, String, String)> {
     let name = p.display().to_string();
     let loaded = trace::source::load(p)?;
     let text = String::from_utf8(loaded.bytes).map_err(|e| {
@@ -197,6 +210,7 @@ fn load_conditions(p: &Path) -> Result<(Declaration, String)> {
     Ok((
         Declaration::parse(&name, &text)?,
         loaded.sha256.unwrap_or_default(),
+        text,
     ))
 }
 
@@ -651,9 +665,23 @@ fn trace_warnings(
     meta: &trace::TraceMeta,
     cases: &crate::rules::CaseCheck,
 ) -> Vec<String> {
+    let f_nom = input.conditions.f_nom_hz;
+    let stated = meta
+        .line_frequency_hz
+        .filter(|lf| (lf - f_nom).abs() > 0.01 * f_nom)
+        .map(|lf| {
+            format!(
+                "the trace states a line frequency of {} Hz (COMTRADE lf), the conditions \
+                 f_nom = {} Hz: check network.f_nom_hz (the grid's reactances and the \
+                 angle's demodulation rest on it)",
+                short(lf),
+                short(f_nom)
+            )
+        });
     meta.warnings
         .iter()
         .cloned()
+        .chain(stated)
         .chain(
             cases
                 .mismatches()

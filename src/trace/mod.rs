@@ -84,6 +84,9 @@ pub struct TraceMeta {
     /// `time` for PSCAD and COMTRADE, whose time axis is no named channel): `time=<it>`
     /// maps the reader's own axis.
     pub time_name: String,
+    /// The nominal line frequency the file states (COMTRADE's `lf`), when it states a
+    /// positive one; `check` warns when it is not the declared f_nom.
+    pub line_frequency_hz: Option<f64>,
 }
 
 /// What to read.

@@ -285,12 +285,12 @@ fn read_batch(
             if (block.len() - start) as u64 > MAX_LINE_BYTES {
                 block.truncate(start);
                 batch.long_line = true;
-            } else if block.last() != Some(&b'\n')
-                && !block[start..].iter().all(u8::is_ascii_whitespace)
-            {
-                // The input ends inside this line.
+            } else if block.last() != Some(&b'\n') {
+                // The input ends inside this line: a cut, unless it holds only spaces or DOS
+                // end-of-file padding (Ctrl-Z), which hold nothing to read.
+                let padding = |b: &u8| b.is_ascii_whitespace() || *b == 0x1a;
+                batch.cut = !block[start..].iter().all(padding);
                 block.truncate(start);
-                batch.cut = true;
                 batch.end = true;
             }
         }

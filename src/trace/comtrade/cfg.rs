@@ -6,7 +6,8 @@
 //! and the channels kept by [`ReadOptions::keep`].
 //!
 //! It does not read the `.dat` (`dat`) or build the time axis (`time`). Digital lines are only
-//! counted, and `lf`, the dates and the 2013 time-code lines are not interpreted. A cfg with
+//! counted, `lf` is kept when it is a positive number (`check` compares it with the declared
+//! f_nom), and the dates and the 2013 time-code lines are not interpreted. A cfg with
 //! fewer lines than it declares, or a field that is not a number, is an error naming the line.
 
 use super::{Analog, Cfg, DatFormat, Rate, Side};
@@ -65,7 +66,11 @@ pub(super) fn parse_cfg(file: &str, text: &str, first_line: usize) -> InputResul
     for k in 1..=nd {
         lines.next(|| format!("digital channel line {k} of {nd}"))?;
     }
-    lines.next(|| "the line-frequency line (lf)".into())?;
+    let (_, lf) = lines.next(|| "the line-frequency line (lf)".into())?;
+    let line_frequency_hz = clean(lf)
+        .parse::<f64>()
+        .ok()
+        .filter(|f| f.is_finite() && *f > 0.0);
     let (rates, samples) = rates(&mut lines, &mut warnings)?;
     let (_, start) = lines.next(|| "the first-sample time stamp".into())?;
     let (_, trigger) = lines.next(|| "the trigger time stamp".into())?;
@@ -82,6 +87,7 @@ pub(super) fn parse_cfg(file: &str, text: &str, first_line: usize) -> InputResul
         timemult,
         start: clean(start).to_string(),
         trigger: clean(trigger).to_string(),
+        line_frequency_hz,
         warnings,
     })
 }

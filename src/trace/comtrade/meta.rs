@@ -48,6 +48,7 @@ pub(super) fn meta(
         sample_rates_hz,
         warnings,
         time_name: "time".into(),
+        line_frequency_hz: cfg.line_frequency_hz,
     }
 }
 

@@ -263,6 +263,8 @@ struct Cfg {
     timemult: f64,
     start: String,
     trigger: String,
+    /// The `lf` line, when it is a positive number (Hz).
+    line_frequency_hz: Option<f64>,
     warnings: Vec<String>,
 }
 

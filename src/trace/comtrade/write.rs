@@ -94,7 +94,13 @@ pub(super) fn write_cfg(
             cfg_field(&c.unit)
         ));
     }
-    lines.push("50".into());
+    // The standard has no code for an unknown frequency: 0 states none.
+    lines.push(
+        trace
+            .meta
+            .line_frequency_hz
+            .map_or("0".to_string(), |f| format!("{f}")),
+    );
     let samples = trace.samples();
     match timing.samp {
         Some(samp) => lines.extend(["1".to_string(), format!("{samp:e},{samples}")]),
