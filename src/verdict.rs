@@ -273,6 +273,13 @@ pub fn classify(
             finding: FindingKind::DipInsideEnvelope,
             text: format!("the pack's envelope defines the whole expected response and it decides (the response lies inside it, or it could not be formed); read in current against the voltage-tracking optimum of the declared circuit it would be: {why}"),
         }),
+        // A finding against the unit needs a trace that resolves the dip: on one too coarse
+        // for the geometric-dip window (`sampling`), the dip read between its samples moved
+        // I_eq by 0.04 pu (twice the class tolerance) from 0.1 to 0.5 ms on the same run.
+        Some((Class::ControlDeficiency, why)) if !e.geometric_resolved => {
+            let r = vec![format!("{why}; but the trace's sampling cannot resolve the geometric-dip window (`sampling`), and on so coarse a trace the dip's reading in current moves with the step: a control deficiency cannot be told from the sampling (export at the simulation's step, or at least every 0.1 ms)")];
+            return v(Class::Inconclusive, r, findings);
+        }
         Some(verdict) => {
             let mut reasons = vec![verdict.1];
             let unchecked = consistency

@@ -437,6 +437,20 @@ fn an_out_of_range_value_is_placed_where_it_was_declared() {
     let dir = tmp("placed");
     let good = std::fs::read_to_string(root().join("fixtures/demo/compliant.toml")).unwrap();
     let trace = root().join("fixtures/demo/compliant.csv");
+    // The exit code and stderr of `check` on the trace under `cond` (and `extra` flags).
+    let refused = |cond: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "check",
+            trace.to_str().unwrap(),
+            "--conditions",
+            cond.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let out = run(&args);
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        err
+    };
     for (from, to, key, line, flag) in [
         ("scr = 3.0", "scr = 0.0", "network.scr", 11, "--scr"),
         (
@@ -464,30 +478,16 @@ fn an_out_of_range_value_is_placed_where_it_was_declared() {
         assert!(good.contains(from));
         let cond = dir.join(format!("{}.toml", key.replace('.', "-")));
         std::fs::write(&cond, good.replace(from, to)).unwrap();
-        let out = run(&[
-            "check",
-            trace.to_str().unwrap(),
-            "--conditions",
-            cond.to_str().unwrap(),
-        ]);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{err}");
+        let err = refused(&cond, &[]);
         let place = format!("{}: line {line}, key `{key}`: ", cond.display());
         assert!(err.contains(&place), "{place} in {err}");
         assert!(err.contains(&format!("`{flag}`")), "{err}");
     }
     // Declared by the flag, the flag is named and no file is.
-    let cond = root().join("fixtures/demo/compliant.toml");
-    let out = run(&[
-        "check",
-        trace.to_str().unwrap(),
-        "--conditions",
-        cond.to_str().unwrap(),
-        "--scr",
-        "0",
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    let err = refused(
+        &root().join("fixtures/demo/compliant.toml"),
+        &["--scr", "0"],
+    );
     assert!(
         err.contains("`--scr` = 0") && !err.contains("compliant.toml"),
         "{err}"

@@ -410,6 +410,23 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
         );
     }
 
+    // The jump declared a sample early or two late (well inside the 1 ms `jump_time`
+    // tolerance): read at the sample where P_poi steps, as on the right instant (at 0.1 ms
+    // early the reading at the declared instant was off by 2.5°); with a wrong Δθ it fails.
+    for (at, dtheta, outcome) in [
+        ("0.1999", "-25", "pass"),
+        ("0.2002", "-25", "pass"),
+        ("0.2002", "-28", "fail"),
+    ] {
+        let r = check_json(&out, &phase1, &["--jump-time", at, "--dtheta", dtheta]);
+        let ja = item(&r, "jump_angle");
+        assert_eq!(ja["outcome"], outcome, "{at} {dtheta}: {ja}");
+        assert!(
+            (ja["measured"].as_f64().unwrap() + 25.0).abs() < 0.5,
+            "{ja}"
+        );
+    }
+
     let r = check_json(&out, &phase1, &["--no-current"]);
     assert_eq!(r["class"], "data_inconsistent");
     let ie = item(&r, "initial_excursion");
@@ -529,4 +546,31 @@ fn a_stated_line_frequency_other_than_f_nom_is_warned() {
         );
         assert_eq!(warned(&r), expect, "{stated}: {}", r["trace_warnings"]);
     }
+}
+
+/// The VSM at 1.4 pu exported every 0.5 ms: too coarse for the geometric-dip window
+/// (`sampling` fails), and the dip read between its samples puts I_eq 0.04 pu under I_max
+/// (0.1 ms: within the tolerance, `insufficient_margin`). No finding against the unit rests on
+/// that: `inconclusive`, saying why. The same run every 0.1 ms keeps its class.
+#[test]
+fn a_coarse_export_makes_no_control_deficiency() {
+    let dir = temp_dir("models-coarse");
+    let run = ["--model", "vsm", "--i-max", "1.4", "--dtheta", "-25"];
+    let class = |step: &str| {
+        let out = dir.join(format!("vsm-{step}.csv"));
+        simulate(&[&run[..], &["--output-step", step]].concat(), &out);
+        check_beside(&out, &[])
+    };
+    let coarse = class("5e-4");
+    assert_eq!(coarse["class"], "inconclusive", "{}", coarse["reasons"]);
+    assert!(
+        coarse["reasons"][0]
+            .as_str()
+            .unwrap()
+            .contains("cannot resolve the geometric-dip window"),
+        "{}",
+        coarse["reasons"]
+    );
+    let fine = class("1e-4");
+    assert_eq!(fine["class"], "insufficient_margin", "{}", fine["reasons"]);
 }

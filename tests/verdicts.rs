@@ -489,8 +489,8 @@ fn a_current_held_after_the_dip_is_no_limiter_plateau() {
 
 /// Rows missing right after the jump hide the dip: the 1.3 pu optimum (`insufficient_margin`)
 /// with 20 ms of rows deleted after t0 read `compliant` before; it is `inconclusive` on
-/// `sample_gap` now. A trace whose step coarsens only after the Phase-2 window (a
-/// variable-step export) keeps its class.
+/// `sample_gap` now, and so is one decimated to 3 ms steps from the jump on. A trace whose
+/// step coarsens only after the Phase-2 window (a variable-step export) keeps its class.
 #[test]
 fn a_gap_after_the_jump_is_inconclusive() {
     let dir = tmp("gap");
@@ -507,6 +507,18 @@ fn a_gap_after_the_jump_is_inconclusive() {
     };
     let gap = thinned(&|x| !(0.2001..0.22).contains(&x));
     let r = check(&write_trace(&dir, "gap", &gap), 1.3, 0.0);
+    assert_eq!(r.class, Class::Inconclusive, "{:?}", r.reasons);
+    assert!(
+        r.reasons.iter().any(|x| x.contains("`sample_gap`")),
+        "{:?}",
+        r.reasons
+    );
+
+    // Every 60th row from the jump on (3 ms steps): thinned throughout, so no step stands out
+    // against the others there; the limit is absolute. (`compliant` against four times the
+    // median step before.)
+    let decimated = thinned(&|x| x < 0.2001 || ((x / 50e-6).round() as i64) % 60 == 0);
+    let r = check(&write_trace(&dir, "decimated", &decimated), 1.3, 0.0);
     assert_eq!(r.class, Class::Inconclusive, "{:?}", r.reasons);
     assert!(
         r.reasons.iter().any(|x| x.contains("`sample_gap`")),

@@ -649,16 +649,22 @@ pub(super) fn jump_angle_in_phase1(
         ));
     }
     let u = deg(r.uncertainty_rad);
-    if u.is_nan() || u > 0.5 * tol {
+    let (declared, read) = (deg(conditions.dtheta_rad), deg(r.dtheta_rad));
+    // An uncertain reading still refutes a declaration farther from it than the tolerance
+    // and the uncertainty together; it confirms none.
+    let uncertain = u.is_nan() || u > 0.5 * tol;
+    if uncertain && !((read - declared).abs() > tol + u) {
         return c.not_evaluated(format!(
             "{prefix}Phase 1 of P_poi and |i2| reads Δθ only to ±{}° (more than half the {}° \
-             tolerance): noise, or a response the frozen-voltage model explains only roughly",
+             tolerance; read {}°, declared {}°): noise, or a response the frozen-voltage model \
+             explains only roughly",
             short(u),
-            short(tol)
+            short(tol),
+            short(read),
+            short(declared)
         ));
     }
-    let (declared, read) = (deg(conditions.dtheta_rad), deg(r.dtheta_rad));
-    let mut c = c.compare(declared, read, tol, "");
+    let mut c = c.compare(declared, read, if uncertain { tol + u } else { tol }, "");
     c.note = format!(
         "{prefix}Phase 1 (P_poi and |i2| over the first {window}, {} samples, read together \
          through a {} ms filter) follows a voltage stiff behind a source reactance after a \
@@ -733,6 +739,14 @@ pub(super) fn grid_impedance(
                 "no pre-jump power (or |v_poi|, |i2|) to scale the phase quantities and give \
                  the current's direction",
             ))
+        }
+        Err(Unfit::Coarse(n)) => {
+            return Some(c.not_evaluated(format!(
+                "{} samples a cycle, {} needed: the fit's discretisation error (5 % every 1 ms) \
+                 is not in its uncertainty",
+                short(n),
+                super::grid::MIN_SAMPLES_PER_CYCLE
+            )))
         }
         Err(Unfit::Singular) => {
             return Some(c.not_evaluated(
@@ -850,25 +864,34 @@ fn initial_excursion(x: &Inputs) -> Consistency {
     let Some(scale) = scale_on(&pairs) else {
         return c.not_evaluated("the predicted initial excursion is zero");
     };
-    let allowed = size_allowance(x.tol.initial_excursion_rel, x.noise_pu, pred.abs());
-    let mut c = c.compare(
-        pred,
-        scale * pred,
-        x.tol.initial_excursion_rel * pred.abs() + x.noise_pu,
-        "",
-    );
+    // On fewer samples than a Phase-1 reading needs, the LC filter's ringing aliased into
+    // them moves the scale by up to a third (0.73 on a right declaration every 0.25–0.5 ms):
+    // only a mismatch beyond twice the tolerance shows there.
+    let few = x.phase1.len() < super::phase1::MIN_SAMPLES;
+    let rel = x.tol.initial_excursion_rel * if few { 2.0 } else { 1.0 };
+    let allowed = size_allowance(rel, x.noise_pu, pred.abs());
+    let mut c = c.compare(pred, scale * pred, rel * pred.abs() + x.noise_pu, "");
     if !follows(scale, allowed) {
         c.outcome = CrossOutcome::Fail;
     }
     c.note = format!(
         "over the first {} ms after the jump the trace follows the frozen-voltage response to \
          the declared Δθ (Proposition 1 and Phase 1, after the filter; {} pu at {} ms) scaled by \
-         {} (allowed 1 ± {}){}",
+         {} (allowed 1 ± {}{}){}",
         short(x.phase1.last().map_or(0.0, |p| p.0) * 1e3),
         short(pred),
         short(t_star * 1e3),
         short(scale),
         short(allowed),
+        if few {
+            format!(
+                ", twice the tolerance on {} samples, fewer than {}",
+                x.phase1.len(),
+                super::phase1::MIN_SAMPLES
+            )
+        } else {
+            String::new()
+        },
         if scale <= 0.0 {
             ": the opposite sign (is the sign of Δθ right?)".to_string()
         } else if (scale - 1.0).abs() > allowed {
@@ -1003,15 +1026,17 @@ fn sampling(x: &Inputs) -> Consistency {
 /// Fewest sample steps the Phase-2 window (from the jump to its end) must hold.
 const MIN_PHASE2_STEPS: usize = 4;
 
-/// The longest sample step from the jump to the Phase-2 window's end against `max_step_ms`
-/// (or four times the median step there, if longer): rows missing there (a cut, a decimated
-/// export, a logger's gap) hide the dip, and what is read across them is an interpolation.
+/// The longest sample step from the jump to the Phase-2 window's end against `max_step_ms`:
+/// rows missing there (a cut, a decimated export, a logger's gap) hide the dip, and what is
+/// read across them is an interpolation. The limit is absolute: one relative to the trace's
+/// own steps there would rise with the thinning it is meant to catch (a trace decimated to
+/// 3 ms after the jump read `compliant` against four times its median step).
 fn sample_gap(x: &Inputs) -> Consistency {
     let c = Consistency::new(CrossCheck::SampleGap, "ms");
     let t = &x.measured.time_s;
     let (a, b) = (idx_at(t, x.t0_s), idx_at(t, x.t0_s + x.span_needed_s));
     // The step that crosses the window's end counts too.
-    let mut steps: Vec<(f64, f64)> = (a.max(1)..(b + 1).min(t.len()))
+    let steps: Vec<(f64, f64)> = (a.max(1)..(b + 1).min(t.len()))
         .map(|k| (t[k] - t[k - 1], t[k - 1]))
         .collect();
     if steps.len() < MIN_PHASE2_STEPS {
@@ -1027,25 +1052,21 @@ fn sample_gap(x: &Inputs) -> Consistency {
         .iter()
         .copied()
         .fold((0.0, 0.0), |m, s| if s.0 > m.0 { s } else { m });
-    steps.sort_by(|p, q| p.0.total_cmp(&q.0));
-    let median = steps[steps.len() / 2].0;
-    let allowed = (x.tol.max_step_ms * 1e-3).max(4.0 * median);
+    let allowed = x.tol.max_step_ms * 1e-3;
     // An exact 1 ms step is 0.208 − 0.207 in floating point: a relative ε more is no gap.
     let ok = longest <= allowed * (1.0 + 1e-9);
-    let note =
-        format!(
+    let note = format!(
         "longest sample step between the jump and the Phase-2 window's end ({} ms after it): {} \
-         ms, from t = {} s (allowed {} ms{}){}",
+         ms, from t = {} s (allowed {} ms){}",
         short(x.span_needed_s * 1e3),
         short(longest * 1e3),
         short(at),
         short(allowed * 1e3),
-        if allowed > x.tol.max_step_ms * 1e-3 { ": four times the median step" } else { "" },
         if ok {
             ""
         } else {
-            ": rows are missing there, so the dip and the recovery are not seen (is the file \
-             complete?)"
+            ": rows are missing there, or the export is too coarse, so the dip and the recovery \
+             are not seen (export every sample, or at most every `max_step_ms`)"
         }
     );
     Consistency {

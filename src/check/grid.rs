@@ -54,7 +54,15 @@ pub(crate) enum Unfit {
     NoScale,
     /// The current does not change enough after the jump to separate the impedance.
     Singular,
+    /// Fewer than [`MIN_SAMPLES_PER_CYCLE`] samples a cycle (the count).
+    Coarse(f64),
 }
+
+/// Fewest samples a cycle of f_nom the fit is made on. Its discretisation error is not in
+/// its uncertainty and grows about linearly with the step: on the droop model at SCR 3 the
+/// fit was off by 1.5 % every 0.25 ms (67 a cycle at 60 Hz), 2.5 % every 0.5 ms and 5.4 %
+/// every 1 ms, where the 5 % tolerance would fail a right declaration.
+pub(crate) const MIN_SAMPLES_PER_CYCLE: f64 = 64.0;
 
 /// What the fit reads.
 pub(crate) struct Phasors<'a> {
@@ -116,6 +124,10 @@ pub(crate) fn fit(ph: &Phasors, t0: f64, f_nom_hz: f64) -> Result<GridFit, Unfit
         )
     };
     let step = (t[b] - t[a]) / (b - a) as f64;
+    let per_cycle = 1.0 / (f_nom_hz * step);
+    if per_cycle < MIN_SAMPLES_PER_CYCLE * (1.0 - 1e-9) {
+        return Err(Unfit::Coarse(per_cycle));
+    }
     let per_block = ((BLOCK_CYCLES / f_nom_hz / step).round() as usize).max(1);
     let mut rows: Vec<(Vec6, f64)> = Vec::new();
     for (lo, hi) in [(a, k0 - 1), (k0, b)] {
@@ -256,7 +268,7 @@ mod tests {
     }
 
     #[test]
-    fn no_fit_without_a_pre_jump_window_or_power() {
+    fn no_fit_without_a_pre_jump_window_or_power_or_on_a_coarse_trace() {
         let (t, v, i) = synthetic(0.05, 0.3, 50e-6, 1.0);
         let ph = |p| Phasors {
             time_s: &t,
@@ -269,6 +281,17 @@ mod tests {
         };
         assert_eq!(fit(&ph(0.9), 0.01, 60.0), Err(Unfit::TooShort));
         assert_eq!(fit(&ph(0.0), 0.2, 60.0), Err(Unfit::NoScale));
+        // Every 0.5 ms at 60 Hz: 33 samples a cycle.
+        let (t, v, i) = synthetic(0.05, 0.3, 5e-4, 1.0);
+        let coarse = Phasors {
+            time_s: &t,
+            v: &v,
+            i: &i,
+            ..ph(0.9)
+        };
+        assert!(
+            matches!(fit(&coarse, 0.2, 60.0), Err(Unfit::Coarse(n)) if (n - 33.33).abs() < 0.01)
+        );
     }
 
     fn phasors<'a>(

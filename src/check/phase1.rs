@@ -39,7 +39,7 @@ pub(crate) const READ_FILTER_S: f64 = 1e-3;
 /// aliased into them bends the two-parameter fit without showing in its residual: on the
 /// reference models sampled every 0.2–0.3 ms (3–4 samples) the reading was off by up to 1.7°
 /// while claiming ±0.4°; from 8 samples (every 100 µs at −25°) it was within 0.5°.
-const MIN_SAMPLES: usize = 8;
+pub(super) const MIN_SAMPLES: usize = 8;
 
 /// At most this many samples of Phase 1 enter the fit (a finer trace is read at a stride).
 const MAX_SAMPLES: usize = 200;
@@ -260,7 +260,7 @@ impl Fit<'_> {
 }
 
 /// Golden-section minimum of `f` on `[a, b]` to `tol`.
-fn golden(mut a: f64, mut b: f64, tol: f64, f: impl Fn(f64) -> f64) -> f64 {
+pub(super) fn golden(mut a: f64, mut b: f64, tol: f64, f: impl Fn(f64) -> f64) -> f64 {
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let (mut u, mut v) = (b - g * (b - a), a + g * (b - a));
     let (mut fu, mut fv) = (f(u), f(v));
@@ -280,10 +280,11 @@ fn golden(mut a: f64, mut b: f64, tol: f64, f: impl Fn(f64) -> f64) -> f64 {
 
 /// Reads Δθ and `Xs` from Phase 1 of P_poi and |i2| (see the module's doc). Phase 1 ends
 /// where the trace's |i2| reaches I_th, or earlier where the terminal-stiff frozen current
-/// under Δθ does (at most 1 ms and a quarter cycle). Δθ is the declared one; where that
-/// leaves too few samples (a declared jump larger than the trace's ends Phase 1 early), the
-/// trace's own Phase 1 is read, then reread over the window of the angle read, so a wrong
-/// declaration cannot shorten the window into an unreadable one.
+/// under Δθ does (at most 1 ms and a quarter cycle). Δθ is first the declared one (where that
+/// leaves too few samples, a declared jump larger than the trace's ending Phase 1 early, the
+/// trace's own Phase 1 is read instead); the reading is then made again over the window of
+/// the angle read, when that holds other samples and enough, so the window a wrong
+/// declaration sets neither hides the reading nor widens its uncertainty.
 pub(crate) fn read(
     c: &TestConditions,
     m: &Measured,
@@ -306,22 +307,26 @@ pub(crate) fn read(
         Ok(phase1_end_s(&plant, set.i_th_pu).min(traced_s))
     };
     let declared_s = stiff_s(c.dtheta_rad)?;
-    if count(declared_s) >= need {
-        return read_over(c, m, t0, set, declared_s);
-    }
-    let own_s = phase1_end_from(None, c.f_nom_hz).min(traced_s);
-    if count(own_s) < need {
-        return Err(Unread::TooFew(count(declared_s)));
-    }
-    let first_read = read_over(c, m, t0, set, own_s)?;
+    let first_s = if count(declared_s) >= need {
+        declared_s
+    } else {
+        let own_s = phase1_end_from(None, c.f_nom_hz).min(traced_s);
+        if count(own_s) < need {
+            return Err(Unread::TooFew(count(declared_s)));
+        }
+        own_s
+    };
+    let first_read = read_over(c, m, t0, set, first_s)?;
+    // Reread over the window of the angle read, where that holds other samples and enough.
     let window_s = stiff_s(first_read.dtheta_rad)?;
-    if count(window_s) < need {
-        return Err(Unread::TooFew(count(window_s)));
+    let n = count(window_s);
+    if n == count(first_s) || n < need {
+        if first_s != declared_s && n < need {
+            return Err(Unread::TooFew(n));
+        }
+        return Ok(first_read);
     }
-    if window_s < own_s {
-        return read_over(c, m, t0, set, window_s);
-    }
-    Ok(first_read)
+    read_over(c, m, t0, set, window_s)
 }
 
 /// [`read`] over `[t0, t0 + window_s]`.

@@ -124,22 +124,8 @@ pub(super) fn fit(c: &TestConditions, m: &Measured, t0: f64, read: &Read) -> Opt
         return None;
     }
     // Golden section on the grid cells either side of the best point.
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut a, mut b) = ((best.0 - h).max(0.0), (best.0 + h).min(read.x_max_pu));
-    let (mut u, mut v) = (b - g * (b - a), a + g * (b - a));
-    let (mut fu, mut fv) = (misfit(u), misfit(v));
-    while b - a > 1e-4 {
-        if fu <= fv {
-            (b, v, fv) = (v, u, fu);
-            u = b - g * (b - a);
-            fu = misfit(u);
-        } else {
-            (a, u, fu) = (u, v, fv);
-            v = a + g * (b - a);
-            fv = misfit(v);
-        }
-    }
-    let x = 0.5 * (a + b);
+    let (a, b) = ((best.0 - h).max(0.0), (best.0 + h).min(read.x_max_pu));
+    let x = super::phase1::golden(a, b, 1e-4, misfit);
     judged(&pairs_behind(c, x, m, t0, read, None)?, read)?.then_some(x)
 }
 
@@ -220,21 +206,37 @@ fn in_phase1(
     voltage_angle: Option<Consistency>,
     set: &Setting,
 ) -> Consistency {
-    let reading = phase1::read(
-        conditions,
-        m,
-        t0,
-        &phase1::Setting {
-            i_th_pu: set.i_th_pu,
-            filter_ms: set.filter_ms,
-            current_filter_ms: set.current_filter_ms,
-            pre_window_s: set.windows_s.0,
-            min_samples: set.tols.geometric_samples,
-            x_max_pu: set.tols.source_x_max_pu,
-        },
-    );
+    let setting = phase1::Setting {
+        i_th_pu: set.i_th_pu,
+        filter_ms: set.filter_ms,
+        current_filter_ms: set.current_filter_ms,
+        pre_window_s: set.windows_s.0,
+        min_samples: set.tols.geometric_samples,
+        x_max_pu: set.tols.source_x_max_pu,
+    };
+    // The reading moves by about 2.5° per 50 µs of jump instant at −25°: a declared instant
+    // a sample or two off the step of the unfiltered P_poi is moved to it.
+    let reading = phase1::read(conditions, m, jump_instant(m, t0), &setting);
     let voltage_note = voltage_angle.map(|c| c.note);
     jump_angle_in_phase1(reading, conditions, set.tols, voltage_note.as_deref())
+}
+
+/// The jump instant the Phase-1 reading is made at: the sample at which the unfiltered
+/// P_poi steps (`consistency::detected_jump`) when the declared instant lies up to two
+/// sample steps off it, outside that step (a declaration a sample early or late: the
+/// `jump_time` tolerance allows far more); otherwise the declared one. Farther off, the step
+/// found may be a later feature of the response (the limiter's ringing on a noisy trace), so
+/// it is not trusted. (Searching the instant within the step by the fit's misfit does not
+/// work: a later instant and a smaller |Δθ| fit alike, and the reading drifted by 1.3°.)
+fn jump_instant(m: &Measured, t0: f64) -> f64 {
+    match super::consistency::detected_jump(&m.time_s, m.p_poi_raw(), t0) {
+        Some((at, dt))
+            if (at - t0).abs() <= 2.0 * dt * (1.0 + 1e-9) && !(t0 > at - dt && t0 <= at) =>
+        {
+            at
+        }
+        _ => t0,
+    }
 }
 
 #[cfg(test)]

@@ -507,8 +507,8 @@ pub struct ConsistencyTolerances {
     /// excursion is then matched by a stiff voltage behind some reactance in `[0, this]`.
     /// Default 0.4 (the top of the REGFM models' Xe range, 0.04–0.40 pu).
     pub source_x_max_pu: f64,
-    /// Longest sample step allowed between the jump and the Phase-2 window's end (ms), or
-    /// four times the median step there if that is longer: a gap hides the dip. Default 1.
+    /// Longest sample step allowed between the jump and the Phase-2 window's end (ms,
+    /// absolute): a gap, or a coarse export, hides the dip. Default 1.
     pub max_step_ms: f64,
     /// Declared grid impedance vs the one the POI phase voltages and currents show, relative
     /// to the declared |Zg| (complex difference). Default 0.05 (SCR 3 declared for SCR 3.2
