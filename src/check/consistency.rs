@@ -653,7 +653,8 @@ pub(super) fn jump_angle_in_phase1(
     // An uncertain reading still refutes a declaration farther from it than the tolerance
     // and the uncertainty together; it confirms none.
     let uncertain = u.is_nan() || u > 0.5 * tol;
-    if uncertain && !((read - declared).abs() > tol + u) {
+    let refutes = (read - declared).abs() > tol + u;
+    if uncertain && !refutes {
         return c.not_evaluated(format!(
             "{prefix}Phase 1 of P_poi and |i2| reads Δθ only to ±{}° (more than half the {}° \
              tolerance; read {}°, declared {}°): noise, or a response the frozen-voltage model \
