@@ -574,3 +574,46 @@ fn a_coarse_export_makes_no_control_deficiency() {
     let fine = class("1e-4");
     assert_eq!(fine["class"], "insufficient_margin", "{}", fine["reasons"]);
 }
+
+/// A 50 Hz run declared at 60 Hz: before the jump the POI voltages are no positive-sequence
+/// set at the declared f_nom, which is the declaration's error (`jump_angle` fails; it fell
+/// back to Phase 1 and passed before). Declared at 50 Hz it reads the jump.
+#[test]
+fn a_wrong_nominal_frequency_fails_the_angle() {
+    let dir = temp_dir("models-fnom");
+    let out = dir.join("d50.csv");
+    simulate(
+        &[
+            "--model",
+            "droop",
+            "--i-max",
+            "1.3",
+            "--dtheta",
+            "-25",
+            "--f-nom",
+            "50",
+            "--duration",
+            "0.8",
+        ],
+        &out,
+    );
+    let angle = |r: &serde_json::Value| {
+        r["consistency"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["check"] == "jump_angle")
+            .cloned()
+            .unwrap()
+    };
+    let wrong = check_beside(&out, &["--f-nom", "60"]);
+    assert_eq!(wrong["class"], "data_inconsistent", "{}", wrong["reasons"]);
+    let ja = angle(&wrong);
+    assert_eq!(ja["outcome"], "fail", "{ja}");
+    assert!(
+        ja["note"].as_str().unwrap().contains("f_nom = 60 Hz"),
+        "{ja}"
+    );
+    let right = check_beside(&out, &[]);
+    assert_eq!(angle(&right)["outcome"], "pass", "{}", angle(&right));
+}

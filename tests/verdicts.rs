@@ -526,6 +526,16 @@ fn a_gap_after_the_jump_is_inconclusive() {
         r.reasons
     );
 
+    // A hole of 0.3 s after the window, where the return and the settling are read.
+    let tail = thinned(&|x| !(0.3..0.6).contains(&x));
+    let r = check(&write_trace(&dir, "tail", &tail), 1.3, 0.0);
+    assert_eq!(r.class, Class::Inconclusive, "{:?}", r.reasons);
+    assert!(
+        r.reasons.iter().any(|x| x.contains("`max_tail_step_ms`")),
+        "{:?}",
+        r.reasons
+    );
+
     // A gap that straddles the window's end (t0 + 51 ms) hides the recovery too.
     let late = thinned(&|x| !(0.23..0.28).contains(&x));
     let r = check(&write_trace(&dir, "late", &late), 1.3, 0.0);

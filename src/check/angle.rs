@@ -47,10 +47,14 @@ pub(crate) struct AngleShift {
 pub(crate) enum Unreadable {
     /// Fewer than three whole cycles before the jump or after it.
     TooShort,
-    /// In a window the voltage is not a positive-sequence set at f_nom (no voltage, another
-    /// frequency, the phases in the order a, c, b): its demodulated mean is below 90 % of its
-    /// mean magnitude.
-    NotAtFnom,
+    /// In a window the voltage is not a positive-sequence set at f_nom (another frequency,
+    /// the phases in the order a, c, b): its demodulated mean is below 90 % of its mean
+    /// magnitude. `before_jump`: in the pre-jump window, where the bus is steady, so the
+    /// declaration (f_nom, or the phases' mapping) is wrong; at the end, the unit may still
+    /// be slipping.
+    NotAtFnom { before_jump: bool },
+    /// No voltage in a window (a zero channel).
+    NoVoltage,
 }
 
 /// The demodulated vector `z = (α + jβ)·e^{−jωt}` and `|v|` at sample `k`.
@@ -135,10 +139,12 @@ fn read_window(
     let third = (cycles / 3) as f64 * cyc;
     let read = |from: f64, to: f64| {
         let (p, m) = phasor(t, ab, omega, from, to);
-        if p.0.hypot(p.1) > 0.9 * m && m > 0.0 {
+        if !(m > 0.0) {
+            Err(Unreadable::NoVoltage)
+        } else if p.0.hypot(p.1) > 0.9 * m {
             Ok(p.1.atan2(p.0))
         } else {
-            Err(Unreadable::NotAtFnom)
+            Err(Unreadable::NotAtFnom { before_jump: false })
         }
     };
     let mid = 0.5 * (a + b);
@@ -186,7 +192,11 @@ pub(crate) fn settled_shift(
         return Err(Unreadable::TooShort);
     }
     let w = cycles as f64 * cyc;
-    let pre = read_window(time_s, v_alpha_beta, f_nom_hz, pre_end - w, cycles)?;
+    let pre =
+        read_window(time_s, v_alpha_beta, f_nom_hz, pre_end - w, cycles).map_err(|e| match e {
+            Unreadable::NotAtFnom { .. } => Unreadable::NotAtFnom { before_jump: true },
+            other => other,
+        })?;
     let post = read_window(time_s, v_alpha_beta, f_nom_hz, end - w, cycles)?;
     let gap = end - pre_end;
     let raw = post.angle - pre.angle;
@@ -273,13 +283,25 @@ mod tests {
         let t = grid(1.0, 5e-5);
         // 50 Hz read as 60 Hz: the phasor turns a full cycle every 0.1 s.
         let read = settled_shift(&t, &set(&t, 50.0, |_| 0.0), 0.3, 0.0, 60.0);
-        assert_eq!(read, Err(Unreadable::NotAtFnom));
+        assert_eq!(read, Err(Unreadable::NotAtFnom { before_jump: true }));
         // a, c, b: a negative-sequence set turns at −2ω against the demodulation.
         let mut ab = set(&t, 60.0, |_| 0.0);
         ab[1].iter_mut().for_each(|y| *y = -*y);
         assert_eq!(
             settled_shift(&t, &ab, 0.3, 0.0, 60.0),
-            Err(Unreadable::NotAtFnom)
+            Err(Unreadable::NotAtFnom { before_jump: true })
+        );
+        // Slipping 5 Hz at the end: the end window cannot be read, and that is the unit's doing.
+        let slipping = set(&t, 60.0, |x| {
+            if x < 0.3 {
+                0.0
+            } else {
+                2.0 * PI * 5.0 * (x - 0.3)
+            }
+        });
+        assert_eq!(
+            settled_shift(&t, &slipping, 0.3, 0.0, 60.0),
+            Err(Unreadable::NotAtFnom { before_jump: false })
         );
         // Still slipping at 0.1 Hz against the bus at the end: 36°/s over the 66.7 ms between
         // the end window's first and last thirds (2 cycles each) is 2.4°.
@@ -340,7 +362,7 @@ mod tests {
         let zero = [vec![0.0; t.len()], vec![0.0; t.len()]];
         assert_eq!(
             settled_shift(&t, &zero, 0.3, 0.0, 60.0),
-            Err(Unreadable::NotAtFnom)
+            Err(Unreadable::NoVoltage)
         );
     }
 

@@ -521,13 +521,27 @@ pub(super) fn jump_angle(
                 "fewer than three cycles of f_nom before the jump, or in the second half of the \
                  trace after it: the voltage's angle cannot be compared",
             )),
-            Err(super::angle::Unreadable::NotAtFnom) => {
+            // Before the jump the bus is steady: a set not at f_nom there is the declaration's.
+            Err(super::angle::Unreadable::NotAtFnom { before_jump: true }) => {
+                return Some(c.failed(format!(
+                    "the phase voltages before the jump are not a positive-sequence set at the \
+                 declared f_nom = {} Hz (their phasor demodulated at it holds under 90 % of \
+                 their magnitude): f_nom is not the trace's, or the phases are mapped out of \
+                 order (a, c, b)",
+                    short(f)
+                )))
+            }
+            Err(super::angle::Unreadable::NotAtFnom { before_jump: false }) => {
                 return Some(c.not_evaluated(format!(
-                "the phase voltages are not a positive-sequence set at f_nom = {} Hz before the \
-                 jump or at the end of the trace (is f_nom right? are they mapped in the order \
-                 a, b, c?)",
+                "at the end of the trace the phase voltages are not a positive-sequence set at \
+                 f_nom = {} Hz: the unit is still slipping against the bus",
                 short(f)
             )))
+            }
+            Err(super::angle::Unreadable::NoVoltage) => {
+                return Some(c.not_evaluated(
+                    "the mapped phase voltages are zero in a window of the reading",
+                ))
             }
         };
     let deg = f64::to_degrees;
@@ -1049,18 +1063,24 @@ fn sample_gap(x: &Inputs) -> Consistency {
             short(x.span_needed_s * 1e3)
         ));
     }
-    let (longest, at) = steps
-        .iter()
-        .copied()
-        .fold((0.0, 0.0), |m, s| if s.0 > m.0 { s } else { m });
+    let longest = |steps: &mut dyn Iterator<Item = (f64, f64)>| {
+        steps.fold((0.0, 0.0), |m, s| if s.0 > m.0 { s } else { m })
+    };
+    let (step, at) = longest(&mut steps.iter().copied());
     let allowed = x.tol.max_step_ms * 1e-3;
     // An exact 1 ms step is 0.208 − 0.207 in floating point: a relative ε more is no gap.
-    let ok = longest <= allowed * (1.0 + 1e-9);
+    let ok = step <= allowed * (1.0 + 1e-9);
+    // After the window the response is slow, but a hole there still hides the return and
+    // the settling the criteria read (1.6 s of rows deleted read a 1.31 s return as 0.06 s).
+    let (tail, tail_at) =
+        longest(&mut ((b + 1).max(1)..t.len()).map(|k| (t[k] - t[k - 1], t[k - 1])));
+    let tail_allowed = x.tol.max_tail_step_ms * 1e-3;
+    let tail_ok = tail <= tail_allowed * (1.0 + 1e-9);
     let note = format!(
         "longest sample step between the jump and the Phase-2 window's end ({} ms after it): {} \
-         ms, from t = {} s (allowed {} ms){}",
+         ms, from t = {} s (allowed {} ms){}{}",
         short(x.span_needed_s * 1e3),
-        short(longest * 1e3),
+        short(step * 1e3),
         short(at),
         short(allowed * 1e3),
         if ok {
@@ -1068,8 +1088,22 @@ fn sample_gap(x: &Inputs) -> Consistency {
         } else {
             ": rows are missing there, or the export is too coarse, so the dip and the recovery \
              are not seen (export every sample, or at most every `max_step_ms`)"
+        },
+        if tail_ok {
+            String::new()
+        } else {
+            format!(
+                "; after it, a step of {} ms from t = {} s (allowed {} ms, `max_tail_step_ms`): \
+                 rows are missing where the return and the settling are read (is the file \
+                 complete?)",
+                short(tail * 1e3),
+                short(tail_at),
+                short(tail_allowed * 1e3)
+            )
         }
     );
+    let ok = ok && tail_ok;
+    let longest = step;
     Consistency {
         declared: Some(allowed * 1e3),
         measured: Some(longest * 1e3),

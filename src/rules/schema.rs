@@ -510,6 +510,10 @@ pub struct ConsistencyTolerances {
     /// Longest sample step allowed between the jump and the Phase-2 window's end (ms,
     /// absolute): a gap, or a coarse export, hides the dip. Default 1.
     pub max_step_ms: f64,
+    /// Longest sample step allowed after the Phase-2 window's end to the trace's end (ms,
+    /// absolute): a hole there hides the return and the settling the criteria read, while
+    /// the slower response there bears a coarser export. Default 20.
+    pub max_tail_step_ms: f64,
     /// Declared grid impedance vs the one the POI phase voltages and currents show, relative
     /// to the declared |Zg| (complex difference). Default 0.05 (SCR 3 declared for SCR 3.2
     /// passes; SCR 4, or X/R 3 for 6, fails).
@@ -530,6 +534,7 @@ impl Default for ConsistencyTolerances {
             geometric_samples: 3,
             source_x_max_pu: 0.4,
             max_step_ms: 1.0,
+            max_tail_step_ms: 20.0,
             grid_impedance_rel: 0.05,
         }
     }

@@ -243,6 +243,7 @@ impl Validator<'_> {
         for (key, v) in [
             ("jump_angle_deg", c.jump_angle_deg),
             ("max_step_ms", c.max_step_ms),
+            ("max_tail_step_ms", c.max_tail_step_ms),
             ("grid_impedance_rel", c.grid_impedance_rel),
         ] {
             self.positive(&format!("consistency.{key}"), line(key), Some(v))?;
