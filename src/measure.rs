@@ -19,7 +19,7 @@
 //! | `displaced_s` | from `rise_time_s`, how long `d > displaced_band` holds |
 //! | `settling_time_s` | last time `|P − P_pre| > settle_band` (relative to `t0`); `None` if P is still outside at the end |
 //! | `damping_ratio` | from the log decrement of the amplitudes `a_k` (largest `|P − P_pre|`) of successive half-waves of `P − P_pre` after the peak, a half-wave running between exits of the band `±max(0.05·settle_band, pre-jump ripple)` on opposite sides: `δ = 2·mean ln(a_k/a_{k+1})`, `ζ = δ/√(4π² + δ²)`; `None` with fewer than two complete half-waves; `damping_half_waves` counts the half-waves it read |
-//! | `min_i2_pu` / `momentary_cessation` | `min |i2|` over `t ≥ t0`; cessation when it falls below `cessation_pu` |
+//! | `min_i2_pu` / `momentary_cessation` | `min |i2|` over `t ≥ t0`; cessation when it stays below `cessation_pu` for `cessation_min_s` (half a cycle) |
 //! | `returns` | P is within `5·settle_band` of `P_pre` at the end of the trace (otherwise: no return / loss of synchronism) |
 
 use crate::series::idx_at;
@@ -52,6 +52,10 @@ pub struct MeasureSpec {
     pub settle_band_pu: f64,
     /// |i2| below this is momentary cessation (pu). Default 0.05.
     pub cessation_pu: f64,
+    /// ... for at least this long (s). Default half a cycle: where a unit's power reverses
+    /// its current passes near zero for a moment while it keeps injecting (0.022 pu after
+    /// +25° at P_pre 0.2); a unit that ceases stays there.
+    pub cessation_min_s: f64,
 }
 
 /// The measured quantities (pu and s after t0); see the module table.
@@ -131,6 +135,7 @@ impl MeasureSpec {
             displaced_band_pu: 0.0,
             settle_band_pu: 0.02,
             cessation_pu: 0.05,
+            cessation_min_s: half_cycle,
         }
     }
 }
@@ -245,7 +250,10 @@ pub fn measure(
         damping_ratio: damping.map(|d| d.ratio),
         damping_half_waves: damping.map_or(0, |d| d.half_waves),
         min_i2_pu: min_i2,
-        momentary_cessation: min_i2.map(|m| m < s.cessation_pu),
+        momentary_cessation: i2_pu.map(|i| {
+            crate::series::longest_below(time_s, i, i0, s.cessation_pu)
+                .is_some_and(|d| d >= s.cessation_min_s)
+        }),
         returns: (p_pu[n - 1] - p_pre).abs() <= 5.0 * s.settle_band_pu,
     })
 }

@@ -59,6 +59,23 @@ pub fn held_above_where(
     false
 }
 
+/// The longest run of samples from index `from` on with `x < level`, as the time from its
+/// first sample to its last (s; 0 for a single sample, `None` when no sample is below).
+pub fn longest_below(time_s: &[f64], x: &[f64], from: usize, level: f64) -> Option<f64> {
+    let n = time_s.len().min(x.len());
+    let (mut best, mut start): (Option<f64>, Option<usize>) = (None, None);
+    for k in from.min(n)..n {
+        if x[k] < level {
+            let s = *start.get_or_insert(k);
+            let d = time_s[k] - time_s[s];
+            best = Some(best.map_or(d, |b| b.max(d)));
+        } else {
+            start = None;
+        }
+    }
+    best
+}
+
 /// First-order low-pass `τ dy/dt = x − y` with `y(t0) = x(t0)`, exact for an input that is
 /// linear between samples (any step length):
 /// `y_k = x_k − τs + (y_{k−1} − x_{k−1} + τs) e^{−h/τ}`, `s = (x_k − x_{k−1})/h`.

@@ -149,6 +149,12 @@ pub struct Evidence {
     pub geometric_dip_measured_pu: f64,
     /// Whether the sampling resolves the geometric-dip window.
     pub geometric_resolved: bool,
+    /// Largest |i2| after the jump (pu); `None` for a power-only trace.
+    pub i2_max_pu: Option<f64>,
+    /// Why Δθ stays unconfirmed on a trace that holds what reads it (|i2| or the phase
+    /// voltages mapped, the `jump_angle` reading not evaluated: noise, a misfit); `None`
+    /// when it was confirmed, or the trace holds nothing to read it from.
+    pub dtheta_unconfirmed: Option<String>,
     /// Largest opposing-direction violation after the initial window (≥ 0).
     pub late_non_opposing_pu: f64,
     /// P returns to P_pre and settles.
@@ -276,6 +282,13 @@ pub fn classify(
         // A finding against the unit needs a trace that resolves the dip: on one too coarse
         // for the geometric-dip window (`sampling`), the dip read between its samples moved
         // I_eq by 0.04 pu (twice the class tolerance) from 0.1 to 0.5 ms on the same run.
+        // Nor on a Δθ the trace could have confirmed and did not: a declared jump 5° too
+        // small on a noisy trace read as 0.07 pu of current not put to use.
+        Some((Class::ControlDeficiency, why)) if e.dtheta_unconfirmed.is_some() => {
+            let note = e.dtheta_unconfirmed.as_deref().unwrap_or_default();
+            let r = vec![format!("{why}; but the trace does not confirm the declared Δθ, on which the bound and this reading rest (`jump_angle` not evaluated: {note}): a control deficiency cannot be told from a mis-declared jump")];
+            return v(Class::Inconclusive, r, findings);
+        }
         Some((Class::ControlDeficiency, why)) if !e.geometric_resolved => {
             let r = vec![format!("{why}; but the trace's sampling cannot resolve the geometric-dip window (`sampling`), and on so coarse a trace the dip's reading in current moves with the step: a control deficiency cannot be told from the sampling (export at the simulation's step, or at least every 0.1 ms)")];
             return v(Class::Inconclusive, r, findings);
@@ -410,6 +423,20 @@ fn mapped(criteria: &[CriterionResult], class: Class) -> Vec<String> {
 
 /// The classification in current (item 4): a class with its reason, or `None` to go on to the
 /// criteria (pushing `beats_gfm_optimum` when the trace dips less than the optimum).
+/// When the unit's current peaks where it dips like the optimum (within the tolerance, and
+/// below the declared I_max), the trace cannot tell a control that leaves current unused
+/// from a limiter set below the declared I_max: the reason says both.
+fn limit_caveat(i2_max_pu: Option<f64>, i_eq: f64, i_max: f64, tol: f64) -> String {
+    match i2_max_pu {
+        Some(peak) if (peak - i_eq).abs() <= tol && peak < i_max - tol => format!(
+            "; its |i2| peaks at {peak:.3} pu, where it dips like the optimum: if that is the \
+             limit the unit enforces, the declared I_max is not its limit (declare {peak:.3} pu \
+             and the dip reads against that)"
+        ),
+        _ => String::new(),
+    }
+}
+
 fn in_current(e: &Evidence, dip: bool, findings: &mut Vec<Finding>) -> Option<(Class, String)> {
     let i_max = e.i_max_declared_pu;
     if !e.limiting_phase {
@@ -422,7 +449,7 @@ fn in_current(e: &Evidence, dip: bool, findings: &mut Vec<Finding>) -> Option<(C
     match (eq.status, eq.i_max_equivalent_pu) {
         (EquivalentStatus::NoCurve, _) if dip => Some((Class::ControlDeficiency, format!("a Phase-2 dip of {:.4} pu exists although the optimum, read like the trace, has none at any I_max ≥ I_th", e.dip_measured_pu))),
         (EquivalentStatus::BelowIth, _) if dip => Some((Class::ControlDeficiency, format!("the Phase-2 dip of {:.4} pu is deeper than the optimum's even at I_th: it dips like an inverter with less current than its limiter threshold; {:.3} pu of the declared current is not put to use", e.dip_measured_pu, i_max))),
-        (EquivalentStatus::Found, Some(i_eq)) if dip && i_eq < i_max - tol && e.dip_at_mono_threshold().is_none() => Some((Class::ControlDeficiency, format!("dips like an optimal inverter with {i_eq:.3} pu: {:.3} pu of the declared I_max = {i_max:.3} pu is not put to use (tolerance {tol:.3} pu)", i_max - i_eq))),
+        (EquivalentStatus::Found, Some(i_eq)) if dip && i_eq < i_max - tol && e.dip_at_mono_threshold().is_none() => Some((Class::ControlDeficiency, format!("dips like an optimal inverter with {i_eq:.3} pu: {:.3} pu of the declared I_max = {i_max:.3} pu is not put to use (tolerance {tol:.3} pu){}", i_max - i_eq, limit_caveat(e.i2_max_pu, i_eq, i_max, tol)))),
         (EquivalentStatus::Found, Some(i_eq)) if dip && i_eq <= i_max + tol && below_mono => Some((Class::InsufficientMargin, format!("behaves like the optimum at {i_eq:.3} pu (declared I_max = {i_max:.3} pu, tolerance {tol:.3} pu); monotone recovery needs {mono_text}: the dip is the one a voltage-source inverter limited at I_max must show, and more current capability is the remedy"))),
         (EquivalentStatus::Found | EquivalentStatus::AtLeastMono, Some(i_eq)) if i_eq > i_max + tol => {
             findings.push(Finding {

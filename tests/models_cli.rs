@@ -65,9 +65,21 @@ fn simulate(args: &[&str], out: &Path) {
 
 #[test]
 fn every_model_trace_gets_its_documented_class() {
-    let cases: [(&str, &[&str], &str); 14] = [
+    let cases: [(&str, &[&str], &str); 18] = [
         ("droop-2.0.cfg", &[], "compliant"),
         ("droop-1.4.cfg", &[], "insufficient_margin"),
+        // The jump declared a sample early or late (0.2 ms steps): Phase 1 is read and
+        // predicted from the sample where P_poi steps (+25° failed initial_excursion before).
+        (
+            "droop-1.4.cfg",
+            &["--jump-time", "0.1998"],
+            "insufficient_margin",
+        ),
+        ("droop-pos25.cfg", &["--jump-time", "0.2002"], "compliant"),
+        ("droop-pos25.cfg", &["--jump-time", "0.1998"], "compliant"),
+        // Declared 2.0 pu, limited at 1.4: the unused current is a finding, and the reason
+        // names the other reading (a limit below the declared one; asserted below).
+        ("droop-1.4.cfg", &["--i-max", "2.0"], "control_deficiency"),
         // A mis-declared X/R: the pre-jump |v_poi| the trace maps gives it away (without it
         // the dip would read as unused current).
         ("droop-1.4.cfg", &["--xr", "3"], "data_inconsistent"),
@@ -104,6 +116,10 @@ fn every_model_trace_gets_its_documented_class() {
     for (trace, extra, class) in cases {
         let r = check(trace, extra);
         assert_eq!(r["class"], class, "{trace} {extra:?}: {}", r["reasons"]);
+        if extra.contains(&"--i-max") {
+            let why = r["reasons"][0].as_str().unwrap();
+            assert!(why.contains("its |i2| peaks at 1.4"), "{why}");
+        }
         if class == "insufficient_margin" {
             // The class is made in current: I_eq is stated and not below I_max (within its
             // tolerance, or above it with the finding that the trace beats the optimum).

@@ -684,6 +684,8 @@ fn only_a_deciding_criterion_left_undecided_makes_the_class_inconclusive() {
         geometric_dip_predicted_pu: 0.03,
         geometric_dip_measured_pu: 0.03,
         geometric_resolved: true,
+        i2_max_pu: None,
+        dtheta_unconfirmed: None,
         late_non_opposing_pu: 0.0,
         settles: true,
         momentary_cessation: Some(false),

@@ -139,7 +139,7 @@ fn read_window(
     let third = (cycles / 3) as f64 * cyc;
     let read = |from: f64, to: f64| {
         let (p, m) = phasor(t, ab, omega, from, to);
-        if !(m > 0.0) {
+        if m <= 0.0 || m.is_nan() {
             Err(Unreadable::NoVoltage)
         } else if p.0.hypot(p.1) > 0.9 * m {
             Ok(p.1.atan2(p.0))

@@ -207,6 +207,10 @@ pub(super) struct Inputs<'a> {
     /// Predicted frozen-voltage change of |i2| at the same samples: `(t − t0, |i2|_pred −
     /// |i2(0−)|)`.
     pub(super) phase1_current: &'a [(f64, f64)],
+    /// The jump instant the Phase-1 predictions are paired at: t0, or the sample at which
+    /// the unfiltered P_poi steps when t0 is declared a sample or two off it
+    /// (`source::jump_instant`).
+    pub(super) phase1_t0_s: f64,
     /// The measurement noise (pu).
     pub(super) noise_pu: f64,
     /// The pre-jump ripple of |i2| (max − min over the pre-window, pu; 0 without |i2|).
@@ -449,7 +453,7 @@ fn initial_current(x: &Inputs) -> Consistency {
     if pred.abs() <= 2.0 * noise {
         return c.not_evaluated("the predicted change of |i2| is within the noise");
     }
-    let at = |dt: f64| i2[idx_at(t, x.t0_s + dt - 1e-12).min(t.len() - 1)] - i_pre;
+    let at = |dt: f64| i2[idx_at(t, x.phase1_t0_s + dt - 1e-12).min(t.len() - 1)] - i_pre;
     let (mp, pp) = x
         .phase1_current
         .iter()
@@ -875,7 +879,7 @@ fn initial_excursion(x: &Inputs) -> Consistency {
     // prediction: k = Σ m·p / Σ p² (1 when the trace follows the declared Δθ; about
     // Δθ_true/Δθ_declared when the angle is wrong, negative when its sign is).
     let t = &x.measured.time_s;
-    let pairs = paired(t, &x.measured.p_poi_pu, m.p_pre_pu, x.t0_s, x.phase1);
+    let pairs = paired(t, &x.measured.p_poi_pu, m.p_pre_pu, x.phase1_t0_s, x.phase1);
     let Some(scale) = scale_on(&pairs) else {
         return c.not_evaluated("the predicted initial excursion is zero");
     };

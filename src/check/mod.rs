@@ -278,10 +278,13 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     let pre_window_s = overrides.pre_window_s.unwrap_or(DEFAULT_PRE_WINDOW_S);
     let noise = noise_pu(&measured, t0, pre_window_s, s.dip_tol_pu);
     let emt_delay_s = overrides.emt_delay_s.unwrap_or(0.0);
+    // Phase 1 is read and predicted from the sample where P_poi steps when the jump is
+    // declared a sample or two off it: the reading moves 2.5° per 50 µs (`source`).
+    let t0_step = source::jump_instant(&measured, t0);
     let (conditions, source_fit, jump_angle) = source::infer(
         conditions,
         &measured,
-        t0,
+        t0_step,
         voltage_angle,
         &source::Setting {
             i_th_pu: s.i_th_pu,
@@ -342,14 +345,14 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     let phase1 = predicted_deviation(
         &geo_plant,
         &measured.time_s,
-        t0,
+        t0_step,
         phase1_end,
         reading.filter_ms(),
     );
     let phase1_current = predicted_current(
         &geo_plant,
         &measured.time_s,
-        t0,
+        t0_step,
         phase1_end,
         mapping.current_filter_ms(),
     );
@@ -368,6 +371,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         geo_end_s: geometric_end_s,
         phase1: &phase1,
         phase1_current: &phase1_current,
+        phase1_t0_s: t0_step,
         noise_pu: noise,
         i2_ripple_pu: i2_ripple,
         span_needed_s: span_needed,
@@ -483,6 +487,13 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         geometric_dip_predicted_pu: geometric_predicted,
         geometric_dip_measured_pu: geometric_measured,
         geometric_resolved: resolved,
+        i2_max_pu: m.i2_max_pu,
+        dtheta_unconfirmed: report
+            .consistency
+            .iter()
+            .find(|c| c.check == CrossCheck::JumpAngle && c.outcome == CrossOutcome::NotEvaluated)
+            .filter(|_| measured.i2_pu.is_some() || measured.v_alpha_beta.is_some())
+            .map(|c| c.note.clone()),
         late_non_opposing_pu: late_non_opposing(&m, &measured, t0, &spec, geometric_end_s, dir),
         settles: m.settling_time_s.is_some() && m.returns,
         momentary_cessation: m.momentary_cessation,

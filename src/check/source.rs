@@ -150,6 +150,7 @@ pub(super) struct Setting<'a> {
 /// pre-jump and Phase-2 windows covered, no EMT delay) replaces the undeclared one when Δθ
 /// is confirmed; it is only named when Δθ stays unconfirmed (with the reason, when a reading
 /// was tried), and dropped when Δθ is contradicted.
+/// `t0` is the instant Phase 1 is read from ([`jump_instant`]).
 pub(super) fn infer(
     conditions: TestConditions,
     m: &Measured,
@@ -214,9 +215,7 @@ fn in_phase1(
         min_samples: set.tols.geometric_samples,
         x_max_pu: set.tols.source_x_max_pu,
     };
-    // The reading moves by about 2.5° per 50 µs of jump instant at −25°: a declared instant
-    // a sample or two off the step of the unfiltered P_poi is moved to it.
-    let reading = phase1::read(conditions, m, jump_instant(m, t0), &setting);
+    let reading = phase1::read(conditions, m, t0, &setting);
     let voltage_note = voltage_angle.map(|c| c.note);
     jump_angle_in_phase1(reading, conditions, set.tols, voltage_note.as_deref())
 }
@@ -228,7 +227,7 @@ fn in_phase1(
 /// found may be a later feature of the response (the limiter's ringing on a noisy trace), so
 /// it is not trusted. (Searching the instant within the step by the fit's misfit does not
 /// work: a later instant and a smaller |Δθ| fit alike, and the reading drifted by 1.3°.)
-fn jump_instant(m: &Measured, t0: f64) -> f64 {
+pub(super) fn jump_instant(m: &Measured, t0: f64) -> f64 {
     match super::consistency::detected_jump(&m.time_s, m.p_poi_raw(), t0) {
         Some((at, dt))
             if (at - t0).abs() <= 2.0 * dt * (1.0 + 1e-9) && !(t0 > at - dt && t0 <= at) =>

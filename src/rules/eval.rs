@@ -654,8 +654,9 @@ pub(super) fn eval_trip(p: &TripParams, ctx: &Context) -> Eval {
     }
 }
 
-/// `no_momentary_cessation`: `m.min_i2_pu ≥ i_min_pu` (or `!m.momentary_cessation` without
-/// `i_min_pu`); with `exempt_initial`, the minimum over `t ≥ t0 + exempt` of the series.
+/// `no_momentary_cessation`: |i2| below `i_min_pu` for less than half a cycle (`m.min_i2_pu ≥
+/// i_min_pu` without the series), or `!m.momentary_cessation` without `i_min_pu`; with
+/// `exempt_initial`, over `t ≥ t0 + exempt` of the series.
 pub(super) fn eval_cessation(p: &CessationParams, ctx: &Context, min_i2_pu: f64) -> Eval {
     let m = ctx.m;
     let (min_i2, where_) = match p.exempt_initial.and_then(|q| q.seconds(ctx.f_nom_hz)) {
@@ -671,8 +672,25 @@ pub(super) fn eval_cessation(p: &CessationParams, ctx: &Context, min_i2_pu: f64)
             None => return Eval::unevaluable("an exempt_initial needs the |i2| series"),
         },
     };
+    let from_s = m.t0_s
+        + p.exempt_initial
+            .and_then(|q| q.seconds(ctx.f_nom_hz))
+            .unwrap_or(0.0);
+    let half_cycle = 0.5 / ctx.f_nom_hz;
     let (met, threshold) = match p.i_min_pu {
-        Some(x) => (min_i2 >= x, format!("min |i2| ≥ {} pu {where_}", num(x))),
+        // Below it for less than half a cycle is the current passing near zero where the
+        // power reverses, not a cessation (`MeasureSpec::cessation_min_s`).
+        Some(x) => (
+            match series(ctx) {
+                Some((t, _, i2)) => crate::series::longest_below(t, i2, idx_at(t, from_s), x)
+                    .is_none_or(|d| d < half_cycle),
+                None => min_i2 >= x,
+            },
+            format!(
+                "|i2| ≥ {} pu {where_} (below it for less than half a cycle)",
+                num(x)
+            ),
+        ),
         None => (
             m.momentary_cessation != Some(true),
             "min |i2| ≥ the measurement's cessation threshold".to_string(),

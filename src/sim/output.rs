@@ -2,7 +2,7 @@
 //! trace holds P_poi per eq. (vmeas), Q_poi, |v_poi|, |i2|, the POI phase voltages and
 //! grid-side phase currents (instantaneous, pu peak), the controller's grid-side current
 //! reference after its limiter and the limiter flag; with a filter,
-//! P_poi and Q_poi are passed through the first-order low-pass the paper's tests use (then
+//! P_poi, Q_poi and |i2| are passed through the first-order low-pass the paper's tests use (then
 //! the conditions declare `vendor_filtered = true`). This module writes nothing itself.
 
 use super::Record;
@@ -23,13 +23,18 @@ pub const V_ABC: [&str; 3] = ["VA", "VB", "VC"];
 /// The grid-side phase currents (mapped as `i_abc`, so `check` measures the grid impedance).
 pub const I_ABC: [&str; 3] = ["IA", "IB", "IC"];
 
-/// The run as a trace; `filter_ms` (> 0) low-passes P_POI and Q_POI.
+/// The run as a trace; `filter_ms` (> 0) low-passes P_POI, Q_POI and I2, as the conditions'
+/// `vendor_filtered` then declares (`check` filters P_poi and |i2| alike when it filters; a raw
+/// |i2| beside a filtered P_poi read the current's reversal after +25° as momentary
+/// cessation).
 pub fn to_trace(rec: &Record, filter_ms: Option<f64>) -> Trace {
     let mut p = rec.p_poi_pu.clone();
     let mut q = rec.q_poi_pu.clone();
+    let mut i2 = rec.i2_pu.clone();
     if let Some(ms) = filter_ms.filter(|m| *m > 0.0) {
-        low_pass(&rec.t_s, &mut p, ms * 1e-3);
-        low_pass(&rec.t_s, &mut q, ms * 1e-3);
+        for x in [&mut p, &mut q, &mut i2] {
+            low_pass(&rec.t_s, x, ms * 1e-3);
+        }
     }
     let pu = |name: &str, v: Vec<f64>| (name.to_string(), "pu".to_string(), v);
     let [va, vb, vc] = rec.v_abc_pu.clone();
@@ -40,7 +45,7 @@ pub fn to_trace(rec: &Record, filter_ms: Option<f64>) -> Trace {
             pu(P_POI, p),
             pu(Q_POI, q),
             pu(V_POI, rec.v_poi_pu.clone()),
-            pu(I2, rec.i2_pu.clone()),
+            pu(I2, i2),
             pu(V_ABC[0], va),
             pu(V_ABC[1], vb),
             pu(V_ABC[2], vc),
