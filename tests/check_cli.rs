@@ -468,6 +468,13 @@ fn an_out_of_range_value_is_placed_where_it_was_declared() {
             "--dtheta",
         ),
         (
+            "i_th_pu = 1.2",
+            "i_th_pu = 1.7",
+            "test.i_th_pu",
+            8,
+            "--i-th",
+        ),
+        (
             "f_nom_hz = 60.0",
             "f_nom_hz = 5000.0",
             "network.f_nom_hz",

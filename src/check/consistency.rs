@@ -219,9 +219,9 @@ pub(super) struct Inputs<'a> {
     pub(super) span_needed_s: f64,
     /// The pack's EMT measurement delay (s): the trace's response starts this long after t0.
     pub(super) emt_delay_s: f64,
-    /// The `grid_impedance` cross-check, made while the phase vectors were at hand; `None`
-    /// without phase voltages and currents.
-    pub(super) grid_impedance: Option<Consistency>,
+    /// The `grid_impedance` cross-check, made while the phase vectors were at hand (not
+    /// evaluated without them).
+    pub(super) grid_impedance: Consistency,
     /// The `jump_angle` cross-check, made first (it decides whether a source reactance may be
     /// inferred); `None` without phase voltages.
     pub(super) jump_angle: Option<Consistency>,
@@ -259,7 +259,7 @@ pub(super) fn cross_check(x: &Inputs) -> Vec<Consistency> {
     let mut out = vec![p_pre(x)];
     out.extend(q_pre(x));
     out.extend(v_poi(x));
-    out.extend(x.grid_impedance.clone());
+    out.push(x.grid_impedance.clone());
     let sampling = sampling(x);
     out.push(jump_time(x));
     out.extend(x.jump_angle.clone());
@@ -703,22 +703,36 @@ pub(super) fn jump_angle_in_phase1(
 }
 
 /// The grid impedance the POI phase voltages and currents show (`super::grid`) against the
-/// declared `Rg + jXg`, when both are mapped and the trace was measured at the POI; `None`
-/// otherwise. Not evaluated when the fit cannot be made, when the voltage misses `v_bus +
+/// declared `Rg + jXg` (the trace measured at the POI). Not evaluated without both mapped,
+/// when the fit cannot be made, when the voltage misses `v_bus +
 /// Zg·i` by more than 2 % (RMS: the measurement point is not the POI, or the bus is not
 /// stiff), or when the fit is uncertain by more than half the tolerance.
+/// The `grid_impedance` row of a trace measured elsewhere than at the POI: what lies behind
+/// that point is not the grid alone.
+pub(super) fn grid_impedance_elsewhere(point: crate::conditions::MeasurementPoint) -> Consistency {
+    Consistency::new(CrossCheck::GridImpedance, "pu").not_evaluated(format!(
+        "measured at the {}, not the POI: the impedance behind that point is not the grid's",
+        point.as_str()
+    ))
+}
+
 pub(super) fn grid_impedance(
     measured: &Measured,
     t0_s: f64,
     plant: &Plant,
     tols: &ConsistencyTolerances,
-) -> Option<Consistency> {
+) -> Consistency {
     use super::grid::{fit, Phasors, Unfit};
-    let (v, i) = (
-        measured.v_alpha_beta.as_ref()?,
-        measured.i_alpha_beta.as_ref()?,
-    );
     let c = Consistency::new(CrossCheck::GridImpedance, "pu");
+    let (Some(v), Some(i)) = (
+        measured.v_alpha_beta.as_ref(),
+        measured.i_alpha_beta.as_ref(),
+    ) else {
+        return c.not_evaluated(
+            "the POI phase voltages and currents are not both mapped: the declared SCR and X/R \
+             are taken on trust (map v_abc and i_abc to cross-check them)",
+        );
+    };
     let t = &measured.time_s;
     let pre = |x: Option<&Vec<f64>>| x.and_then(|x| pre_mean(t, x, t0_s));
     let (Some(v_pre_pu), Some(i_pre_pu), Some(p_pre_pu)) = (
@@ -726,9 +740,7 @@ pub(super) fn grid_impedance(
         pre(measured.i2_pu.as_ref()),
         pre(Some(&measured.p_poi_pu)),
     ) else {
-        return Some(
-            c.not_evaluated("no pre-jump |v_poi| and |i2| in pu to scale the phase quantities"),
-        );
+        return c.not_evaluated("no pre-jump |v_poi| and |i2| in pu to scale the phase quantities");
     };
     let cond = &plant.conditions;
     // The bus's own frequency offset, as the jump angle reads it (none when unreadable).
@@ -749,29 +761,29 @@ pub(super) fn grid_impedance(
     let g = match fit(&ph, t0_s, cond.f_nom_hz) {
         Ok(g) => g,
         Err(Unfit::TooShort) => {
-            return Some(c.not_evaluated(
+            return c.not_evaluated(
                 "fewer than two cycles before the jump, or too few samples after it",
-            ))
+            )
         }
         Err(Unfit::NoScale) => {
-            return Some(c.not_evaluated(
+            return c.not_evaluated(
                 "no pre-jump power (or |v_poi|, |i2|) to scale the phase quantities and give \
                  the current's direction",
-            ))
+            )
         }
         Err(Unfit::Coarse(n)) => {
-            return Some(c.not_evaluated(format!(
+            return c.not_evaluated(format!(
                 "{} samples a cycle, {} needed: the fit's discretisation error (5 % every 1 ms) \
                  is not in its uncertainty",
                 short(n),
                 super::grid::MIN_SAMPLES_PER_CYCLE
-            )))
+            ))
         }
         Err(Unfit::Singular) => {
-            return Some(c.not_evaluated(
+            return c.not_evaluated(
                 "the current does not change enough after the jump to separate the grid's \
                  impedance from the bus voltage",
-            ))
+            )
         }
     };
     let (rd, xd) = (plant.rg_pu, plant.lg_pu);
@@ -791,18 +803,18 @@ pub(super) fn grid_impedance(
         short(g.x_pu / g.r_pu)
     );
     if g.residual_rel > 0.02 {
-        return Some(c.not_evaluated(format!(
+        return c.not_evaluated(format!(
             "the POI voltage misses v_bus + Zg·i2 by {} % (RMS) with the best {shown}: noise \
              on the phase quantities, a measurement point other than the POI, or a bus that is \
              not stiff",
             short(100.0 * g.residual_rel)
-        )));
+        ));
     }
     if g.uncertainty_pu > 0.5 * tol {
-        return Some(c.not_evaluated(format!(
+        return c.not_evaluated(format!(
             "the fit gives {shown} only to ±{} pu (more than half the tolerance)",
             short(g.uncertainty_pu)
-        )));
+        ));
     }
     let off = (g.r_pu - rd).hypot(g.x_pu - xd);
     let mut c = c.compare(zd, z, tol, "");
@@ -827,7 +839,7 @@ pub(super) fn grid_impedance(
             _ => "",
         }
     );
-    Some(c)
+    c
 }
 
 /// Mean of `v` over `[a, b)`, `None` without samples there.

@@ -21,21 +21,27 @@ pub(super) struct DeclaredFile {
 /// Sections a conditions value lives in, searched in this order.
 const SECTIONS: [&str; 4] = ["test", "network", "network.filter", "operating_point"];
 
-/// `e` placed in the file of `layers` (the first `files.len()` layers are `files`) that
-/// declares its value, when one does and no later layer does; otherwise `e`.
+/// `e` (a conditions or settings range error) placed in the file of `layers` (the first
+/// `files.len()` layers are `files`) that declares its value, when one does and no later
+/// layer does; otherwise `e`.
 pub(super) fn place(
     e: Error,
     layers: &[Declaration],
     files: &[DeclaredFile],
     declares: impl Fn(&Declaration, &str) -> bool,
 ) -> Error {
-    let Error::Conditions {
-        field,
-        value,
-        ref reason,
-    } = e
-    else {
-        return e;
+    let (field, value, reason) = match &e {
+        Error::Conditions {
+            field,
+            value,
+            reason,
+        }
+        | Error::Settings {
+            field,
+            value,
+            reason,
+        } => (*field, *value, reason),
+        _ => return e,
     };
     let Some(k) = layers.iter().rposition(|d| declares(d, field)) else {
         return e;

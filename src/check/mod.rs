@@ -143,7 +143,7 @@ impl CheckInput {
             }));
         }
         if r.bound.i_th_pu > i_max_pu {
-            return Err(Error::Settings {
+            let e = Error::Settings {
                 field: "i_th_pu",
                 value: r.bound.i_th_pu,
                 reason: format!(
@@ -151,7 +151,10 @@ impl CheckInput {
                      {i_max_pu} pu (the limiter engages at its limit at the latest; declare \
                      `i_th_pu` at most I_max)"
                 ),
-            });
+            };
+            return Err(declared::place(e, &layers, &texts, |d, _| {
+                d.test.i_th_pu.is_some()
+            }));
         }
         req.mono.validate(r.bound.i_th_pu)?;
         if req.mono.i_max_hi_pu < i_max_pu {
@@ -270,7 +273,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         None | Some(MeasurementPoint::Poi) => {
             consistency::grid_impedance(&measured, t0, &declared, &tols)
         }
-        Some(_) => None,
+        Some(p) => consistency::grid_impedance_elsewhere(p),
     };
     measured.v_alpha_beta = None;
     measured.i_alpha_beta = None;
