@@ -505,45 +505,32 @@ fn a_gap_after_the_jump_is_inconclusive() {
         }
         t
     };
+    // The class of `trace` (written as `name`), inconclusive naming `needle`.
+    let inconclusive_on = |name: &str, trace: &Trace, needle: &str| {
+        let r = check(&write_trace(&dir, name, trace), 1.3, 0.0);
+        assert_eq!(r.class, Class::Inconclusive, "{name}: {:?}", r.reasons);
+        assert!(
+            r.reasons.iter().any(|x| x.contains(needle)),
+            "{name}: {:?}",
+            r.reasons
+        );
+    };
     let gap = thinned(&|x| !(0.2001..0.22).contains(&x));
-    let r = check(&write_trace(&dir, "gap", &gap), 1.3, 0.0);
-    assert_eq!(r.class, Class::Inconclusive, "{:?}", r.reasons);
-    assert!(
-        r.reasons.iter().any(|x| x.contains("`sample_gap`")),
-        "{:?}",
-        r.reasons
-    );
+    inconclusive_on("gap", &gap, "`sample_gap`");
 
     // Every 60th row from the jump on (3 ms steps): thinned throughout, so no step stands out
     // against the others there; the limit is absolute. (`compliant` against four times the
     // median step before.)
     let decimated = thinned(&|x| x < 0.2001 || ((x / 50e-6).round() as i64) % 60 == 0);
-    let r = check(&write_trace(&dir, "decimated", &decimated), 1.3, 0.0);
-    assert_eq!(r.class, Class::Inconclusive, "{:?}", r.reasons);
-    assert!(
-        r.reasons.iter().any(|x| x.contains("`sample_gap`")),
-        "{:?}",
-        r.reasons
-    );
+    inconclusive_on("decimated", &decimated, "`sample_gap`");
 
     // A hole of 0.3 s after the window, where the return and the settling are read.
     let tail = thinned(&|x| !(0.3..0.6).contains(&x));
-    let r = check(&write_trace(&dir, "tail", &tail), 1.3, 0.0);
-    assert_eq!(r.class, Class::Inconclusive, "{:?}", r.reasons);
-    assert!(
-        r.reasons.iter().any(|x| x.contains("`max_tail_step_ms`")),
-        "{:?}",
-        r.reasons
-    );
+    inconclusive_on("tail", &tail, "`max_tail_step_ms`");
 
     // A gap that straddles the window's end (t0 + 51 ms) hides the recovery too.
     let late = thinned(&|x| !(0.23..0.28).contains(&x));
-    let r = check(&write_trace(&dir, "late", &late), 1.3, 0.0);
-    assert!(
-        r.reasons.iter().any(|x| x.contains("`sample_gap`")),
-        "{:?}",
-        r.reasons
-    );
+    inconclusive_on("late", &late, "`sample_gap`");
 
     // Every 20th row kept from 0.3 s on: 1 ms steps, after the window (t0 + 51 ms).
     let coarse = thinned(&|x| x < 0.3 || ((x / 50e-6).round() as i64) % 20 == 0);

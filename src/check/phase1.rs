@@ -428,18 +428,7 @@ mod tests {
             .iter()
             .map(|&x| at(x, i0, &|d| ideal.i2_mag_at(d)) + jitter())
             .collect();
-        Measured {
-            time_s: std::sync::Arc::new(t),
-            p_poi_pu: p,
-            p_poi_raw_pu: Vec::new(),
-            i2_pu: Some(i),
-            q_poi_pu: None,
-            v_poi_pu: None,
-            v_alpha_beta: None,
-            i_alpha_beta: None,
-            jump_time_s: Some(0.1),
-            provenance: Vec::new(),
-        }
+        Measured::of_power(t, p, Some(i), 0.1)
     }
 
     fn setting() -> Setting {

@@ -266,18 +266,7 @@ mod tests {
             })
             .collect();
         low_pass(&t, &mut p, 1e-3);
-        Measured {
-            time_s: std::sync::Arc::new(t),
-            p_poi_pu: p,
-            p_poi_raw_pu: Vec::new(),
-            i2_pu: None,
-            q_poi_pu: None,
-            v_poi_pu: None,
-            v_alpha_beta: None,
-            i_alpha_beta: None,
-            jump_time_s: Some(0.1),
-            provenance: Vec::new(),
-        }
+        Measured::of_power(t, p, None, 0.1)
     }
 
     fn read(m: &Measured, x_max_pu: f64) -> Read {

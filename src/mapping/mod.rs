@@ -121,6 +121,29 @@ pub struct Measured {
 type Chan = crate::trace::Channel;
 
 impl Measured {
+    /// P_poi and |i2| on a time axis, nothing else mapped, the jump at `jump_time_s` (for
+    /// tests of the readings made on them).
+    #[cfg(test)]
+    pub(crate) fn of_power(
+        time_s: Vec<f64>,
+        p_poi_pu: Vec<f64>,
+        i2_pu: Option<Vec<f64>>,
+        jump_time_s: f64,
+    ) -> Self {
+        Measured {
+            time_s: std::sync::Arc::new(time_s),
+            p_poi_pu,
+            p_poi_raw_pu: Vec::new(),
+            i2_pu,
+            q_poi_pu: None,
+            v_poi_pu: None,
+            v_alpha_beta: None,
+            i_alpha_beta: None,
+            jump_time_s: Some(jump_time_s),
+            provenance: Vec::new(),
+        }
+    }
+
     /// P_poi before gfmcheck's filter (pu): the jump detector reads the unfiltered step.
     pub fn p_poi_raw(&self) -> &[f64] {
         if self.p_poi_raw_pu.is_empty() {
