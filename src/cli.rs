@@ -16,8 +16,8 @@ use std::path::PathBuf;
 const EXIT_CODES: &str = "Exit codes: 0 success (check: no finding against the unit, i.e. \
 compliant, or physical_limitation, whose only misses are the Proposition-1 geometric dip); 1 check found something (insufficient_margin, control_deficiency, \
 data_inconsistent, or a failed criterion); 2 bad input or usage (the message names the file or \
-flag, the place and the fix); 3 the optimisation was not solved, or a check is inconclusive (no \
-number is reported).";
+flag, the place and the fix); 3 the optimisation was not solved (its numbers are not reported), \
+or a check is inconclusive (no verdict; the numbers it could read are reported).";
 
 /// Help heading of the input, pack and report flags.
 const IO: &str = "Input and output";

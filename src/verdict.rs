@@ -247,7 +247,7 @@ pub fn classify(
             .map(|c| format!("cross-check `{}` failed: {}", c.check, c.note))
             .collect()
     };
-    let mut data = failed(&|c| c.check.consequence() == Class::DataInconsistent);
+    let mut data = failed(&|c| c.consequence() == Class::DataInconsistent);
     data.extend(mapped(criteria, Class::DataInconsistent));
     if !data.is_empty() {
         return v(Class::DataInconsistent, data, findings);
@@ -256,7 +256,7 @@ pub fn classify(
         let r = vec![format!("the bound could not be computed: {err}")];
         return v(Class::Inconclusive, r, findings);
     }
-    let short = failed(&|c| c.check.stops_the_verdict());
+    let short = failed(&|c| c.stops_the_verdict());
     if !short.is_empty() {
         return v(Class::Inconclusive, short, findings);
     }

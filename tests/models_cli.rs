@@ -354,7 +354,7 @@ fn a_limiter_inside_the_geometric_dip_is_not_geometry() {
 ///   other), and the class and the reactance are the same. The same reading takes over when
 ///   the voltages are mapped on a trace that ends before the unit is back at P_pre.
 /// - On P_poi alone the two explanations cannot be told apart: `initial_excursion` fails and
-///   names both, with the fix.
+///   names both, with the fix, and the test is `inconclusive` (no contradiction is shown).
 /// - A wrong Δθ is caught by the angle or by Phase 1, whatever the impedances. A |Δθ| of
 ///   −35° on this −25° trace passed `initial_excursion` before (the terminal-stiff
 ///   prediction at −35° dips about as much as this unit at −25°) and made the VSM a finding.
@@ -443,8 +443,10 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
         );
     }
 
+    // On P_poi alone nothing reads the angle: a wrong |Δθ| and the undeclared reactance
+    // explain the excursion alike, so no contradiction is shown (inconclusive, with the fix).
     let r = check_json(&out, &phase1, &["--no-current"]);
-    assert_eq!(r["class"], "data_inconsistent");
+    assert_eq!(r["class"], "inconclusive");
     let ie = item(&r, "initial_excursion");
     assert_eq!(ie["outcome"], "fail");
     let note = ie["note"].as_str().unwrap();
@@ -632,4 +634,58 @@ fn a_wrong_nominal_frequency_fails_the_angle() {
     );
     let right = check_beside(&out, &[]);
     assert_eq!(angle(&right)["outcome"], "pass", "{}", angle(&right));
+}
+
+/// The minimal declaration (no phase quantities mapped, no source reactance, no LC filter)
+/// of the droop at 2.0 pu exported every 0.2 ms: Phase 1 holds 5 samples, too few to read
+/// the angle, so the excursion twice the terminal-stiff prediction is explained by a wrong
+/// |Δθ| or the undeclared reactance alike: `inconclusive`, naming the fix (it was
+/// `data_inconsistent`, a correct declaration called contradictory). Every 0.1 ms the angle
+/// is read and the run is `compliant`.
+#[test]
+fn a_minimal_declaration_the_trace_cannot_complete_is_inconclusive() {
+    let dir = temp_dir("models-minimal-coarse");
+    let class = |step: &str| {
+        let out = dir.join(format!("droop-{step}.csv"));
+        simulate(
+            &[
+                "--model",
+                "droop",
+                "--i-max",
+                "2.0",
+                "--dtheta",
+                "-25",
+                "--output-step",
+                step,
+            ],
+            &out,
+        );
+        let full = std::fs::read_to_string(out.with_extension("toml")).unwrap();
+        let minimal: String = full
+            .lines()
+            .filter(|l| {
+                !["source_x_pu", "source_r_pu", "filter ="]
+                    .iter()
+                    .any(|k| l.starts_with(k))
+            })
+            .map(|l| {
+                l.replace(", v_abc = \"VA [pu],VB [pu],VC [pu]\"", "")
+                    .replace(", i_abc = \"IA [pu],IB [pu],IC [pu]\"", "")
+                    + "\n"
+            })
+            .collect();
+        assert!(!minimal.contains("v_abc"), "{minimal}");
+        let cond = dir.join(format!("minimal-{step}.toml"));
+        std::fs::write(&cond, minimal).unwrap();
+        check_json(&out, &cond, &[])
+    };
+    let coarse = class("2e-4");
+    assert_eq!(coarse["class"], "inconclusive", "{}", coarse["reasons"]);
+    let why = coarse["reasons"][0].as_str().unwrap();
+    assert!(
+        why.contains("`initial_excursion`") && why.contains("network.source_x_pu"),
+        "{why}"
+    );
+    let fine = class("1e-4");
+    assert_eq!(fine["class"], "compliant", "{}", fine["reasons"]);
 }

@@ -126,9 +126,29 @@ pub struct Consistency {
     pub outcome: CrossOutcome,
     /// The sentence a reviewer reads.
     pub note: String,
+    /// A failure the trace cannot decide between two declarations that would explain it
+    /// (`initial_excursion`: a wrong |Δθ|, or an undeclared source reactance, when the jump
+    /// angle cannot be read): no contradiction is shown, so the test is `inconclusive`.
+    #[serde(skip)]
+    pub(crate) undecided: bool,
 }
 
 impl Consistency {
+    /// What its failure makes of the test ([`CrossCheck::consequence`], or `inconclusive`
+    /// when the failure is undecided).
+    pub fn consequence(&self) -> Class {
+        if self.undecided {
+            Class::Inconclusive
+        } else {
+            self.check.consequence()
+        }
+    }
+
+    /// Whether its failure leaves no class but `inconclusive`.
+    pub fn stops_the_verdict(&self) -> bool {
+        self.undecided || self.check.stops_the_verdict()
+    }
+
     fn new(check: CrossCheck, unit: &'static str) -> Self {
         Self {
             check,
@@ -138,6 +158,7 @@ impl Consistency {
             unit,
             outcome: CrossOutcome::NotEvaluated,
             note: String::new(),
+            undecided: false,
         }
     }
 
@@ -904,6 +925,9 @@ fn initial_excursion(x: &Inputs) -> Consistency {
     let mut c = c.compare(pred, scale * pred, rel * pred.abs() + x.noise_pu, "");
     if !follows(scale, allowed) {
         c.outcome = CrossOutcome::Fail;
+        // A reactance in range explains the size, and nothing read the angle: either
+        // declaration would fit the trace, so it shows no contradiction.
+        c.undecided = scale > 0.0 && matches!(x.source, SourceFit::Unconfirmed(..));
     }
     c.note = format!(
         "over the first {} ms after the jump the trace follows the frozen-voltage response to \
@@ -930,7 +954,8 @@ fn initial_excursion(x: &Inputs) -> Consistency {
                 SourceFit::Unconfirmed(xs, angle) => format!(
                     ": the size does not match. Either |Δθ| is not the declared one, or the \
                      unit's voltage is stiff behind a source reactance the conditions do not \
-                     declare ({} pu explains the excursion): declare `network.source_x_pu`{}",
+                     declare ({} pu explains the excursion); the test is inconclusive until \
+                     one is given: declare `network.source_x_pu`{}",
                     short(*xs),
                     match angle {
                         None => ", or map the phase voltages (`v_abc`) or |i2| so that \

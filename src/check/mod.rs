@@ -710,9 +710,7 @@ fn trace_warnings(
 fn classify_unmeasured(consistency: &[Consistency], why: &str) -> Verdict {
     let data: Vec<String> = consistency
         .iter()
-        .filter(|c| {
-            c.outcome == CrossOutcome::Fail && c.check.consequence() == Class::DataInconsistent
-        })
+        .filter(|c| c.outcome == CrossOutcome::Fail && c.consequence() == Class::DataInconsistent)
         .map(|c| format!("cross-check `{}` failed: {}", c.check, c.note))
         .collect();
     if data.is_empty() {
