@@ -41,6 +41,38 @@ fn check_beside(trace: &Path, extra: &[&str]) -> serde_json::Value {
     check_json(trace, &trace.with_extension("toml"), extra)
 }
 
+/// The report's `consistency` row of `check` (`null` when it is not there).
+fn row(r: &serde_json::Value, check: &str) -> serde_json::Value {
+    r["consistency"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["check"] == check)
+        .cloned()
+        .unwrap_or_default()
+}
+
+/// `simulate`'s conditions as a reviewer writes them from the test specification alone:
+/// without the unit's internals (source reactance, LC filter) and, unless `phases`, without
+/// the POI phase quantities.
+fn minimal_declaration(full: &str, phases: bool) -> String {
+    full.lines()
+        .filter(|l| {
+            !["source_x_pu", "source_r_pu", "filter ="]
+                .iter()
+                .any(|k| l.starts_with(k))
+        })
+        .map(|l| match phases {
+            true => format!("{l}\n"),
+            false => {
+                l.replace(", i_abc = \"IA [pu],IB [pu],IC [pu]\"", "")
+                    .replace(", v_abc = \"VA [pu],VB [pu],VC [pu]\"", "")
+                    + "\n"
+            }
+        })
+        .collect()
+}
+
 /// The same on a fixture of this folder.
 fn check(trace: &str, extra: &[&str]) -> serde_json::Value {
     check_beside(Path::new(&fixture(trace)), extra)
@@ -298,12 +330,7 @@ fn ripple_does_not_change_a_model_trace_s_class() {
         std::fs::write(&out, noisy).unwrap();
         let r = check_beside(&out, &[]);
         assert_eq!(r["class"], class, "{model} ±{amp}: {}", r["reasons"]);
-        let jump = r["consistency"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|c| c["check"] == "jump_time")
-            .unwrap();
+        let jump = row(&r, "jump_time");
         let hidden = if amp > 0.01 { "not_evaluated" } else { "pass" };
         assert_eq!(jump["outcome"], hidden, "{model} ±{amp}: {}", jump["note"]);
     }
@@ -368,45 +395,26 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
         &out,
     );
     let full = std::fs::read_to_string(out.with_extension("toml")).unwrap();
-    let minimal: String = full
-        .lines()
-        .filter(|l| {
-            !["source_x_pu", "source_r_pu", "filter ="]
-                .iter()
-                .any(|k| l.starts_with(k))
-        })
-        .map(|l| format!("{l}\n"))
-        .collect();
+    let minimal = minimal_declaration(&full, true);
     assert!(minimal.contains("v_abc"), "{minimal}");
     let write = |name: &str, text: &str| {
         let p = dir.join(name);
         std::fs::write(&p, text).unwrap();
         p
     };
-    let item = |r: &serde_json::Value, check: &str| {
-        r["consistency"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|c| c["check"] == check)
-            .cloned()
-            .unwrap_or_default()
-    };
     let r = check_json(&out, &write("minimal.toml", &minimal), &[]);
     assert_eq!(r["class"], "compliant", "{}", r["reasons"]);
-    assert_eq!(item(&r, "jump_angle")["outcome"], "pass");
-    assert!((item(&r, "jump_angle")["measured"].as_f64().unwrap() + 25.0).abs() < 0.5);
-    assert_eq!(item(&r, "initial_excursion")["outcome"], "pass");
+    assert_eq!(row(&r, "jump_angle")["outcome"], "pass");
+    assert!((row(&r, "jump_angle")["measured"].as_f64().unwrap() + 25.0).abs() < 0.5);
+    assert_eq!(row(&r, "initial_excursion")["outcome"], "pass");
     let xs = r["conditions"]["source_x_pu"].as_f64().unwrap();
     assert!((xs - 0.1).abs() < 0.01, "inferred {xs}");
 
-    let no_angle = minimal
-        .replace(", i_abc = \"IA [pu],IB [pu],IC [pu]\"", "")
-        .replace(", v_abc = \"VA [pu],VB [pu],VC [pu]\"", "");
+    let no_angle = minimal_declaration(&full, false);
     let phase1 = write("no-angle.toml", &no_angle);
     let r = check_json(&out, &phase1, &[]);
     assert_eq!(r["class"], "compliant", "{}", r["reasons"]);
-    let ja = item(&r, "jump_angle");
+    let ja = row(&r, "jump_angle");
     assert_eq!(ja["outcome"], "pass", "{ja}");
     assert!(ja["note"].as_str().unwrap().starts_with("Phase 1"), "{ja}");
     assert!(
@@ -418,7 +426,7 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
     for wrong in ["-15", "-35"] {
         let r = check_json(&out, &phase1, &["--dtheta", wrong]);
         assert_eq!(r["class"], "data_inconsistent", "{wrong}: {}", r["reasons"]);
-        let ja = item(&r, "jump_angle");
+        let ja = row(&r, "jump_angle");
         assert_eq!(ja["outcome"], "fail", "{wrong}: {ja}");
         assert!(
             (ja["measured"].as_f64().unwrap() + 25.0).abs() < 0.5,
@@ -435,7 +443,7 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
         ("0.2002", "-28", "fail"),
     ] {
         let r = check_json(&out, &phase1, &["--jump-time", at, "--dtheta", dtheta]);
-        let ja = item(&r, "jump_angle");
+        let ja = row(&r, "jump_angle");
         assert_eq!(ja["outcome"], outcome, "{at} {dtheta}: {ja}");
         assert!(
             (ja["measured"].as_f64().unwrap() + 25.0).abs() < 0.5,
@@ -447,7 +455,7 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
     // explain the excursion alike, so no contradiction is shown (inconclusive, with the fix).
     let r = check_json(&out, &phase1, &["--no-current"]);
     assert_eq!(r["class"], "inconclusive");
-    let ie = item(&r, "initial_excursion");
+    let ie = row(&r, "initial_excursion");
     assert_eq!(ie["outcome"], "fail");
     let note = ie["note"].as_str().unwrap();
     assert!(note.contains("network.source_x_pu") && note.contains("map the phase voltages"));
@@ -461,7 +469,7 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
         &short,
     );
     let r = check_json(&short, &dir.join("minimal.toml"), &[]);
-    let ja = item(&r, "jump_angle");
+    let ja = row(&r, "jump_angle");
     assert_eq!(ja["outcome"], "pass", "{ja}");
     let note = ja["note"].as_str().unwrap();
     assert!(
@@ -472,7 +480,7 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
     // A jump declared 0.9 ms late, which `jump_time` accepts, stays out of the pre-jump
     // window (it bent the bus-offset correction to a false −22.4° before).
     let r = check_json(&out, &dir.join("minimal.toml"), &["--jump-time", "0.2009"]);
-    let ja = item(&r, "jump_angle");
+    let ja = row(&r, "jump_angle");
     assert_eq!(ja["outcome"], "pass", "{ja}");
     assert!(
         (ja["measured"].as_f64().unwrap() + 25.0).abs() < 0.5,
@@ -481,7 +489,7 @@ fn an_undeclared_source_reactance_is_inferred_once_the_angle_confirms_the_jump()
 
     let r = check_json(&out, &dir.join("minimal.toml"), &["--dtheta", "-15"]);
     assert_eq!(r["class"], "data_inconsistent");
-    assert_eq!(item(&r, "jump_angle")["outcome"], "fail");
+    assert_eq!(row(&r, "jump_angle")["outcome"], "fail");
 }
 
 /// With the POI phase currents mapped beside the voltages, the grid impedance the trace
@@ -510,15 +518,7 @@ fn a_mis_declared_grid_is_caught_by_the_phase_quantities() {
     );
     let declared = std::fs::read_to_string(out.with_extension("toml")).unwrap();
     assert!(declared.contains("i_abc"), "{declared}");
-    let grid = |r: &serde_json::Value| {
-        r["consistency"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|c| c["check"] == "grid_impedance")
-            .cloned()
-            .unwrap()
-    };
+    let grid = |r: &serde_json::Value| row(r, "grid_impedance");
     let r = check_beside(&out, &[]);
     let g = grid(&r);
     assert_eq!(g["outcome"], "pass", "{g}");
@@ -615,15 +615,7 @@ fn a_wrong_nominal_frequency_fails_the_angle() {
         ],
         &out,
     );
-    let angle = |r: &serde_json::Value| {
-        r["consistency"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|c| c["check"] == "jump_angle")
-            .cloned()
-            .unwrap()
-    };
+    let angle = |r: &serde_json::Value| row(r, "jump_angle");
     let wrong = check_beside(&out, &["--f-nom", "60"]);
     assert_eq!(wrong["class"], "data_inconsistent", "{}", wrong["reasons"]);
     let ja = angle(&wrong);
@@ -661,19 +653,7 @@ fn a_minimal_declaration_the_trace_cannot_complete_is_inconclusive() {
             &out,
         );
         let full = std::fs::read_to_string(out.with_extension("toml")).unwrap();
-        let minimal: String = full
-            .lines()
-            .filter(|l| {
-                !["source_x_pu", "source_r_pu", "filter ="]
-                    .iter()
-                    .any(|k| l.starts_with(k))
-            })
-            .map(|l| {
-                l.replace(", v_abc = \"VA [pu],VB [pu],VC [pu]\"", "")
-                    .replace(", i_abc = \"IA [pu],IB [pu],IC [pu]\"", "")
-                    + "\n"
-            })
-            .collect();
+        let minimal = minimal_declaration(&full, false);
         assert!(!minimal.contains("v_abc"), "{minimal}");
         let cond = dir.join(format!("minimal-{step}.toml"));
         std::fs::write(&cond, minimal).unwrap();

@@ -1144,10 +1144,9 @@ fn sample_gap(x: &Inputs) -> Consistency {
         }
     );
     let ok = ok && tail_ok;
-    let longest = step;
     Consistency {
         declared: Some(allowed * 1e3),
-        measured: Some(longest * 1e3),
+        measured: Some(step * 1e3),
         outcome: if ok {
             CrossOutcome::Pass
         } else {

@@ -137,14 +137,17 @@ pub(crate) fn fit(ph: &Phasors, t0: f64, f_nom_hz: f64) -> Result<GridFit, Unfit
             let e = s + per_block;
             // Trapezoids of v, u and i over [t_s, t_e]; the current's change across it.
             let (mut y, mut u, mut i) = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0));
+            let first = at(s);
+            let mut p = first;
             for k in s..e {
                 let h = 0.5 * (t[k + 1] - t[k]);
-                let (p, q) = (at(k), at(k + 1));
+                let q = at(k + 1);
                 y = (y.0 + h * (p.0 .0 + q.0 .0), y.1 + h * (p.0 .1 + q.0 .1));
                 i = (i.0 + h * (p.1 .0 + q.1 .0), i.1 + h * (p.1 .1 + q.1 .1));
                 u = (u.0 + h * (p.2 .0 + q.2 .0), u.1 + h * (p.2 .1 + q.2 .1));
+                p = q;
             }
-            let (first, last) = (at(s).1, at(e).1);
+            let (first, last) = (first.1, p.1);
             let d = ((last.0 - first.0) / w0, (last.1 - first.1) / w0);
             let (bx, by) = if post { (2, 3) } else { (0, 1) };
             // ∫v = B·∫u + R·∫i + (X/ω0)·Δi, real and imaginary parts.
