@@ -436,6 +436,18 @@ pub struct BoundSection {
         )
     )]
     pub dip_tol_pu: Option<f64>,
+    /// A monotone rise of the trace's P_poi (and of the optimum read like it) at the Phase-2
+    /// window's start, back at P_pre within this long, is the geometric dip's tail, not a
+    /// Phase-2 dip (s) [default: 5e-4]
+    #[cfg_attr(
+        feature = "cli",
+        arg(
+            long = "geometric-tail",
+            help_heading = "Advanced solver settings",
+            value_name = "S"
+        )
+    )]
+    pub geometric_tail_s: Option<f64>,
 }
 
 /// A key that must be present although its type is optional (the flag's is).
@@ -538,6 +550,7 @@ impl BoundSection {
         set(&mut s.q_radial, self.q_radial);
         set(&mut s.q_tangential, self.q_tangential);
         set(&mut s.dip_tol_pu, self.dip_tol_pu);
+        set(&mut s.geometric_tail_s, self.geometric_tail_s);
     }
 }
 

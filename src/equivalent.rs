@@ -29,7 +29,6 @@
 
 use crate::bound::cache::{self, BoundCache};
 use crate::bound::{trajectory::Sample, Bound, BoundSettings};
-use crate::conditions::non_opposing_extreme;
 use crate::error::Result;
 use crate::mono::{self, Mono, MonoSettings, MonoStatus};
 use crate::plant::Plant;
@@ -318,31 +317,31 @@ impl<'a> DipCurve<'a> {
         let w0 = b.window_start_s.max(self.geo_end_s).min(w1);
         let (t, p) = p_seen(&b.trajectory, b.p_pre_pu, self.reading.filter_ms, w1);
         let xy: Vec<(f64, f64)> = t.into_iter().zip(p).collect();
-        let inside = |x: &&f64| **x >= w0 && **x <= w1;
         let t0 = self.reading.t0_s;
-        // The non-opposing extreme: the minimum after a negative jump, the maximum after a
-        // positive one.
-        let dir = b.opposing_sign;
-        let at_samples = non_opposing_extreme(
-            dir,
-            self.reading
-                .sample_t_s
-                .iter()
-                .map(|&t| t - t0)
-                .filter(|x| inside(&x))
-                .map(|x| interp(&xy, x)),
-        );
-        if at_samples.is_finite() {
-            return at_samples;
-        }
-        let fine = non_opposing_extreme(
-            dir,
-            xy.iter()
+        // The non-opposing extreme (the minimum after a negative jump, the maximum after a
+        // positive one) at the trace's samples, else on the fine grid.
+        let at_samples: Vec<(f64, f64)> = self
+            .reading
+            .sample_t_s
+            .iter()
+            .map(|&t| t - t0)
+            .filter(|x| *x >= w0 && *x <= w1)
+            .map(|x| (x, interp(&xy, x)))
+            .collect();
+        let fine: Vec<(f64, f64)>;
+        let samples = if at_samples.is_empty() {
+            fine = xy
+                .into_iter()
                 .filter(|(x, _)| *x >= w0 && *x <= w1)
-                .map(|&(_, v)| v),
-        );
-        if fine.is_finite() {
-            fine
+                .collect();
+            &fine
+        } else {
+            &at_samples
+        };
+        let tail = (w0, self.settings.geometric_tail_s);
+        let seen = crate::series::phase2_extreme(samples, b.p_pre_pu, b.opposing_sign, tail, 0.0);
+        if seen.is_finite() {
+            seen
         } else {
             b.p_min_ph2_pu
         }

@@ -149,3 +149,49 @@ pub fn decimate(t_s: &[f64], y: &[f64], x: (f64, f64), columns: usize) -> Vec<(f
     }
     out
 }
+
+/// The non-opposing extreme of P over a Phase-2 window (`min P` after a negative jump, `max P`
+/// after a positive one; `dir = −sign(Δθ)`), not counting the tail of the geometric dip.
+/// `samples` are the window's `(t, P)` in time order, the window starting at `w0`.
+///
+/// The window starts at the *predicted* end of the Proposition-1 dip (a frozen voltage behind
+/// the declared source impedance, read through the trace's filter). A unit whose own source
+/// dynamics or limiter make it recover a little later is still climbing out of that dip there:
+/// when P is on the non-opposing side at the window's first sample and rises monotonically
+/// (no fall by more than `band` from its running best) back to P_pre, crossing it
+/// (interpolated between samples) no later than `w0 + tail_s`, the samples before the
+/// crossing are that dip's tail and are left out. A rise that turns back, or reaches P_pre
+/// later, counts in full, so the window moves by at most `tail_s` and never past a dip.
+/// Not finite when `samples` is empty.
+pub fn phase2_extreme(
+    samples: &[(f64, f64)],
+    p_pre: f64,
+    dir: f64,
+    (w0, tail_s): (f64, f64),
+    band: f64,
+) -> f64 {
+    let d = |k: usize| dir * (samples[k].1 - p_pre);
+    let start = (|| {
+        if samples.is_empty() || d(0) >= 0.0 {
+            return None;
+        }
+        let mut best = d(0);
+        for k in 1..samples.len() {
+            if d(k) >= 0.0 {
+                let (a, b) = (samples[k - 1], samples[k]);
+                let crossing = a.0 + (b.0 - a.0) * (-d(k - 1)) / (d(k) - d(k - 1));
+                return (crossing <= w0 + tail_s).then_some(k);
+            }
+            if d(k) < best - band {
+                return None;
+            }
+            best = best.max(d(k));
+        }
+        None
+    })()
+    .unwrap_or(0);
+    dir * samples[start..]
+        .iter()
+        .map(|&(_, p)| dir * p)
+        .fold(f64::INFINITY, f64::min)
+}

@@ -80,33 +80,42 @@ fn traces_under_the_same_conditions_share_their_solves() {
 /// Through a 1 ms filter the Proposition-1 dip's tail reaches past the raw window start. At
 /// SCR 5 that tail alone is deeper than the dip tolerance at every limit, so a reading that
 /// counted it would find no I_mono at all; read from the filtered geometric end, the measured
-/// I_mono exists and is at most the paper's, as a filter can only smooth a dip away.
+/// I_mono exists and is at most the paper's, as a filter can only smooth a dip away. At X/R
+/// 10 an optimum that limits during the geometric dip is still climbing out of it at the
+/// filtered frozen response's return, by a few millipu up to I_max ≈ 2: read as a dip, that
+/// climb put the measured I_mono at 1.99 pu, 25 % above the paper's 1.58
+/// (`geometric_tail_s`).
 #[test]
 fn the_filtered_geometric_tail_is_no_phase2_dip() {
-    let mut c = gfmcheck::conditions::TestConditions::new();
-    c.scr = 5.0;
-    let plant = gfmcheck::plant::Plant::new(&c).unwrap();
-    let s = BoundSettings::default().validate().unwrap();
-    let times: Vec<f64> = (0..=4000).map(|k| 0.1 + k as f64 * 5e-5).collect();
-    let reading = Reading::new(Some(1.0), Arc::new(times.clone()), 0.2);
-    let end = reading.geometric_end_s(&plant);
-    let curve = DipCurve::new(&plant, &s, reading);
-    let ms = MonoSettings::default();
-    let raw = curve
-        .i_mono(&ms)
-        .unwrap()
-        .i_mono_pu
-        .expect("the paper's I_mono at SCR 5");
-    let measured = curve.i_mono_measured(&ms).unwrap();
-    let seen = measured.i_mono_pu.expect("a measured I_mono");
-    assert!(seen <= raw + ms.tol_pu, "measured {seen} vs raw {raw}");
-    // The exemption is the filtered frozen response's own return to P_pre, after the raw one.
-    let b = curve.solve(raw).unwrap();
-    assert!(
-        end > b.window_start_s && end < 1.0 / 60.0,
-        "{end} vs {}",
-        b.window_start_s
-    );
-    let unfiltered = Reading::new(None, Arc::new(times), 0.2);
-    assert_eq!(unfiltered.geometric_end_s(&plant), 0.0);
+    for xr in [6.0, 10.0] {
+        let mut c = gfmcheck::conditions::TestConditions::new();
+        (c.scr, c.xr) = (5.0, xr);
+        let plant = gfmcheck::plant::Plant::new(&c).unwrap();
+        let s = BoundSettings::default().validate().unwrap();
+        let times: Vec<f64> = (0..=4000).map(|k| 0.1 + k as f64 * 5e-5).collect();
+        let reading = Reading::new(Some(1.0), Arc::new(times.clone()), 0.2);
+        let end = reading.geometric_end_s(&plant);
+        let curve = DipCurve::new(&plant, &s, reading);
+        let ms = MonoSettings::default();
+        let raw = curve
+            .i_mono(&ms)
+            .unwrap()
+            .i_mono_pu
+            .expect("the paper's I_mono at SCR 5");
+        let measured = curve.i_mono_measured(&ms).unwrap();
+        let seen = measured.i_mono_pu.expect("a measured I_mono");
+        assert!(
+            seen <= raw + ms.tol_pu,
+            "X/R {xr}: measured {seen} vs raw {raw}"
+        );
+        // The exemption is the filtered frozen response's own return to P_pre, after the raw one.
+        let b = curve.solve(raw).unwrap();
+        assert!(
+            end > b.window_start_s && end < 1.0 / 60.0,
+            "{end} vs {}",
+            b.window_start_s
+        );
+        let unfiltered = Reading::new(None, Arc::new(times), 0.2);
+        assert_eq!(unfiltered.geometric_end_s(&plant), 0.0);
+    }
 }

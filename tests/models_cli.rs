@@ -669,3 +669,74 @@ fn a_minimal_declaration_the_trace_cannot_complete_is_inconclusive() {
     let fine = class("1e-4");
     assert_eq!(fine["class"], "compliant", "{}", fine["reasons"]);
 }
+
+/// At SCR 5 and X/R 10 every model limited at 2.0 pu climbs out of its geometric dip a few
+/// hundredths of a millisecond after the frozen-voltage prediction of its end, and has no
+/// Phase-2 dip. Read from that predicted end, the climb (0.0035 pu for the droop) read as
+/// I_eq 1.57 against a measured I_mono of 1.99 pu, itself inflated by the optimum's own climb:
+/// a `control_deficiency` against a unit that behaves like the optimum. With the geometric
+/// dip's tail left out (`geometric_tail_s`), no trace dips, the measured I_mono is at most the
+/// paper's, and the class is no finding (the test is off the pack's cases: `inconclusive`).
+#[test]
+fn a_late_climb_out_of_the_geometric_dip_is_no_finding() {
+    let dir = temp_dir("late-climb");
+    for model in ["droop", "vsm", "hybrid"] {
+        let out = dir.join(format!("{model}.csv"));
+        let args = ["--model", model, "--i-max", "2.0", "--dtheta", "-25"];
+        simulate(
+            &[&args[..], &["--scr", "5", "--xr", "10", "--filter-ms", "1"]].concat(),
+            &out,
+        );
+        let r = check_beside(&out, &[]);
+        let dip = r["dip_measured_pu"].as_f64().unwrap();
+        assert!(dip < 1e-4, "{model}: dip {dip}");
+        let (raw, seen) = (
+            r["i_mono_pu"].as_f64().unwrap(),
+            r["i_mono_measured_pu"].as_f64().unwrap(),
+        );
+        assert!(
+            seen <= raw + 1e-3,
+            "{model}: measured I_mono {seen} vs {raw}"
+        );
+        assert_eq!(r["class"], "inconclusive", "{model}: {}", r["reasons"]);
+    }
+}
+
+/// After +25° at SCR 5 and X/R 10 the frozen-voltage |i2| barely moves in Phase 1 (−0.0035
+/// pu: the second-order rise nearly cancels the first-order fall) while the opposite jump's
+/// rises by 0.2 pu, and no Proposition-1 dip is predicted at all. The droop model's |i2| rose
+/// by 0.0014 pu: `initial_current` called that "the opposite sign" and `sampling` found 1
+/// sample in a window of 1e-12 s, so a right declaration was `data_inconsistent`. Now neither
+/// fails, and the same trace declared at −25° still is `data_inconsistent`.
+#[test]
+fn a_positive_jump_whose_current_barely_moves_is_not_contradictory() {
+    let dir = temp_dir("positive-scr5");
+    let out = dir.join("droop.csv");
+    let args = ["--model", "droop", "--i-max", "1.3", "--dtheta", "25"];
+    simulate(
+        &[&args[..], &["--scr", "5", "--xr", "10", "--filter-ms", "1"]].concat(),
+        &out,
+    );
+    let r = check_beside(&out, &[]);
+    assert_eq!(
+        row(&r, "initial_current")["outcome"],
+        "not_evaluated",
+        "{}",
+        row(&r, "initial_current")
+    );
+    assert_eq!(
+        row(&r, "sampling")["outcome"],
+        "pass",
+        "{}",
+        row(&r, "sampling")
+    );
+    assert_eq!(r["class"], "inconclusive", "{}", r["reasons"]);
+    let toml = std::fs::read_to_string(out.with_extension("toml")).unwrap();
+    let wrong = dir.join("wrong.toml");
+    std::fs::write(
+        &wrong,
+        toml.replace("dtheta_deg = 25.0", "dtheta_deg = -25.0"),
+    )
+    .unwrap();
+    assert_eq!(check_json(&out, &wrong, &[])["class"], "data_inconsistent");
+}

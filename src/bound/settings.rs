@@ -15,6 +15,7 @@
 //! | `window_tail_s` | τ_sync/2 = 10 ms | not stated | excludes the terminal-penalty pull-down (see docs/paper-reproduction.md) |
 //! | `step_s`, `grading_s` | 50 µs, 5 ms | RK4, N unstated | converged: halving `step` moves I_mono < 0.2 % |
 //! | `dip_tol_pu` | 1e-4 | "beyond numerical noise" | 100× the measured discretisation noise of P_min |
+//! | `geometric_tail_s` | 0.5 ms | not stated (the paper reads raw trajectories) | a trace, and the optimum read like it, may still climb out of the geometric dip at the window start (`series::phase2_extreme`); the reference models climb out up to 0.05 ms late |
 //!
 //! Ranges (checked by [`BoundSettings::validate`], before anything is built): `step_s` ≥ 1 µs
 //! and ≤ T/10, `grading_s` ≥ `step_s`, T ≤ 10 s, at most [`MAX_OCP_INTERVALS`] mesh intervals,
@@ -29,6 +30,8 @@ use serde::{Deserialize, Serialize};
 pub const MIN_STEP_S: f64 = 1e-6;
 /// Longest OCP horizon accepted (s).
 pub const MAX_HORIZON_S: f64 = 10.0;
+/// Longest geometric-dip tail allowance accepted (s).
+pub const MAX_GEOMETRIC_TAIL_S: f64 = 5e-3;
 /// Most OCP intervals a mesh may have (the defaults give about 260): solver memory and time
 /// grow with it, so a finer mesh is refused before anything is built.
 pub const MAX_OCP_INTERVALS: usize = 100_000;
@@ -117,6 +120,11 @@ pub struct BoundSettings {
     pub window_tail_s: f64,
     /// A Phase-2 excursion below `P_poi(0−) − dip_tol_pu` counts as a dip (pu).
     pub dip_tol_pu: f64,
+    /// Where P is read like a trace (the trace itself, and the optimum through its filter at
+    /// its samples; not the raw `P_min^ph2` of eq. Pmin): a monotone rise at the Phase-2
+    /// window's start that is back at P_pre within this long is the geometric dip's tail,
+    /// not a Phase-2 dip (s; [`crate::series::phase2_extreme`]).
+    pub geometric_tail_s: f64,
 }
 
 impl Default for BoundSettings {
@@ -137,6 +145,7 @@ impl Default for BoundSettings {
             window_start: WindowStart::IdealRecovery,
             window_tail_s: 0.010,
             dip_tol_pu: 1e-4,
+            geometric_tail_s: 0.5e-3,
         }
     }
 }
@@ -151,7 +160,7 @@ impl BoundSettings {
     pub fn validate(self) -> Result<Self> {
         let t = self.horizon();
         let intervals = super::mesh::count(t, self.step_s, self.grading_s);
-        let checks: [(&'static str, f64, bool, &str); 13] = [
+        let checks: [(&'static str, f64, bool, &str); 14] = [
             (
                 "i_th_pu",
                 self.i_th_pu,
@@ -221,6 +230,13 @@ impl BoundSettings {
                 self.dip_tol_pu,
                 self.dip_tol_pu >= 0.0,
                 "must be ≥ 0 pu",
+            ),
+            (
+                "geometric_tail_s",
+                self.geometric_tail_s,
+                (0.0..=MAX_GEOMETRIC_TAIL_S).contains(&self.geometric_tail_s),
+                "must be ≥ 0 s and at most 5 ms: a longer allowance would take a slow Phase-2 \
+                 recovery for the geometric dip's tail",
             ),
         ];
         for (field, value, ok, reason) in checks {

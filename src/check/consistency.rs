@@ -228,6 +228,8 @@ pub(super) struct Inputs<'a> {
     /// Predicted frozen-voltage change of |i2| at the same samples: `(t − t0, |i2|_pred −
     /// |i2(0−)|)`.
     pub(super) phase1_current: &'a [(f64, f64)],
+    /// The same for a jump of the opposite sign, at the same samples.
+    pub(super) phase1_current_opposite: &'a [(f64, f64)],
     /// The jump instant the Phase-1 predictions are paired at: t0, or the sample at which
     /// the unfiltered P_poi steps when t0 is declared a sample or two off it
     /// (`source::jump_instant`).
@@ -447,6 +449,10 @@ fn jump_time(x: &Inputs) -> Consistency {
 /// `initial_excursion` alone cannot see the sign; the current grows for a jump that raises P
 /// and shrinks for one that lowers it.) Only the sign is tested: a source impedance or a
 /// filter changes the size.
+/// Least `initial_current` scale on the opposite jump's prediction that fails the declared
+/// sign.
+const OPPOSITE_MIN_SCALE: f64 = 0.1;
+
 fn initial_current(x: &Inputs) -> Consistency {
     let c = Consistency::new(CrossCheck::InitialCurrent, "pu");
     let Some(i2) = x.measured.i2_pu.as_deref() else {
@@ -482,13 +488,37 @@ fn initial_current(x: &Inputs) -> Consistency {
             (mp + at(dt) * p, pp + p * p)
         });
     let scale = mp / pp;
+    let phase1_ms = short(x.phase1_current.last().map_or(0.0, |p| p.0) * 1e3);
     if scale <= 0.0 && (scale * pred).abs() <= 2.0 * noise {
         // A current that does not move within Phase 1 (a slow, e.g. cycle-RMS, meter) says
         // nothing about the sign.
         return c.not_evaluated(format!(
-            "|i2| does not move within the first {} ms (a slow current measurement?): the sign \
-             of Δθ is not checked on it",
-            short(x.phase1_current.last().map_or(0.0, |p| p.0) * 1e3)
+            "|i2| does not move within the first {phase1_ms} ms (a slow current measurement?): \
+             the sign of Δθ is not checked on it"
+        ));
+    }
+    // Against the declared sign's prediction, the current must move as the opposite jump's
+    // would: by at least a tenth of it (a 1 ms filter at 1 ms, or a source reactance that
+    // doubles the impedance, leaves a third to a half). Where the two predictions are not
+    // mirror images (at +25° and SCR 5 the declared one is 0.0035 pu, the opposite 0.2 pu, the
+    // second-order term nearly cancelling the first), a current moving by a hundredth of the
+    // opposite's is neither.
+    let (mo, oo) = x
+        .phase1_current_opposite
+        .iter()
+        .fold((0.0, 0.0), |(mo, oo), &(dt, o)| {
+            (mo + at(dt) * o, oo + o * o)
+        });
+    let opposite_scale = if oo > 0.0 { mo / oo } else { 0.0 };
+    if scale <= 0.0 && opposite_scale < OPPOSITE_MIN_SCALE {
+        return c.not_evaluated(format!(
+            "over the first {phase1_ms} ms |i2| moves against the frozen-voltage response to the \
+             declared Δθ ({} pu at {} ms, scale {}) but by {} of the opposite jump's: the \
+             predictions for ±Δθ are not mirror images here, and the change tells neither sign",
+            short(pred),
+            short(t_star * 1e3),
+            short(scale),
+            short(opposite_scale)
         ));
     }
     let mut c = c.compare(pred, scale * pred, f64::INFINITY, "");
@@ -499,16 +529,19 @@ fn initial_current(x: &Inputs) -> Consistency {
         CrossOutcome::Fail
     };
     c.note = format!(
-        "over the first {} ms after the jump |i2| changes like the frozen-voltage response to \
-         the declared Δθ ({} pu at {} ms) scaled by {} (must be > 0){}",
-        short(x.phase1_current.last().map_or(0.0, |p| p.0) * 1e3),
+        "over the first {phase1_ms} ms after the jump |i2| changes like the frozen-voltage \
+         response to the declared Δθ ({} pu at {} ms) scaled by {} (must be > 0){}",
         short(pred),
         short(t_star * 1e3),
         short(scale),
         if scale > 0.0 {
-            ""
+            String::new()
         } else {
-            ": |i2| moves the other way, as for a jump of the opposite sign (is the sign of Δθ right?)"
+            format!(
+                ": |i2| moves the other way, as the opposite jump's response scaled by {} does (is \
+                 the sign of Δθ right?)",
+                short(opposite_scale)
+            )
         }
     );
     c
@@ -1062,7 +1095,21 @@ fn i_max_plateau(x: &Inputs) -> Consistency {
     }
 }
 
+/// Geometric-dip windows shorter than this (s) hold no dip to resolve: the frozen-voltage
+/// P_poi moves the opposing way from the jump on (a positive jump at SCR 5, whose
+/// Proposition-1 step is itself in the opposing direction).
+const NO_GEOMETRIC_DIP_S: f64 = 1e-6;
+
 fn sampling(x: &Inputs) -> Consistency {
+    if x.geo_end_s < NO_GEOMETRIC_DIP_S {
+        return Consistency {
+            outcome: CrossOutcome::Pass,
+            note: "no Proposition-1 dip is predicted (the frozen-voltage P_poi moves the \
+                   opposing way from the jump on): there is nothing to resolve"
+                .into(),
+            ..Consistency::new(CrossCheck::Sampling, "samples")
+        };
+    }
     let t = &x.measured.time_s;
     let n = idx_at(t, x.t0_s + x.geo_end_s) - idx_at(t, x.t0_s);
     let need = x.tol.geometric_samples;

@@ -352,13 +352,21 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         phase1_end,
         reading.filter_ms(),
     );
-    let phase1_current = predicted_current(
-        &geo_plant,
-        &measured.time_s,
-        t0_step,
-        phase1_end,
-        mapping.current_filter_ms(),
-    );
+    let current_after = |p: &Plant| {
+        predicted_current(
+            p,
+            &measured.time_s,
+            t0_step,
+            phase1_end,
+            mapping.current_filter_ms(),
+        )
+    };
+    let phase1_current = current_after(&geo_plant);
+    // The same jump of the other sign: what `initial_current` tells the declared one from.
+    let phase1_current_opposite = current_after(&Plant::new(&TestConditions {
+        dtheta_rad: -geo_plant.conditions.dtheta_rad,
+        ..geo_plant.conditions.clone()
+    })?);
     let i2_ripple = measured.i2_pu.as_deref().map_or(0.0, |i| {
         ripple(&measured.time_s, i, t0 - spec.pre_window_s, t0).max(0.0)
     });
@@ -374,6 +382,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
         geo_end_s: geometric_end_s,
         phase1: &phase1,
         phase1_current: &phase1_current,
+        phase1_current_opposite: &phase1_current_opposite,
         phase1_t0_s: t0_step,
         noise_pu: noise,
         i2_ripple_pu: i2_ripple,
@@ -784,6 +793,8 @@ fn spec_for(
         .pack
         .measurement_overrides(c.f_nom_hz)
         .apply(&mut spec);
+    // Read like the optimum (`DipCurve`): the same allowance for the geometric dip's tail.
+    spec.geometric_tail_s = input.bound.geometric_tail_s;
     spec
 }
 

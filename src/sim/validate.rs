@@ -243,6 +243,8 @@ struct Reader {
     dir: f64,
     filter_ms: Option<f64>,
     dip_tol_pu: f64,
+    /// The bound's allowance for the geometric dip's tail (s), as the optimum is read.
+    geometric_tail_s: f64,
     recovery_s: f64,
     band_pu: f64,
 }
@@ -299,7 +301,14 @@ impl Reader {
             let inside = after.iter().filter(|(t, _)| *t >= a && *t <= b);
             crate::conditions::non_opposing_extreme(dir, inside.map(|x| x.1))
         };
-        let dip = (dir * (p_pre - min_in(w0, w1))).max(0.0);
+        let window: Vec<(f64, f64)> = after
+            .iter()
+            .copied()
+            .filter(|(t, _)| *t >= w0 && *t <= w1)
+            .collect();
+        let tail = (w0, self.geometric_tail_s);
+        let p_min = crate::series::phase2_extreme(&window, p_pre, dir, tail, 0.0);
+        let dip = (dir * (p_pre - p_min)).max(0.0);
         let at_rec = after
             .iter()
             .find(|(t, _)| *t >= self.recovery_s)
@@ -368,6 +377,7 @@ pub fn run(
                 dir: conditions.opposing_sign(),
                 filter_ms: vs.filter_ms,
                 dip_tol_pu: bound.dip_tol_pu,
+                geometric_tail_s: bound.geometric_tail_s,
                 recovery_s: vs.recovery_s,
                 band_pu: vs.settle_band_pu,
             };
