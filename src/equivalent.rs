@@ -130,9 +130,12 @@ impl Reading {
     /// end of the geometric dip as the test shows it. 0 without a filter, where the bound's
     /// own window start already exempts the raw dip.
     pub fn geometric_end_s(&self, plant: &Plant) -> f64 {
-        if !self.filter_ms.is_some_and(|m| m > 0.0) {
-            return 0.0;
-        }
+        self.geometric_dip(plant).0
+    }
+
+    /// [`Self::geometric_end_s`], and the depth of that dip read this way (pu, ≥ 0): how deep
+    /// a climb out of it may start ([`crate::series::GeometricTail`]).
+    pub fn geometric_dip(&self, plant: &Plant) -> (f64, f64) {
         let grid: Vec<f64>;
         let times = if self.sample_t_s.is_empty() {
             let cycle = 1.0 / plant.conditions.f_nom_hz;
@@ -144,7 +147,10 @@ impl Reading {
         } else {
             &self.sample_t_s[..]
         };
-        crate::geometric::filtered_geometric_end(plant, times, self.t0_s, self.filter_ms)
+        let (end, depth) =
+            crate::geometric::filtered_geometric_dip(plant, times, self.t0_s, self.filter_ms);
+        let filtered = self.filter_ms.is_some_and(|m| m > 0.0);
+        (if filtered { end } else { 0.0 }, depth)
     }
 }
 
@@ -195,6 +201,8 @@ pub struct DipCurve<'a> {
     reading: Reading,
     /// End of the geometric dip as the reading shows it (s after the jump); 0 unfiltered.
     geo_end_s: f64,
+    /// Depth of that dip as the reading shows it (pu).
+    geo_depth_pu: f64,
     /// Solved points: the limit, the bound and its `p_min_seen` (computed once).
     cache: Mutex<Vec<(f64, Arc<Bound>, f64)>>,
     store: Option<&'a BoundCache>,
@@ -205,10 +213,12 @@ pub struct DipCurve<'a> {
 impl<'a> DipCurve<'a> {
     /// A curve for `plant` under `settings`, read as `reading` says.
     pub fn new(plant: &'a Plant, settings: &'a BoundSettings, reading: Reading) -> Self {
+        let (geo_end_s, geo_depth_pu) = reading.geometric_dip(plant);
         Self {
             plant,
             settings,
-            geo_end_s: reading.geometric_end_s(plant),
+            geo_end_s,
+            geo_depth_pu,
             fingerprint: reading.fingerprint,
             reading,
             cache: Mutex::new(Vec::new()),
@@ -338,7 +348,11 @@ impl<'a> DipCurve<'a> {
         } else {
             &at_samples
         };
-        let tail = (w0, self.settings.geometric_tail_s);
+        let tail = crate::series::GeometricTail {
+            start_s: w0,
+            within_s: self.settings.geometric_tail_s,
+            depth_pu: self.geo_depth_pu,
+        };
         let seen = crate::series::phase2_extreme(samples, b.p_pre_pu, b.opposing_sign, tail, 0.0);
         if seen.is_finite() {
             seen

@@ -110,21 +110,25 @@ fn predicted_through(
         .collect()
 }
 
-/// When the frozen-voltage P_poi of `plant`, read through the trace's filter at the trace's
-/// samples, is back at P_pre in the opposing direction (s after the jump); half a cycle when
-/// it is not back within a cycle.
-pub(crate) fn filtered_geometric_end(
+/// The Proposition-1 dip as the trace shows it: when the frozen-voltage P_poi of `plant`,
+/// read through the trace's filter at the trace's samples, is back at P_pre in the opposing
+/// direction (s after the jump; half a cycle when it is not back within a cycle), and the
+/// dip's depth before then (its non-opposing excursion there, pu ≥ 0).
+pub(crate) fn filtered_geometric_dip(
     plant: &Plant,
     time_s: &[f64],
     t0: f64,
     filter_ms: Option<f64>,
-) -> f64 {
+) -> (f64, f64) {
     let cycle = 1.0 / plant.conditions.f_nom_hz;
     let dir = plant.conditions.opposing_sign();
-    predicted_deviation(plant, time_s, t0, cycle, filter_ms)
-        .into_iter()
-        .find(|&(t, d)| t > 0.0 && dir * d >= 0.0)
-        .map_or(0.5 * cycle, |(t, _)| t)
+    let dev = predicted_deviation(plant, time_s, t0, cycle, filter_ms);
+    let end = dev
+        .iter()
+        .find(|&&(t, d)| t > 0.0 && dir * d >= 0.0)
+        .map_or(0.5 * cycle, |&(t, _)| t);
+    let before: Vec<(f64, f64)> = dev.into_iter().filter(|&(t, _)| t <= end).collect();
+    (end, non_opposing(&before, plant.conditions.dtheta_rad))
 }
 
 /// The non-opposing part of a predicted deviation (≥ 0): `max(0, −min dir·d)`, `dir =

@@ -12,7 +12,7 @@
 //! | `t_lim_s` | first `t ≥ t0` with `|i2| ≥ I_th` |
 //! | `p_min_window_pu` | the non-opposing extreme of P over the Phase-2 window `[t0 + w_start, t0 + w_end]` (the bound's window): `min P(t)` after a negative jump, `max P(t)` after a positive one (where `d` is smallest) |
 //! | `dip_window_pu` | `max(0, dir·(P_pre − p_min_window_pu))` = `max(0, −min d(t))` over the window: the Phase-2 dip, in the non-opposing direction |
-//! | (both) | a monotone rise at the window's start, back at P_pre within `geometric_tail_s`, is the geometric dip's tail and left out ([`crate::series::phase2_extreme`], band: the pre-jump ripple) |
+//! | (both) | a monotone rise at the window's start, from no deeper than the predicted geometric dip (`geometric_depth_pu`) and back at P_pre within `geometric_tail_s`, is the geometric dip's tail and left out ([`crate::series::phase2_extreme`], band: the pre-jump ripple) |
 //! | `i2_max_pu` | `max |i2|` over `t ≥ t0` |
 //! | `peak_opposing_change_pu` | `max d(t)` over `[t0, t0 + peak_window]`, at `t_peak_s` |
 //! | `initial_change_pu` | the first local maximum of `d` after `t0 + exempt` (or the peak if `d` rises monotonically) |
@@ -57,10 +57,13 @@ pub struct MeasureSpec {
     /// its current passes near zero for a moment while it keeps injecting (0.022 pu after
     /// +25° at P_pre 0.2); a unit that ceases stays there.
     pub cessation_min_s: f64,
-    /// A monotone rise at the window's start back at P_pre within this long is the geometric
-    /// dip's tail, not a Phase-2 dip (s; [`crate::series::phase2_extreme`]). Default 0; `check`
-    /// sets the bound's `geometric_tail_s`, so that the trace and the optimum are read alike.
+    /// A monotone rise at the window's start, from no deeper than `geometric_depth_pu` and
+    /// back at P_pre within this long, is the geometric dip's tail, not a Phase-2 dip (s;
+    /// [`crate::series::phase2_extreme`]). Default 0; `check` sets the bound's
+    /// `geometric_tail_s`, so that the trace and the optimum are read alike.
     pub geometric_tail_s: f64,
+    /// The predicted geometric dip's depth as the trace shows it (pu). Default 0.
+    pub geometric_depth_pu: f64,
 }
 
 /// The measured quantities (pu and s after t0); see the module table.
@@ -142,6 +145,7 @@ impl MeasureSpec {
             cessation_pu: 0.05,
             cessation_min_s: half_cycle,
             geometric_tail_s: 0.0,
+            geometric_depth_pu: 0.0,
         }
     }
 }
@@ -204,13 +208,12 @@ pub fn measure(
     });
     let window = range(s.window_start_s, s.window_end_s);
     let in_window: Vec<(f64, f64)> = window.map(|k| (time_s[k] - t0_s, p_pu[k])).collect();
-    let p_min_window = crate::series::phase2_extreme(
-        &in_window,
-        p_pre,
-        dir,
-        (s.window_start_s, s.geometric_tail_s),
-        ripple_pre,
-    );
+    let tail = crate::series::GeometricTail {
+        start_s: s.window_start_s,
+        within_s: s.geometric_tail_s,
+        depth_pu: s.geometric_depth_pu,
+    };
+    let p_min_window = crate::series::phase2_extreme(&in_window, p_pre, dir, tail, ripple_pre);
     let i2_max = i2_pu.map(|i| i[i0..].iter().copied().fold(0.0, f64::max));
     let peak_range = range(0.0, s.peak_window_s);
     let (k_peak, peak) =

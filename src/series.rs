@@ -150,29 +150,42 @@ pub fn decimate(t_s: &[f64], y: &[f64], x: (f64, f64), columns: usize) -> Vec<(f
     out
 }
 
+/// Where a Phase-2 window starts and how a climb out of the geometric dip there is told
+/// apart from a Phase-2 dip ([`phase2_extreme`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GeometricTail {
+    /// The window's start (s, on the samples' clock).
+    pub start_s: f64,
+    /// How soon after it the climb must be back at P_pre (s).
+    pub within_s: f64,
+    /// How deep below P_pre the climb may start (pu): the predicted geometric dip's depth.
+    pub depth_pu: f64,
+}
+
 /// The non-opposing extreme of P over a Phase-2 window (`min P` after a negative jump, `max P`
 /// after a positive one; `dir = −sign(Δθ)`), not counting the tail of the geometric dip.
-/// `samples` are the window's `(t, P)` in time order, the window starting at `w0`.
+/// `samples` are the window's `(t, P)` in time order.
 ///
 /// The window starts at the *predicted* end of the Proposition-1 dip (a frozen voltage behind
 /// the declared source impedance, read through the trace's filter). A unit whose own source
 /// dynamics or limiter make it recover a little later is still climbing out of that dip there:
-/// when P is on the non-opposing side at the window's first sample and rises monotonically
-/// (no fall by more than `band` from its running best) back to P_pre, crossing it
-/// (interpolated between samples) no later than `w0 + tail_s`, the samples before the
-/// crossing are that dip's tail and are left out. A rise that turns back, or reaches P_pre
-/// later, counts in full, so the window moves by at most `tail_s` and never past a dip.
-/// Not finite when `samples` is empty.
+/// when P is on the non-opposing side at the window's first sample, no deeper than the
+/// predicted dip (`depth_pu`, plus `band`), and rises monotonically (no fall by more than
+/// `band` from its running best) back to P_pre, crossing it (interpolated between samples) no
+/// later than `start_s + within_s`, the samples before the crossing are that dip's tail and
+/// are left out. A climb from deeper, one that turns back, or one back later counts in full,
+/// so the window moves by at most `within_s`, never past a dip, and hides no more than the
+/// geometric dip's own depth. Not finite when `samples` is empty.
 pub fn phase2_extreme(
     samples: &[(f64, f64)],
     p_pre: f64,
     dir: f64,
-    (w0, tail_s): (f64, f64),
+    tail: GeometricTail,
     band: f64,
 ) -> f64 {
     let d = |k: usize| dir * (samples[k].1 - p_pre);
     let start = (|| {
-        if samples.is_empty() || d(0) >= 0.0 {
+        if samples.is_empty() || d(0) >= 0.0 || -d(0) > tail.depth_pu + band {
             return None;
         }
         let mut best = d(0);
@@ -180,7 +193,7 @@ pub fn phase2_extreme(
             if d(k) >= 0.0 {
                 let (a, b) = (samples[k - 1], samples[k]);
                 let crossing = a.0 + (b.0 - a.0) * (-d(k - 1)) / (d(k) - d(k - 1));
-                return (crossing <= w0 + tail_s).then_some(k);
+                return (crossing <= tail.start_s + tail.within_s).then_some(k);
             }
             if d(k) < best - band {
                 return None;

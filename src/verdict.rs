@@ -113,6 +113,9 @@ pub enum FindingKind {
     /// cannot be formed), yet it dips in the Phase-2 window: the reading in current is
     /// reported, not the class.
     DipInsideEnvelope,
+    /// The bound or I_mono search ran with settings away from their defaults (the
+    /// conditions file's `[bound]`/`[mono]`, or flags): listed, as the class rests on them.
+    NonDefaultSettings,
 }
 
 /// A finding with its sentence.

@@ -500,3 +500,46 @@ fn an_out_of_range_value_is_placed_where_it_was_declared() {
         "{err}"
     );
 }
+
+/// Settings away from their defaults, from the conditions file or from flags, are listed as
+/// a finding beside the class (a large `dip_tol_pu` hides dips); with the defaults there is
+/// no such finding.
+#[test]
+fn settings_away_from_their_defaults_are_a_finding() {
+    let findings = |v: &Value| -> Vec<String> {
+        v["findings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|f| f["finding"] == "non_default_settings")
+            .map(|f| f["text"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let (trace, conditions) = (
+        "fixtures/demo/compliant.csv",
+        "fixtures/demo/compliant.toml",
+    );
+    let (v, _) = check_json(trace, conditions, &[]);
+    assert!(findings(&v).is_empty(), "{:?}", findings(&v));
+    let text = std::fs::read_to_string(root().join(conditions)).unwrap();
+    let dir = tmp("non-default");
+    let edited = dir.join("edited.toml");
+    std::fs::write(&edited, format!("{text}\n[bound]\ndip_tol_pu = 0.05\n")).unwrap();
+    let (v, _) = check_json(
+        trace,
+        edited.to_str().unwrap(),
+        &["--geometric-tail", "0.0002"],
+    );
+    let listed = findings(&v);
+    assert_eq!(listed.len(), 1, "{listed:?}");
+    assert!(
+        listed[0].contains("dip_tol_pu = 0.05 (default 0.0001)"),
+        "{}",
+        listed[0]
+    );
+    assert!(
+        listed[0].contains("geometric_tail_s = 0.0002 (default 0.0005)"),
+        "{}",
+        listed[0]
+    );
+}

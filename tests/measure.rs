@@ -128,71 +128,87 @@ fn a_held_current_must_coincide_with_the_condition_for_the_overlap() {
 
 /// The geometric dip's tail (`series::phase2_extreme`), by hand: P climbs linearly from
 /// 0.99 at the window start w0 = 1 ms by 0.01 pu per 0.1 ms sample, so it is back at P_pre =
-/// 1 at exactly 1.1 ms, then holds 1.02. With a 0.5 ms allowance that climb is the tail (the
-/// extreme is the 1.0 of its crossing sample); with 0.05 ms, or when the climb turns back
-/// first (0.995, then 0.993), the 0.99 counts; the mirror image after a positive jump reads
-/// alike; ripple within the band does not break the climb, beyond it does.
+/// 1 at exactly 1.1 ms, then holds 1.02. With a 0.5 ms allowance and a predicted geometric
+/// dip 0.02 pu deep that climb is the tail (the extreme is the 1.0 of its crossing sample);
+/// with 0.05 ms, when the climb turns back first (0.995, then 0.993), or when it starts deeper
+/// than the predicted dip (0.005 pu), the 0.99 counts; the mirror image after a positive jump
+/// reads alike; ripple within the band does not break the climb, beyond it does.
 #[test]
 fn a_climb_out_of_the_geometric_dip_is_not_a_phase2_dip() {
-    use gfmcheck::series::phase2_extreme;
+    use gfmcheck::series::{phase2_extreme, GeometricTail};
     let at = |ps: &[f64]| -> Vec<(f64, f64)> {
         ps.iter()
             .enumerate()
             .map(|(k, &p)| (1e-3 + k as f64 * 1e-4, p))
             .collect()
     };
+    let tail = |within_s: f64| GeometricTail {
+        start_s: 1e-3,
+        within_s,
+        depth_pu: 0.02,
+    };
     let climb = at(&[0.99, 1.0, 1.02, 1.02]);
-    assert_eq!(phase2_extreme(&climb, 1.0, 1.0, (1e-3, 5e-4), 0.0), 1.0);
-    assert_eq!(phase2_extreme(&climb, 1.0, 1.0, (1e-3, 5e-5), 0.0), 0.99);
+    assert_eq!(phase2_extreme(&climb, 1.0, 1.0, tail(5e-4), 0.0), 1.0);
+    assert_eq!(phase2_extreme(&climb, 1.0, 1.0, tail(5e-5), 0.0), 0.99);
     // No allowance: the plain minimum.
-    assert_eq!(phase2_extreme(&climb, 1.0, 1.0, (1e-3, 0.0), 0.0), 0.99);
+    assert_eq!(phase2_extreme(&climb, 1.0, 1.0, tail(0.0), 0.0), 0.99);
+    // Deeper than the geometric dip itself: a Phase-2 dip, whatever its timing.
+    let shallow = GeometricTail {
+        depth_pu: 0.005,
+        ..tail(5e-4)
+    };
+    assert_eq!(phase2_extreme(&climb, 1.0, 1.0, shallow, 0.0), 0.99);
     let turns = at(&[0.99, 0.995, 0.993, 1.01]);
-    assert_eq!(phase2_extreme(&turns, 1.0, 1.0, (1e-3, 5e-4), 0.0), 0.99);
+    assert_eq!(phase2_extreme(&turns, 1.0, 1.0, tail(5e-4), 0.0), 0.99);
     // A later dip counts in full after the climb.
     let later = at(&[0.99, 1.01, 1.0, 0.97, 1.0]);
-    assert_eq!(phase2_extreme(&later, 1.0, 1.0, (1e-3, 5e-4), 0.0), 0.97);
+    assert_eq!(phase2_extreme(&later, 1.0, 1.0, tail(5e-4), 0.0), 0.97);
     // Mirrored about P_pre = 1 after a positive jump (dir = −1): the largest P, 1.0 and 1.01.
     let mirror =
         |v: &[(f64, f64)]| -> Vec<(f64, f64)> { v.iter().map(|&(t, p)| (t, 2.0 - p)).collect() };
     assert_eq!(
-        phase2_extreme(&mirror(&climb), 1.0, -1.0, (1e-3, 5e-4), 0.0),
+        phase2_extreme(&mirror(&climb), 1.0, -1.0, tail(5e-4), 0.0),
         1.0
     );
     assert_eq!(
-        phase2_extreme(&mirror(&turns), 1.0, -1.0, (1e-3, 5e-4), 0.0),
+        phase2_extreme(&mirror(&turns), 1.0, -1.0, tail(5e-4), 0.0),
         1.01
     );
     // Crossing interpolated between samples: 0.99 → 1.01 crosses at 1.05 ms.
     let coarse = at(&[0.99, 1.01]);
-    assert_eq!(phase2_extreme(&coarse, 1.0, 1.0, (1e-3, 5.1e-5), 0.0), 1.01);
-    assert_eq!(phase2_extreme(&coarse, 1.0, 1.0, (1e-3, 4.9e-5), 0.0), 0.99);
+    assert_eq!(phase2_extreme(&coarse, 1.0, 1.0, tail(5.1e-5), 0.0), 1.01);
+    assert_eq!(phase2_extreme(&coarse, 1.0, 1.0, tail(4.9e-5), 0.0), 0.99);
     let ripple = at(&[0.99, 0.995, 0.994, 1.01]);
-    assert_eq!(phase2_extreme(&ripple, 1.0, 1.0, (1e-3, 5e-4), 0.002), 1.01);
-    assert_eq!(
-        phase2_extreme(&ripple, 1.0, 1.0, (1e-3, 5e-4), 0.0005),
-        0.99
-    );
-    assert!(!phase2_extreme(&[], 1.0, 1.0, (1e-3, 5e-4), 0.0).is_finite());
+    assert_eq!(phase2_extreme(&ripple, 1.0, 1.0, tail(5e-4), 0.002), 1.01);
+    assert_eq!(phase2_extreme(&ripple, 1.0, 1.0, tail(5e-4), 0.0005), 0.99);
+    assert!(!phase2_extreme(&[], 1.0, 1.0, tail(5e-4), 0.0).is_finite());
 }
 
 proptest! {
     /// Leaving out the climb never reads a deeper dip than the plain minimum, never a
-    /// shallower one than the samples from P_pre's first crossing on, and without an
-    /// allowance it is the plain minimum.
+    /// shallower one than the samples from P_pre's first crossing on, leaves out nothing
+    /// that starts deeper than the predicted dip, and without an allowance it is the plain
+    /// minimum.
     #[test]
     fn the_tail_allowance_only_leaves_out_a_leading_climb(
         ps in proptest::collection::vec(0.9f64..1.1, 1..40),
-        tail in 0.0f64..2e-3,
+        within_s in 0.0f64..2e-3,
+        depth_pu in 0.0f64..0.1,
         band in 0.0f64..0.01,
     ) {
-        use gfmcheck::series::phase2_extreme;
+        use gfmcheck::series::{phase2_extreme, GeometricTail};
         let v: Vec<(f64, f64)> = ps.iter().enumerate().map(|(k, &p)| (k as f64 * 1e-4, p)).collect();
         let plain = ps.iter().copied().fold(f64::INFINITY, f64::min);
-        let got = phase2_extreme(&v, 1.0, 1.0, (0.0, tail), band);
+        let tail = GeometricTail { start_s: 0.0, within_s, depth_pu };
+        let got = phase2_extreme(&v, 1.0, 1.0, tail, band);
         prop_assert!(got >= plain);
         let first_back = ps.iter().position(|&p| p >= 1.0).unwrap_or(0);
         let rest = ps[first_back..].iter().copied().fold(f64::INFINITY, f64::min);
         prop_assert!(got == plain || got == rest);
-        prop_assert_eq!(phase2_extreme(&v, 1.0, 1.0, (0.0, 0.0), band), plain);
+        if 1.0 - ps[0] > depth_pu + band {
+            prop_assert_eq!(got, plain);
+        }
+        let none = GeometricTail { within_s: 0.0, ..tail };
+        prop_assert_eq!(phase2_extreme(&v, 1.0, 1.0, none, band), plain);
     }
 }

@@ -740,3 +740,91 @@ fn a_positive_jump_whose_current_barely_moves_is_not_contradictory() {
     .unwrap();
     assert_eq!(check_json(&out, &wrong, &[])["class"], "data_inconsistent");
 }
+
+/// The climb left out as the geometric dip's tail starts no deeper than the predicted dip: a
+/// 0.3 pu dip injected at the Phase-2 window's start of the droop at 2.0 pu (P_poi 0.97 at 1
+/// ms, 0.70 at 1.5 ms, back at P_pre at 1.9 ms, about 10× the 0.036 pu geometric dip), back
+/// within the 0.5 ms allowance, is a Phase-2 dip: `control_deficiency`, as before the
+/// allowance existed (a review found it `compliant` with the allowance unbounded in depth).
+#[test]
+fn a_deep_dip_at_the_window_start_is_no_geometric_tail() {
+    let dir = temp_dir("deep-start");
+    let out = dir.join("droop.csv");
+    let args = ["--model", "droop", "--i-max", "2.0", "--dtheta", "-25"];
+    simulate(&[&args[..], &["--filter-ms", "1"]].concat(), &out);
+    let knots = [(1.0, 0.9699), (1.25, 0.75), (1.5, 0.70), (1.9, 1.0)];
+    let dip_at = |ms: f64| {
+        let k = knots.windows(2).find(|w| ms >= w[0].0 && ms <= w[1].0)?;
+        let f = (ms - k[0].0) / (k[1].0 - k[0].0);
+        Some(k[0].1 + f * (k[1].1 - k[0].1))
+    };
+    let text = std::fs::read_to_string(&out).unwrap();
+    let edited: String = text
+        .lines()
+        .enumerate()
+        .map(|(n, line)| {
+            let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
+            let ms = cells[0].parse::<f64>().map(|t| (t - 0.2) * 1e3);
+            if let (true, Ok(ms)) = (n > 0, ms) {
+                if let Some(p) = dip_at(ms) {
+                    cells[1] = format!("{p:e}");
+                }
+            }
+            cells.join(",") + "\n"
+        })
+        .collect();
+    std::fs::write(&out, edited).unwrap();
+    let r = check_beside(&out, &[]);
+    assert!(
+        r["dip_measured_pu"].as_f64().unwrap() > 0.25,
+        "{}",
+        r["dip_measured_pu"]
+    );
+    assert_eq!(r["class"], "control_deficiency", "{}", r["reasons"]);
+}
+
+/// A wrong sign of Δθ stays `data_inconsistent` when the current channel lags (a vendor's
+/// 0.5 ms filter on top of the 1 ms one): the hybrid's −10° run declared +10° from the test
+/// specification alone (no phase quantities, so `jump_angle` cannot read the angle), where
+/// `initial_excursion` passes the wrong sign (the POI power dips alike for ±Δθ) and only the
+/// current shows it. Its |i2| moves the wrong way by 7 % of the larger frozen-voltage response
+/// to ±Δθ, well beyond the model error; a rule that asked a tenth of the opposite jump's
+/// response let it through as `inconclusive`.
+#[test]
+fn a_wrong_sign_shows_in_a_lagged_current() {
+    let dir = temp_dir("lagged-sign");
+    let out = dir.join("hybrid.csv");
+    let args = ["--model", "hybrid", "--i-max", "1.6", "--dtheta", "-10"];
+    simulate(&[&args[..], &["--filter-ms", "1"]].concat(), &out);
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    let col = header.split(',').position(|h| h == "I2 [pu]").unwrap();
+    let (mut y, mut t_prev) = (None::<f64>, 0.0);
+    let mut edited = format!("{header}\n");
+    for line in lines {
+        let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
+        let (t, x) = (
+            cells[0].parse::<f64>().unwrap(),
+            cells[col].parse::<f64>().unwrap(),
+        );
+        let v = y.map_or(x, |v| v + (1.0 - (-(t - t_prev) / 0.5e-3).exp()) * (x - v));
+        (y, t_prev) = (Some(v), t);
+        cells[col] = format!("{v:e}");
+        edited += &(cells.join(",") + "\n");
+    }
+    std::fs::write(&out, edited).unwrap();
+    let full = std::fs::read_to_string(out.with_extension("toml")).unwrap();
+    let wrong = dir.join("wrong.toml");
+    let declared =
+        minimal_declaration(&full, false).replace("dtheta_deg = -10.0", "dtheta_deg = 10.0");
+    std::fs::write(&wrong, declared).unwrap();
+    let r = check_json(&out, &wrong, &[]);
+    assert_eq!(
+        row(&r, "initial_current")["outcome"],
+        "fail",
+        "{}",
+        row(&r, "initial_current")
+    );
+    assert_eq!(r["class"], "data_inconsistent", "{}", r["reasons"]);
+}

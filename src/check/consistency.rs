@@ -449,9 +449,12 @@ fn jump_time(x: &Inputs) -> Consistency {
 /// `initial_excursion` alone cannot see the sign; the current grows for a jump that raises P
 /// and shrinks for one that lowers it.) Only the sign is tested: a source impedance or a
 /// filter changes the size.
-/// Least `initial_current` scale on the opposite jump's prediction that fails the declared
-/// sign.
-const OPPOSITE_MIN_SCALE: f64 = 0.1;
+/// `initial_current`: a change of |i2| (RMS over Phase 1) under this share of the larger
+/// of the frozen-voltage responses to ±Δθ (RMS) is within that model's error (second-order
+/// terms, the unit's inner loops) and tells no sign. A unit's current moves by 7–25 % of it
+/// (a source reactance and a 1 ms lag attenuate it); a right declaration at +25°, SCR 5 moved
+/// by 0.7 %.
+const MODEL_ERROR_REL: f64 = 0.025;
 
 fn initial_current(x: &Inputs) -> Consistency {
     let c = Consistency::new(CrossCheck::InitialCurrent, "pu");
@@ -497,28 +500,36 @@ fn initial_current(x: &Inputs) -> Consistency {
              the sign of Δθ is not checked on it"
         ));
     }
-    // Against the declared sign's prediction, the current must move as the opposite jump's
-    // would: by at least a tenth of it (a 1 ms filter at 1 ms, or a source reactance that
-    // doubles the impedance, leaves a third to a half). Where the two predictions are not
-    // mirror images (at +25° and SCR 5 the declared one is 0.0035 pu, the opposite 0.2 pu, the
-    // second-order term nearly cancelling the first), a current moving by a hundredth of the
-    // opposite's is neither.
-    let (mo, oo) = x
-        .phase1_current_opposite
-        .iter()
-        .fold((0.0, 0.0), |(mo, oo), &(dt, o)| {
-            (mo + at(dt) * o, oo + o * o)
-        });
-    let opposite_scale = if oo > 0.0 { mo / oo } else { 0.0 };
-    if scale <= 0.0 && opposite_scale < OPPOSITE_MIN_SCALE {
+    // The sign shows only where the two jumps move |i2| apart, and only by a change beyond
+    // the frozen-voltage model's own error. The predictions for ±Δθ are not mirror images:
+    // at +25° and SCR 5 the declared one is −0.0035 pu and the opposite +0.2 pu (the
+    // second-order rise nearly cancels the first-order fall); the droop's |i2| rose by 0.0014
+    // pu there, 0.7 % of the larger prediction, on a right declaration.
+    let dot =
+        |a: &[(f64, f64)], b: &[(f64, f64)]| a.iter().zip(b).map(|(x, y)| x.1 * y.1).sum::<f64>();
+    let opposite = x.phase1_current_opposite;
+    if dot(x.phase1_current, opposite) >= 0.0 {
+        return c.not_evaluated(format!(
+            "the frozen-voltage |i2| moves the same way after ±Δθ over the first {phase1_ms} ms: \
+             its change tells no sign"
+        ));
+    }
+    let rms = |v: &mut dyn Iterator<Item = f64>| {
+        let (sum, n) = v.fold((0.0, 0usize), |(s, n), y| (s + y * y, n + 1));
+        (sum / n.max(1) as f64).sqrt()
+    };
+    let larger =
+        rms(&mut x.phase1_current.iter().map(|p| p.1)).max(rms(&mut opposite.iter().map(|p| p.1)));
+    let moved = rms(&mut x.phase1_current.iter().map(|p| at(p.0))) / larger;
+    if scale <= 0.0 && moved < MODEL_ERROR_REL {
         return c.not_evaluated(format!(
             "over the first {phase1_ms} ms |i2| moves against the frozen-voltage response to the \
-             declared Δθ ({} pu at {} ms, scale {}) but by {} of the opposite jump's: the \
-             predictions for ±Δθ are not mirror images here, and the change tells neither sign",
+             declared Δθ ({} pu at {} ms, scale {}), by {} % of the larger of the responses to \
+             ±Δθ (RMS): within the frozen-voltage model's error, so it tells no sign",
             short(pred),
             short(t_star * 1e3),
             short(scale),
-            short(opposite_scale)
+            short(moved * 100.0)
         ));
     }
     let mut c = c.compare(pred, scale * pred, f64::INFINITY, "");
@@ -538,9 +549,9 @@ fn initial_current(x: &Inputs) -> Consistency {
             String::new()
         } else {
             format!(
-                ": |i2| moves the other way, as the opposite jump's response scaled by {} does (is \
-                 the sign of Δθ right?)",
-                short(opposite_scale)
+                ": |i2| moves the other way, by {} % of the larger of the responses to ±Δθ, as for \
+                 a jump of the opposite sign (is the sign of Δθ right?)",
+                short(moved * 100.0)
             )
         }
     );

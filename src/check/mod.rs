@@ -6,6 +6,7 @@
 
 mod angle;
 mod consistency;
+mod conventions;
 mod declared;
 mod grid;
 mod optimum;
@@ -299,23 +300,14 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
             emt_delay_s,
         },
     );
-    // A declared source impedance lengthens the geometric dip (eq. vmeas behind L2 + Xs):
-    // it is predicted on the plant behind the source. The measured Phase-2 window starts no
-    // earlier than that dip's end as the trace's filter shows it, as the optimum's reading
-    // does (`DipCurve`): a filter drags the dip's tail past the raw window start.
-    let behind_source = conditions.behind_source();
-    let geo_plant = match &behind_source {
-        Some(c) => Plant::new(c)?,
-        None => plant.clone(),
-    };
-    let filtered = reading.filter_ms().is_some_and(|m| m > 0.0);
-    let window = if filtered || behind_source.is_some() {
-        let end = filtered_geometric_end(&geo_plant, &measured.time_s, t0, reading.filter_ms());
-        (window.0.max(end), window.1)
-    } else {
-        window
-    };
-    let spec = spec_for(input, &conditions, s.i_th_pu, window);
+    let (geo_plant, window, geo_depth) = trace_window(
+        &conditions,
+        &plant,
+        &measured.time_s,
+        (t0, filter_ms),
+        window,
+    )?;
+    let spec = spec_for(input, &conditions, s.i_th_pu, window, geo_depth);
     let m = measure(
         &measured.time_s,
         &measured.p_poi_pu,
@@ -454,7 +446,7 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
     // Behind a declared source impedance the frozen-voltage prediction leaves the inverter's
     // inner loops out: a residue after the predicted dip no larger than the prediction's own
     // miss of the initial excursion is that miss, not a Phase-2 dip.
-    let noise = if behind_source.is_some() {
+    let noise = if conditions.behind_source().is_some() {
         noise.max((geometric_measured - geometric_predicted).abs())
     } else {
         noise
@@ -519,12 +511,15 @@ pub fn run_sharing(input: &CheckInput, store: &BoundCache) -> Result<CheckReport
                 && matches!(c.result, Pass | Inconclusive)
         }),
     };
-    let verdict = classify(
+    let mut verdict = classify(
         &evidence,
         &report.consistency,
         &criteria,
         bound_error.as_deref(),
     );
+    verdict
+        .findings
+        .extend(conventions::non_default(&input.bound, &input.mono));
     let robustness_start = std::time::Instant::now();
     report.robustness = robustness(&Study {
         input,
@@ -782,11 +777,40 @@ fn evaluate(
 }
 
 /// The measurement spec: defaults, the bound's window, then the pack's overrides.
+/// The plant the geometric dip is predicted on, the trace's Phase-2 window and that dip's
+/// depth as the trace shows it. A declared source impedance lengthens the geometric dip (eq.
+/// vmeas behind L2 + Xs): it is predicted on the plant behind the source. The window (the
+/// bound's) starts no earlier than that dip's end as the trace's filter shows it, as the
+/// optimum's reading does (`DipCurve`): a filter drags the dip's tail past the raw window
+/// start.
+fn trace_window(
+    c: &TestConditions,
+    plant: &Plant,
+    time_s: &[f64],
+    (t0, filter_ms): (f64, Option<f64>),
+    window: (f64, f64),
+) -> Result<(Plant, (f64, f64), f64)> {
+    let behind_source = c.behind_source();
+    let geo_plant = match &behind_source {
+        Some(b) => Plant::new(b)?,
+        None => plant.clone(),
+    };
+    let (end, depth) = filtered_geometric_dip(&geo_plant, time_s, t0, filter_ms);
+    let moved = filter_ms.is_some_and(|m| m > 0.0) || behind_source.is_some();
+    let window = if moved {
+        (window.0.max(end), window.1)
+    } else {
+        window
+    };
+    Ok((geo_plant, window, depth))
+}
+
 fn spec_for(
     input: &CheckInput,
     c: &TestConditions,
     i_th_pu: f64,
     window: (f64, f64),
+    geometric_depth_pu: f64,
 ) -> MeasureSpec {
     let mut spec = MeasureSpec::new(c.dtheta_rad, c.f_nom_hz, i_th_pu, window.0, window.1);
     input
@@ -795,6 +819,7 @@ fn spec_for(
         .apply(&mut spec);
     // Read like the optimum (`DipCurve`): the same allowance for the geometric dip's tail.
     spec.geometric_tail_s = input.bound.geometric_tail_s;
+    spec.geometric_depth_pu = geometric_depth_pu;
     spec
 }
 

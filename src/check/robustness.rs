@@ -111,8 +111,12 @@ fn variation(st: &Study, kind: VariationKind) -> Variation {
             Searches::Used(st.base.filtered),
         )?;
         let mut e = st.base.clone();
-        let spec = spec_for(st.input, &c, s.i_th_pu, o.summary.window_s);
         let m = &st.measured;
+        // The trace read as the declared case reads it: its window started no earlier than
+        // this variation's geometric dip as the trace shows it.
+        let filter = (st.t0, st.reading.filter_ms());
+        let (_, window, depth) = trace_window(&c, &plant, &m.time_s, filter, o.summary.window_s)?;
+        let spec = spec_for(st.input, &c, s.i_th_pu, window, depth);
         if let Ok(mm) = measure(&m.time_s, &m.p_poi_pu, m.i2_pu.as_deref(), st.t0, &spec) {
             e.dip_measured_pu = mm.dip_window_pu;
         }

@@ -250,16 +250,16 @@ struct Reader {
 }
 
 impl Reader {
-    /// Reads a run on the window that starts at the model's own geometric end `geo_end_s`
-    /// (`None`: the bound's start).
+    /// Reads a run on the window that starts at the model's own geometric end, `geo` its
+    /// time and depth (`None`: the bound's start, and no climb out of the dip exempt).
     fn read(
         &self,
         i_max_pu: f64,
         run: Result<(Plant, Record)>,
-        geo_end_s: Option<f64>,
+        geo: Option<(f64, f64)>,
     ) -> (ModelRun, Option<Trajectory>) {
         let (w0, w1) = self.window_s;
-        let w0 = geo_end_s.unwrap_or(w0).max(self.t_lim_s).max(w0);
+        let w0 = geo.map_or(w0, |g| g.0).max(self.t_lim_s).max(w0);
         let (_, rec) = match run {
             Ok(r) => r,
             Err(e) => {
@@ -306,7 +306,11 @@ impl Reader {
             .copied()
             .filter(|(t, _)| *t >= w0 && *t <= w1)
             .collect();
-        let tail = (w0, self.geometric_tail_s);
+        let tail = crate::series::GeometricTail {
+            start_s: w0,
+            within_s: self.geometric_tail_s,
+            depth_pu: geo.map_or(0.0, |g| g.1),
+        };
         let p_min = crate::series::phase2_extreme(&window, p_pre, dir, tail, 0.0);
         let dip = (dir * (p_pre - p_min)).max(0.0);
         let at_rec = after
@@ -438,19 +442,20 @@ pub fn run(
 /// A current limit no run reaches: the model's unlimited response.
 const UNLIMITED_PU: f64 = 50.0;
 
-/// End of a model's own geometric dip at `i_max_pu` (s after the jump): the first time the
-/// same controller ([`Model::pinned_at`] `i_max_pu`) with its current clamp lifted, read
-/// through the filter, is back at P_pre. A source behind a virtual impedance has a longer
-/// Proposition-1 dip than a stiff terminal (eq. vmeas with `L2 + Xv` for L2, plus its inner
-/// loops); exempting exactly that, and nothing its limiter causes, is the Phase-2 criterion
-/// applied to the model. `Ok(None)` when the unlimited run does not recover; an error when
-/// it cannot run (the caller then reads on the bound's window and says so).
-pub fn geometric_end_s(
+/// End of a model's own geometric dip at `i_max_pu` (s after the jump), and its depth (pu):
+/// when the same controller ([`Model::pinned_at`] `i_max_pu`) with its current clamp lifted,
+/// read through the filter, is back at P_pre, and how far below it was until then. A source
+/// behind a virtual impedance has a longer Proposition-1 dip than a stiff terminal (eq. vmeas
+/// with `L2 + Xv` for L2, plus its inner loops); exempting exactly that, and nothing its
+/// limiter causes, is the Phase-2 criterion applied to the model. `Ok(None)` when the
+/// unlimited run does not recover; an error when it cannot run (the caller then reads on the
+/// bound's window and says so).
+pub fn geometric_dip(
     c: &TestConditions,
     m: &Model,
     i_max_pu: f64,
     vs: &ValidateSettings,
-) -> Result<Option<f64>> {
+) -> Result<Option<(f64, f64)>> {
     let (_, rec) = m.pinned_at(i_max_pu).simulate(c, UNLIMITED_PU, &vs.sim)?;
     let mut p = rec.p_poi_pu.clone();
     if let Some(ms) = vs.filter_ms.filter(|m| *m > 0.0) {
@@ -463,7 +468,13 @@ pub fn geometric_end_s(
     let dir = c.opposing_sign();
     Ok((k0..p.len())
         .find(|&k| dir * (p[k] - p_pre) >= 0.0)
-        .map(|k| rec.t_s[k] - rec.t0_s))
+        .map(|end| {
+            let depth = p[k0..end]
+                .iter()
+                .map(|x| dir * (x - p_pre))
+                .fold(0.0, f64::min);
+            (rec.t_s[end] - rec.t0_s, -depth)
+        }))
 }
 
 /// Gaps to the bound (percentage points) that differ from the paper's by more than this are
@@ -553,7 +564,7 @@ fn sweep(
 ) -> ModelResult {
     // The unlimited reference is one run unless a parameter follows I_max.
     let fixed = model.pinned_at(1.0) == model.pinned_at(2.0);
-    let reference = |i: f64| geometric_end_s(c, model, i, vs).map_err(|e| e.to_string());
+    let reference = |i: f64| geometric_dip(c, model, i, vs).map_err(|e| e.to_string());
     let shared = fixed.then(|| reference(1.0));
     let failed = std::cell::RefCell::new(Vec::new());
     let one = |i: f64| {
