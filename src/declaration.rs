@@ -438,7 +438,7 @@ pub struct BoundSection {
     pub dip_tol_pu: Option<f64>,
     /// A monotone rise of the trace's P_poi (and of the optimum read like it) at the Phase-2
     /// window's start, back at P_pre within this long, is the geometric dip's tail, not a
-    /// Phase-2 dip (s) [default: 5e-4]
+    /// Phase-2 dip (s) [default: 1e-4]
     #[cfg_attr(
         feature = "cli",
         arg(

@@ -12,7 +12,7 @@
 //! | `t_lim_s` | first `t ≥ t0` with `|i2| ≥ I_th` |
 //! | `p_min_window_pu` | the non-opposing extreme of P over the Phase-2 window `[t0 + w_start, t0 + w_end]` (the bound's window): `min P(t)` after a negative jump, `max P(t)` after a positive one (where `d` is smallest) |
 //! | `dip_window_pu` | `max(0, dir·(P_pre − p_min_window_pu))` = `max(0, −min d(t))` over the window: the Phase-2 dip, in the non-opposing direction |
-//! | (both) | a monotone rise at the window's start, from no deeper than the predicted geometric dip (`geometric_depth_pu`) and back at P_pre within `geometric_tail_s`, is the geometric dip's tail and left out ([`crate::series::phase2_extreme`], band: the pre-jump ripple) |
+//! | `phase2_from_s` (and both above) | a monotone rise at the window's start, from no deeper than the predicted geometric dip (`geometric_depth_pu`) and back at P_pre within `geometric_tail_s`, is the geometric dip's tail and left out: the dip is read from `phase2_from_s`, the window's start or the first sample back at P_pre after that climb ([`crate::series::phase2_start`], band: the pre-jump ripple) |
 //! | `i2_max_pu` | `max |i2|` over `t ≥ t0` |
 //! | `peak_opposing_change_pu` | `max d(t)` over `[t0, t0 + peak_window]`, at `t_peak_s` |
 //! | `initial_change_pu` | the first local maximum of `d` after `t0 + exempt` (or the peak if `d` rises monotonically) |
@@ -80,6 +80,10 @@ pub struct Measurements {
     /// Non-opposing extreme of P_poi in the Phase-2 window (pu): its minimum after a
     /// negative jump, its maximum after a positive one.
     pub p_min_window_pu: f64,
+    /// Where the Phase-2 dip is read from (s after t0): the window's start, or the first
+    /// sample back at P_pre after a climb out of the geometric dip left out
+    /// ([`crate::series::phase2_start`]).
+    pub phase2_from_s: f64,
     /// Phase-2 dip depth below P_pre (pu, ≥ 0).
     pub dip_window_pu: f64,
     /// Largest |i2| after the jump (pu); `None` for a power-only trace.
@@ -213,7 +217,15 @@ pub fn measure(
         within_s: s.geometric_tail_s,
         depth_pu: s.geometric_depth_pu,
     };
-    let p_min_window = crate::series::phase2_extreme(&in_window, p_pre, dir, tail, ripple_pre);
+    let from = crate::series::phase2_start(&in_window, p_pre, dir, tail, ripple_pre);
+    let p_min_window = crate::conditions::non_opposing_extreme(
+        dir,
+        in_window[from.min(in_window.len())..].iter().map(|x| x.1),
+    );
+    let phase2_from_s = match from {
+        0 => s.window_start_s,
+        k => in_window[k].0,
+    };
     let i2_max = i2_pu.map(|i| i[i0..].iter().copied().fold(0.0, f64::max));
     let peak_range = range(0.0, s.peak_window_s);
     let (k_peak, peak) =
@@ -255,6 +267,7 @@ pub fn measure(
         initial_excursion_pu: initial_excursion,
         t_lim_s: t_lim,
         p_min_window_pu: p_min_window,
+        phase2_from_s,
         dip_window_pu: (dir * (p_pre - p_min_window)).max(0.0),
         i2_max_pu: i2_max,
         peak_opposing_change_pu: peak,

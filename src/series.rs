@@ -163,19 +163,8 @@ pub struct GeometricTail {
 }
 
 /// The non-opposing extreme of P over a Phase-2 window (`min P` after a negative jump, `max P`
-/// after a positive one; `dir = −sign(Δθ)`), not counting the tail of the geometric dip.
-/// `samples` are the window's `(t, P)` in time order.
-///
-/// The window starts at the *predicted* end of the Proposition-1 dip (a frozen voltage behind
-/// the declared source impedance, read through the trace's filter). A unit whose own source
-/// dynamics or limiter make it recover a little later is still climbing out of that dip there:
-/// when P is on the non-opposing side at the window's first sample, no deeper than the
-/// predicted dip (`depth_pu`, plus `band`), and rises monotonically (no fall by more than
-/// `band` from its running best) back to P_pre, crossing it (interpolated between samples) no
-/// later than `start_s + within_s`, the samples before the crossing are that dip's tail and
-/// are left out. A climb from deeper, one that turns back, or one back later counts in full,
-/// so the window moves by at most `within_s`, never past a dip, and hides no more than the
-/// geometric dip's own depth. Not finite when `samples` is empty.
+/// after a positive one; `dir = −sign(Δθ)`), not counting the tail of the geometric dip:
+/// the extreme of `samples[phase2_start(..)..]`. Not finite when `samples` is empty.
 pub fn phase2_extreme(
     samples: &[(f64, f64)],
     p_pre: f64,
@@ -183,28 +172,51 @@ pub fn phase2_extreme(
     tail: GeometricTail,
     band: f64,
 ) -> f64 {
-    let d = |k: usize| dir * (samples[k].1 - p_pre);
-    let start = (|| {
-        if samples.is_empty() || d(0) >= 0.0 || -d(0) > tail.depth_pu + band {
-            return None;
-        }
-        let mut best = d(0);
-        for k in 1..samples.len() {
-            if d(k) >= 0.0 {
-                let (a, b) = (samples[k - 1], samples[k]);
-                let crossing = a.0 + (b.0 - a.0) * (-d(k - 1)) / (d(k) - d(k - 1));
-                return (crossing <= tail.start_s + tail.within_s).then_some(k);
-            }
-            if d(k) < best - band {
-                return None;
-            }
-            best = best.max(d(k));
-        }
-        None
-    })()
-    .unwrap_or(0);
+    let start = phase2_start(samples, p_pre, dir, tail, band);
     dir * samples[start..]
         .iter()
         .map(|&(_, p)| dir * p)
         .fold(f64::INFINITY, f64::min)
+}
+
+/// The first of a Phase-2 window's `samples` (`(t, P)` in time order) that counts: 0, or the
+/// first sample back at P_pre after the tail of the geometric dip.
+///
+/// The window starts at the *predicted* end of the Proposition-1 dip (a frozen voltage behind
+/// the declared source impedance, read through the trace's filter). A unit whose own source
+/// dynamics make it recover a few hundredths of a millisecond later is still climbing out of
+/// that dip there: when P is on the non-opposing side at the window's first sample, no deeper
+/// than the predicted dip (`depth_pu`), and rises monotonically (no fall by more than `band`
+/// from its running best) back to P_pre, crossing it (interpolated between samples) no later
+/// than `start_s + within_s`, the samples before the crossing are that dip's tail. A climb
+/// from deeper, one that turns back, or one back later counts in full, so the window moves by
+/// at most `within_s`, never past a dip, and hides no more than the geometric dip's own depth.
+pub fn phase2_start(
+    samples: &[(f64, f64)],
+    p_pre: f64,
+    dir: f64,
+    tail: GeometricTail,
+    band: f64,
+) -> usize {
+    let d = |k: usize| dir * (samples[k].1 - p_pre);
+    if samples.is_empty() || d(0) >= 0.0 || -d(0) > tail.depth_pu {
+        return 0;
+    }
+    let mut best = d(0);
+    for k in 1..samples.len() {
+        if d(k) >= 0.0 {
+            let (a, b) = (samples[k - 1], samples[k]);
+            let crossing = a.0 + (b.0 - a.0) * (-d(k - 1)) / (d(k) - d(k - 1));
+            return if crossing <= tail.start_s + tail.within_s {
+                k
+            } else {
+                0
+            };
+        }
+        if d(k) < best - band {
+            return 0;
+        }
+        best = best.max(d(k));
+    }
+    0
 }

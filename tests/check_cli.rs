@@ -538,7 +538,7 @@ fn settings_away_from_their_defaults_are_a_finding() {
         listed[0]
     );
     assert!(
-        listed[0].contains("geometric_tail_s = 0.0002 (default 0.0005)"),
+        listed[0].contains("geometric_tail_s = 0.0002 (default 0.0001)"),
         "{}",
         listed[0]
     );

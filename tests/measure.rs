@@ -205,7 +205,7 @@ proptest! {
         let first_back = ps.iter().position(|&p| p >= 1.0).unwrap_or(0);
         let rest = ps[first_back..].iter().copied().fold(f64::INFINITY, f64::min);
         prop_assert!(got == plain || got == rest);
-        if 1.0 - ps[0] > depth_pu + band {
+        if 1.0 - ps[0] > depth_pu {
             prop_assert_eq!(got, plain);
         }
         let none = GeometricTail { within_s: 0.0, ..tail };

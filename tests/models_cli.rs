@@ -675,8 +675,9 @@ fn a_minimal_declaration_the_trace_cannot_complete_is_inconclusive() {
 /// Phase-2 dip. Read from that predicted end, the climb (0.0035 pu for the droop) read as
 /// I_eq 1.57 against a measured I_mono of 1.99 pu, itself inflated by the optimum's own climb:
 /// a `control_deficiency` against a unit that behaves like the optimum. With the geometric
-/// dip's tail left out (`geometric_tail_s`), no trace dips, the measured I_mono is at most the
-/// paper's, and the class is no finding (the test is off the pack's cases: `inconclusive`).
+/// dip's tail left out (`geometric_tail_s`, 0.1 ms; they are 0.02–0.05 ms late), no trace
+/// dips, the measured I_mono is at most the paper's, and the class is no finding (the test is
+/// off the pack's cases: `inconclusive`).
 #[test]
 fn a_late_climb_out_of_the_geometric_dip_is_no_finding() {
     let dir = temp_dir("late-climb");
@@ -741,46 +742,56 @@ fn a_positive_jump_whose_current_barely_moves_is_not_contradictory() {
     assert_eq!(check_json(&out, &wrong, &[])["class"], "data_inconsistent");
 }
 
-/// The climb left out as the geometric dip's tail starts no deeper than the predicted dip: a
-/// 0.3 pu dip injected at the Phase-2 window's start of the droop at 2.0 pu (P_poi 0.97 at 1
-/// ms, 0.70 at 1.5 ms, back at P_pre at 1.9 ms, about 10× the 0.036 pu geometric dip), back
-/// within the 0.5 ms allowance, is a Phase-2 dip: `control_deficiency`, as before the
-/// allowance existed (a review found it `compliant` with the allowance unbounded in depth).
+/// The climb left out as the geometric dip's tail starts no deeper than the predicted dip
+/// and is back at P_pre within 0.1 ms. Injected into the droop at 2.0 pu (a pack case,
+/// `compliant`; knots in ms after the jump : P_poi in pu, linear between them):
+/// - a 0.3 pu dip at the Phase-2 window's start (0.97 at 1 ms, 0.70 at 1.5 ms, back at 1.9
+///   ms), about 10× the 0.036 pu geometric dip;
+/// - P held at the geometric dip's floor (0.965) until the window starts at 1.5 ms and back
+///   at P_pre 0.45 ms later.
+///
+/// Each is a Phase-2 dip, `control_deficiency`, as before the allowance existed; reviews found
+/// the first `compliant` with the allowance unbounded in depth, the second with 0.5 ms.
 #[test]
-fn a_deep_dip_at_the_window_start_is_no_geometric_tail() {
+fn a_dip_at_the_window_start_is_no_geometric_tail() {
     let dir = temp_dir("deep-start");
     let out = dir.join("droop.csv");
     let args = ["--model", "droop", "--i-max", "2.0", "--dtheta", "-25"];
     simulate(&[&args[..], &["--filter-ms", "1"]].concat(), &out);
-    let knots = [(1.0, 0.9699), (1.25, 0.75), (1.5, 0.70), (1.9, 1.0)];
-    let dip_at = |ms: f64| {
-        let k = knots.windows(2).find(|w| ms >= w[0].0 && ms <= w[1].0)?;
-        let f = (ms - k[0].0) / (k[1].0 - k[0].0);
-        Some(k[0].1 + f * (k[1].1 - k[0].1))
-    };
     let text = std::fs::read_to_string(&out).unwrap();
-    let edited: String = text
-        .lines()
-        .enumerate()
-        .map(|(n, line)| {
-            let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
-            let ms = cells[0].parse::<f64>().map(|t| (t - 0.2) * 1e3);
-            if let (true, Ok(ms)) = (n > 0, ms) {
-                if let Some(p) = dip_at(ms) {
-                    cells[1] = format!("{p:e}");
+    let deep = [(1.0, 0.9699), (1.25, 0.75), (1.5, 0.70), (1.9, 1.0)];
+    let late = [(0.7, 0.96457), (1.5, 0.965), (1.95, 1.0), (2.15, 1.06926)];
+    for knots in [&deep[..], &late[..]] {
+        let dip_at = |ms: f64| {
+            let k = knots.windows(2).find(|w| ms >= w[0].0 && ms <= w[1].0)?;
+            let f = (ms - k[0].0) / (k[1].0 - k[0].0);
+            Some(k[0].1 + f * (k[1].1 - k[0].1))
+        };
+        let edited: String = text
+            .lines()
+            .enumerate()
+            .map(|(n, line)| {
+                let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
+                let ms = cells[0].parse::<f64>().map(|t| (t - 0.2) * 1e3);
+                if let (true, Ok(ms)) = (n > 0, ms) {
+                    if let Some(p) = dip_at(ms) {
+                        cells[1] = format!("{p:e}");
+                    }
                 }
-            }
-            cells.join(",") + "\n"
-        })
-        .collect();
-    std::fs::write(&out, edited).unwrap();
-    let r = check_beside(&out, &[]);
-    assert!(
-        r["dip_measured_pu"].as_f64().unwrap() > 0.25,
-        "{}",
-        r["dip_measured_pu"]
-    );
-    assert_eq!(r["class"], "control_deficiency", "{}", r["reasons"]);
+                cells.join(",") + "\n"
+            })
+            .collect();
+        std::fs::write(&out, edited).unwrap();
+        let r = check_beside(&out, &[]);
+        let floor = knots.iter().map(|k| k.1).fold(f64::INFINITY, f64::min);
+        let dip = r["dip_measured_pu"].as_f64().unwrap();
+        assert!(dip > 0.9 * (1.0 - floor), "{knots:?}: {dip}");
+        assert_eq!(
+            r["class"], "control_deficiency",
+            "{knots:?}: {}",
+            r["reasons"]
+        );
+    }
 }
 
 /// A wrong sign of Δθ stays `data_inconsistent` when the current channel lags (a vendor's

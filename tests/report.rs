@@ -50,6 +50,7 @@ fn measurements() -> Measurements {
         initial_excursion_pu: 0.029,
         t_lim_s: Some(0.004),
         p_min_window_pu: 0.88,
+        phase2_from_s: 0.001,
         dip_window_pu: 0.12,
         i2_max_pu: Some(1.2),
         peak_opposing_change_pu: 0.6,

@@ -45,6 +45,7 @@ fn good() -> Measurements {
         initial_excursion_pu: 0.03,
         t_lim_s: None,
         p_min_window_pu: 1.0,
+        phase2_from_s: 0.001,
         dip_window_pu: 0.0,
         i2_max_pu: Some(1.15),
         peak_opposing_change_pu: 0.6,

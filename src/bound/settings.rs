@@ -15,7 +15,7 @@
 //! | `window_tail_s` | τ_sync/2 = 10 ms | not stated | excludes the terminal-penalty pull-down (see docs/paper-reproduction.md) |
 //! | `step_s`, `grading_s` | 50 µs, 5 ms | RK4, N unstated | converged: halving `step` moves I_mono < 0.2 % |
 //! | `dip_tol_pu` | 1e-4 | "beyond numerical noise" | 100× the measured discretisation noise of P_min |
-//! | `geometric_tail_s` | 0.5 ms (at most 1 ms) | not stated (the paper reads raw trajectories) | a trace, and the optimum read like it, may still climb out of the geometric dip at the window start, from no deeper than that dip (`series::phase2_extreme`); the reference models climb out up to 0.05 ms late |
+//! | `geometric_tail_s` | 0.1 ms (at most 0.5 ms) | not stated (the paper reads raw trajectories) | a trace, and the optimum read like it, may still climb out of the geometric dip at the window start, from no deeper than that dip (`series::phase2_start`); the reference models climb out 0.02–0.05 ms late, the optimum at SCR 5, X/R 10 within 0.1 ms; a unit 0.45 ms late is not exempt |
 //!
 //! Ranges (checked by [`BoundSettings::validate`], before anything is built): `step_s` ≥ 1 µs
 //! and ≤ T/10, `grading_s` ≥ `step_s`, T ≤ 10 s, at most [`MAX_OCP_INTERVALS`] mesh intervals,
@@ -31,7 +31,7 @@ pub const MIN_STEP_S: f64 = 1e-6;
 /// Longest OCP horizon accepted (s).
 pub const MAX_HORIZON_S: f64 = 10.0;
 /// Longest geometric-dip tail allowance accepted (s).
-pub const MAX_GEOMETRIC_TAIL_S: f64 = 1e-3;
+pub const MAX_GEOMETRIC_TAIL_S: f64 = 0.5e-3;
 /// Most OCP intervals a mesh may have (the defaults give about 260): solver memory and time
 /// grow with it, so a finer mesh is refused before anything is built.
 pub const MAX_OCP_INTERVALS: usize = 100_000;
@@ -145,7 +145,7 @@ impl Default for BoundSettings {
             window_start: WindowStart::IdealRecovery,
             window_tail_s: 0.010,
             dip_tol_pu: 1e-4,
-            geometric_tail_s: 0.5e-3,
+            geometric_tail_s: 0.1e-3,
         }
     }
 }
@@ -235,7 +235,7 @@ impl BoundSettings {
                 "geometric_tail_s",
                 self.geometric_tail_s,
                 (0.0..=MAX_GEOMETRIC_TAIL_S).contains(&self.geometric_tail_s),
-                "must be ≥ 0 s and at most 1 ms: a longer allowance would take a slow Phase-2 \
+                "must be ≥ 0 s and at most 0.5 ms: a longer allowance would take a slow Phase-2 \
                  recovery for the geometric dip's tail",
             ),
         ];

@@ -451,10 +451,10 @@ fn jump_time(x: &Inputs) -> Consistency {
 /// filter changes the size.
 /// `initial_current`: a change of |i2| (RMS over Phase 1) under this share of the larger
 /// of the frozen-voltage responses to ±Δθ (RMS) is within that model's error (second-order
-/// terms, the unit's inner loops) and tells no sign. A unit's current moves by 7–25 % of it
-/// (a source reactance and a 1 ms lag attenuate it); a right declaration at +25°, SCR 5 moved
-/// by 0.7 %.
-const MODEL_ERROR_REL: f64 = 0.025;
+/// terms, the unit's inner loops) and tells no sign. On a wrong sign a unit's current moves by
+/// 18–25 % of it, 9 % behind a further 0.5 ms lag and 2.1 % behind 2.5 ms (a source reactance
+/// and a lag attenuate it); right declarations at +25°, SCR 5 moved by 0.6–0.8 %.
+const MODEL_ERROR_REL: f64 = 0.015;
 
 fn initial_current(x: &Inputs) -> Consistency {
     let c = Consistency::new(CrossCheck::InitialCurrent, "pu");

@@ -1,6 +1,6 @@
 //! The bound and I_mono settings a check ran with that are not the defaults
 //! ([`BoundSettings::default`], [`MonoSettings::default`]), set by the conditions file's
-//! `[bound]`/`[mono]` sections or by flags. The class rests on them (a `dip_tol_pu` of 0.5
+//! `[bound]` section or by flags. The class rests on them (a `dip_tol_pu` of 0.5
 //! hides every dip, a coarse `step_s` moves I_mono), so the verdict lists them as a finding
 //! beside the class, for a reviewer to check they are justified. I_th is a test condition,
 //! declared with the test, and is left out. This module classifies nothing.
@@ -12,17 +12,19 @@ use serde_json::Value;
 
 /// The finding, `None` when every setting is its default.
 pub(super) fn non_default(bound: &BoundSettings, mono: &MonoSettings) -> Option<Finding> {
-    let default_bound = BoundSettings {
+    // The horizon as used (3·τ_sync when unset), so that stating the default is no change.
+    let used = |b: &BoundSettings| BoundSettings {
         i_th_pu: bound.i_th_pu,
-        ..BoundSettings::default()
+        horizon_s: Some(b.horizon()),
+        ..b.clone()
     };
-    let mut changed = differences(bound, &default_bound);
+    let mut changed = differences(&used(bound), &used(&BoundSettings::default()));
     changed.extend(differences(mono, &MonoSettings::default()));
     (!changed.is_empty()).then(|| Finding {
         finding: FindingKind::NonDefaultSettings,
         text: format!(
-            "the bound was computed with settings away from their defaults: {}. The class \
-             rests on them: check that each is justified for this test.",
+            "the bound and its I_mono search ran with settings away from their defaults: {}. \
+             The class rests on them: check that each is justified for this test.",
             changed.join(", ")
         ),
     })

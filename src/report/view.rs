@@ -657,9 +657,15 @@ pub(super) fn plot_notes(r: &CheckReport) -> Vec<String> {
     )];
     match &r.bound {
         Some(b) => notes.push(format!(
-            "Phase-2 window: {} … {} (the bound's P_min window).",
+            "Phase-2 window: {} … {} (the bound's P_min window){}.",
             ms(b.window_s.0),
-            ms(b.window_s.1)
+            ms(b.window_s.1),
+            r.measurements
+                .as_ref()
+                .map_or_else(String::new, |m| format!(
+                    "; the trace's Phase-2 dip is read from {}",
+                    ms(m.phase2_from_s)
+                ))
         )),
         None => notes.push("Phase-2 window: none (the bound was not computed).".into()),
     }

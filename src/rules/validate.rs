@@ -849,6 +849,7 @@ pub(crate) fn sample_measurements() -> Measurements {
         initial_excursion_pu: 0.0,
         t_lim_s: None,
         p_min_window_pu: 0.0,
+        phase2_from_s: 0.0,
         dip_window_pu: 0.0,
         i2_max_pu: None,
         peak_opposing_change_pu: 0.0,
