@@ -705,33 +705,34 @@ fn a_late_climb_out_of_the_geometric_dip_is_no_finding() {
 
 /// After +25° at SCR 5 and X/R 10 the frozen-voltage |i2| barely moves in Phase 1 (−0.0035
 /// pu: the second-order rise nearly cancels the first-order fall) while the opposite jump's
-/// rises by 0.2 pu, and no Proposition-1 dip is predicted at all. The droop model's |i2| rose
-/// by 0.0014 pu: `initial_current` called that "the opposite sign" and `sampling` found 1
-/// sample in a window of 1e-12 s, so a right declaration was `data_inconsistent`. Now neither
-/// fails, and the same trace declared at −25° still is `data_inconsistent`.
+/// rises by 0.2 pu, and no Proposition-1 dip is predicted at all. The droop model's |i2| (1
+/// ms filter) rose by 0.0014 pu: `initial_current` called that "the opposite sign" and
+/// `sampling` found 1 sample in a window of 1e-12 s, so a right declaration was
+/// `data_inconsistent`. The hybrid's unfiltered |i2| moves against the prediction by 2 % of
+/// the opposite's, more than a model-error share of 1.5 % allowed. Now neither fails, and the
+/// droop's trace declared at −25° still is `data_inconsistent`.
 #[test]
 fn a_positive_jump_whose_current_barely_moves_is_not_contradictory() {
     let dir = temp_dir("positive-scr5");
+    for (model, filter) in [("droop", &["--filter-ms", "1"][..]), ("hybrid", &[][..])] {
+        let out = dir.join(format!("{model}.csv"));
+        let args = ["--model", model, "--i-max", "1.3", "--dtheta", "25"];
+        simulate(
+            &[&args[..], &["--scr", "5", "--xr", "10"], filter].concat(),
+            &out,
+        );
+        let r = check_beside(&out, &[]);
+        let ic = row(&r, "initial_current");
+        assert_eq!(ic["outcome"], "not_evaluated", "{model}: {ic}");
+        assert_eq!(
+            row(&r, "sampling")["outcome"],
+            "pass",
+            "{model}: {}",
+            row(&r, "sampling")
+        );
+        assert_eq!(r["class"], "inconclusive", "{model}: {}", r["reasons"]);
+    }
     let out = dir.join("droop.csv");
-    let args = ["--model", "droop", "--i-max", "1.3", "--dtheta", "25"];
-    simulate(
-        &[&args[..], &["--scr", "5", "--xr", "10", "--filter-ms", "1"]].concat(),
-        &out,
-    );
-    let r = check_beside(&out, &[]);
-    assert_eq!(
-        row(&r, "initial_current")["outcome"],
-        "not_evaluated",
-        "{}",
-        row(&r, "initial_current")
-    );
-    assert_eq!(
-        row(&r, "sampling")["outcome"],
-        "pass",
-        "{}",
-        row(&r, "sampling")
-    );
-    assert_eq!(r["class"], "inconclusive", "{}", r["reasons"]);
     let toml = std::fs::read_to_string(out.with_extension("toml")).unwrap();
     let wrong = dir.join("wrong.toml");
     std::fs::write(

@@ -449,12 +449,16 @@ fn jump_time(x: &Inputs) -> Consistency {
 /// `initial_excursion` alone cannot see the sign; the current grows for a jump that raises P
 /// and shrinks for one that lowers it.) Only the sign is tested: a source impedance or a
 /// filter changes the size.
-/// `initial_current`: a change of |i2| (RMS over Phase 1) under this share of the larger
-/// of the frozen-voltage responses to ±Δθ (RMS) is within that model's error (second-order
-/// terms, the unit's inner loops) and tells no sign. On a wrong sign a unit's current moves by
-/// 18–25 % of it, 9 % behind a further 0.5 ms lag and 2.1 % behind 2.5 ms (a source reactance
-/// and a lag attenuate it); right declarations at +25°, SCR 5 moved by 0.6–0.8 %.
-const MODEL_ERROR_REL: f64 = 0.015;
+/// `initial_current`: the frozen-voltage |i2| responses to ±Δθ are lopsided when the
+/// declared one's RMS over Phase 1 is under this share of the opposite's (+25° at SCR 5, X/R
+/// 10: 2 %; ±10° at SCR 3: 60 %).
+const LOPSIDED_REL: f64 = 0.25;
+
+/// ... and then a change against the declared prediction shows the opposite sign only beyond
+/// this share of the opposite jump's response (RMS): right declarations at +25°, SCR 5 moved
+/// by 0.6–2 % (their second-order terms, the unit's inner loops), a wrong sign by 18–25 % (9 %
+/// behind a further 0.5 ms lag).
+const LOPSIDED_MOVE_REL: f64 = 0.1;
 
 fn initial_current(x: &Inputs) -> Consistency {
     let c = Consistency::new(CrossCheck::InitialCurrent, "pu");
@@ -518,14 +522,22 @@ fn initial_current(x: &Inputs) -> Consistency {
         let (sum, n) = v.fold((0.0, 0usize), |(s, n), y| (s + y * y, n + 1));
         (sum / n.max(1) as f64).sqrt()
     };
-    let larger =
-        rms(&mut x.phase1_current.iter().map(|p| p.1)).max(rms(&mut opposite.iter().map(|p| p.1)));
-    let moved = rms(&mut x.phase1_current.iter().map(|p| at(p.0))) / larger;
-    if scale <= 0.0 && moved < MODEL_ERROR_REL {
+    let (declared, other) = (
+        rms(&mut x.phase1_current.iter().map(|p| p.1)),
+        rms(&mut opposite.iter().map(|p| p.1)),
+    );
+    let moved = rms(&mut x.phase1_current.iter().map(|p| at(p.0))) / declared.max(other);
+    // Where the declared jump predicts almost no change against the opposite's, a small one
+    // either way is that prediction's error: only a change of a good part of the opposite
+    // jump's response shows the opposite sign.
+    let lopsided = declared < LOPSIDED_REL * other;
+    if scale <= 0.0 && lopsided && moved < LOPSIDED_MOVE_REL {
         return c.not_evaluated(format!(
-            "over the first {phase1_ms} ms |i2| moves against the frozen-voltage response to the \
-             declared Δθ ({} pu at {} ms, scale {}), by {} % of the larger of the responses to \
-             ±Δθ (RMS): within the frozen-voltage model's error, so it tells no sign",
+            "over the first {phase1_ms} ms the frozen-voltage |i2| changes by {} % as much after \
+             the declared Δθ as after the opposite jump ({} pu at {} ms); the trace's |i2| moves \
+             against it (scale {}) by {} % of the opposite's (RMS), within that prediction's \
+             error: it tells no sign",
+            short(declared / other * 100.0),
             short(pred),
             short(t_star * 1e3),
             short(scale),
@@ -549,8 +561,8 @@ fn initial_current(x: &Inputs) -> Consistency {
             String::new()
         } else {
             format!(
-                ": |i2| moves the other way, by {} % of the larger of the responses to ±Δθ, as for \
-                 a jump of the opposite sign (is the sign of Δθ right?)",
+                ": |i2| moves the other way, by {} % of the larger of the frozen-voltage responses \
+                 to ±Δθ (RMS), as for a jump of the opposite sign (is the sign of Δθ right?)",
                 short(moved * 100.0)
             )
         }
