@@ -840,3 +840,31 @@ fn a_wrong_sign_shows_in_a_lagged_current() {
     );
     assert_eq!(r["class"], "data_inconsistent", "{}", r["reasons"]);
 }
+
+/// Exported every 0.5 ms, the hybrid at +10° and P_pre 0.2 has 3 samples in Phase 1: too few
+/// to read Δθ, and too few to fit the source reactance it is stiff behind (the LC ringing
+/// aliased into them defeats the fit). Declared from the test specification alone, its
+/// initial excursion is twice the terminal-stiff prediction, as a larger |Δθ| or that
+/// reactance would make it: either declaration fits, so the test is `inconclusive`, naming
+/// both; it was `data_inconsistent` ("is |Δθ| right?").
+#[test]
+fn too_few_phase1_samples_to_fit_a_reactance_are_no_contradiction() {
+    let dir = temp_dir("few-phase1");
+    let out = dir.join("hybrid.csv");
+    let args = ["--model", "hybrid", "--i-max", "1.3", "--dtheta", "10"];
+    simulate(
+        &[&args[..], &["--p-pre", "0.2", "--output-step", "0.0005"]].concat(),
+        &out,
+    );
+    let full = std::fs::read_to_string(out.with_extension("toml")).unwrap();
+    let minimal = dir.join("minimal.toml");
+    std::fs::write(&minimal, minimal_declaration(&full, false)).unwrap();
+    let r = check_json(&out, &minimal, &[]);
+    let ie = row(&r, "initial_excursion");
+    assert_eq!(ie["outcome"], "fail", "{ie}");
+    assert!(
+        ie["note"].as_str().unwrap().contains("too few to tell"),
+        "{ie}"
+    );
+    assert_eq!(r["class"], "inconclusive", "{}", r["reasons"]);
+}

@@ -266,6 +266,11 @@ pub(super) enum SourceFit {
     /// (pu); with the `jump_angle` note when the phase voltages are mapped but could not
     /// confirm it.
     Unconfirmed(f64, Option<String>),
+    /// None declared, none in range passes, and Δθ is unconfirmed (with the `jump_angle`
+    /// note, as above): on fewer samples than a Phase-1 reading needs, the LC ringing aliased
+    /// into them can defeat the fit, so a reactance still explains the trace as well as
+    /// another |Δθ| does.
+    Unfitted(Option<String>),
 }
 
 /// What confirmed Δθ for an inferred source reactance.
@@ -983,7 +988,12 @@ fn initial_excursion(x: &Inputs) -> Consistency {
         c.outcome = CrossOutcome::Fail;
         // A reactance in range explains the size, and nothing read the angle: either
         // declaration would fit the trace, so it shows no contradiction.
-        c.undecided = scale > 0.0 && matches!(x.source, SourceFit::Unconfirmed(..));
+        c.undecided = scale > 0.0
+            && match x.source {
+                SourceFit::Unconfirmed(..) => true,
+                SourceFit::Unfitted(_) => few,
+                _ => false,
+            };
     }
     c.note = format!(
         "over the first {} ms after the jump the trace follows the frozen-voltage response to \
@@ -1006,13 +1016,25 @@ fn initial_excursion(x: &Inputs) -> Consistency {
         if scale <= 0.0 {
             ": the opposite sign (is the sign of Δθ right?)".to_string()
         } else if (scale - 1.0).abs() > allowed {
-            match &x.source {
-                SourceFit::Unconfirmed(xs, angle) => format!(
+            let unknown = match &x.source {
+                SourceFit::Unconfirmed(xs, angle) => {
+                    Some((format!("{} pu explains the excursion", short(*xs)), angle))
+                }
+                SourceFit::Unfitted(angle) if few => Some((
+                    format!(
+                        "on {} samples none in range fits, too few to tell",
+                        x.phase1.len()
+                    ),
+                    angle,
+                )),
+                _ => None,
+            };
+            match unknown {
+                Some((why_source, angle)) => format!(
                     ": the size does not match. Either |Δθ| is not the declared one, or the \
                      unit's voltage is stiff behind a source reactance the conditions do not \
-                     declare ({} pu explains the excursion); the test is inconclusive until \
-                     one is given: declare `network.source_x_pu`{}",
-                    short(*xs),
+                     declare ({why_source}); the test is inconclusive until one is given: \
+                     declare `network.source_x_pu`{}",
                     match angle {
                         None => ", or map the phase voltages (`v_abc`) or |i2| so that \
                                  gfmcheck measures the jump angle"

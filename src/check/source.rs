@@ -184,7 +184,11 @@ pub(super) fn infer(
             AngleFrom::Phase1,
         ),
     };
+    let undeclared = conditions.source_x_pu == 0.0 && conditions.source_r_pu == 0.0;
     let fit = match (fitted, angle.as_ref().map(|c| c.outcome)) {
+        (None, Some(CrossOutcome::NotEvaluated) | None) if undeclared && covered => {
+            SourceFit::Unfitted(angle.as_ref().map(|c| c.note.clone()))
+        }
         (None, _) | (Some(_), Some(CrossOutcome::Fail)) => SourceFit::NotFitted,
         (Some(x), Some(CrossOutcome::Pass)) => SourceFit::Inferred(x, by),
         (Some(x), Some(CrossOutcome::NotEvaluated)) => {
