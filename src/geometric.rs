@@ -127,8 +127,8 @@ pub(crate) fn filtered_geometric_dip(
         .iter()
         .find(|&&(t, d)| t > 0.0 && dir * d >= 0.0)
         .map_or(0.5 * cycle, |&(t, _)| t);
-    let before: Vec<(f64, f64)> = dev.into_iter().filter(|&(t, _)| t <= end).collect();
-    (end, non_opposing(&before, plant.conditions.dtheta_rad))
+    let before = &dev[..dev.partition_point(|&(t, _)| t <= end)];
+    (end, non_opposing(before, plant.conditions.dtheta_rad))
 }
 
 /// The non-opposing part of a predicted deviation (≥ 0): `max(0, −min dir·d)`, `dir =

@@ -218,10 +218,8 @@ pub fn measure(
         depth_pu: s.geometric_depth_pu,
     };
     let from = crate::series::phase2_start(&in_window, p_pre, dir, tail, ripple_pre);
-    let p_min_window = crate::conditions::non_opposing_extreme(
-        dir,
-        in_window[from.min(in_window.len())..].iter().map(|x| x.1),
-    );
+    let p_min_window =
+        crate::conditions::non_opposing_extreme(dir, in_window[from..].iter().map(|x| x.1));
     let phase2_from_s = match from {
         0 => s.window_start_s,
         k => in_window[k].0,

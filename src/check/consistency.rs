@@ -448,12 +448,14 @@ fn jump_time(x: &Inputs) -> Consistency {
     }
 }
 
-/// The sign of the trace's |i2| change over Phase 1 against the frozen-voltage prediction for
-/// the declared Δθ, as the least-squares scale `k = Σ m·p / Σ p²`: `k ≤ 0` is a jump of the
-/// other sign. (To first order the POI power dips alike for ±Δθ, `γ (cos Δθ − 1)|i2|`, so
-/// `initial_excursion` alone cannot see the sign; the current grows for a jump that raises P
-/// and shrinks for one that lowers it.) Only the sign is tested: a source impedance or a
-/// filter changes the size.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn rms(v: &[f64]) -> f64 {
+    (dot(v, v) / v.len().max(1) as f64).sqrt()
+}
+
 /// `initial_current`: the frozen-voltage |i2| responses to ±Δθ are lopsided when the
 /// declared one's RMS over Phase 1 is under this share of the opposite's (+25° at SCR 5, X/R
 /// 10: 2 %; ±10° at SCR 3: 60 %).
@@ -465,6 +467,14 @@ const LOPSIDED_REL: f64 = 0.25;
 /// behind a further 0.5 ms lag).
 const LOPSIDED_MOVE_REL: f64 = 0.1;
 
+/// The sign of the trace's |i2| change over Phase 1 against the frozen-voltage prediction for
+/// the declared Δθ, as the least-squares scale `k = Σ m·p / Σ p²`: `k ≤ 0` is a jump of the
+/// other sign. (To first order the POI power dips alike for ±Δθ, `γ (cos Δθ − 1)|i2|`, so
+/// `initial_excursion` alone cannot see the sign; the current grows for a jump that raises P
+/// and shrinks for one that lowers it.) Only the sign is tested: a source impedance or a
+/// filter changes the size. The opposite jump's own prediction decides whether the change can
+/// tell the sign: not where ±Δθ move |i2| the same way, and, where the declared prediction is
+/// lopsided against it ([`LOPSIDED_REL`]), only beyond [`LOPSIDED_MOVE_REL`] of it.
 fn initial_current(x: &Inputs) -> Consistency {
     let c = Consistency::new(CrossCheck::InitialCurrent, "pu");
     let Some(i2) = x.measured.i2_pu.as_deref() else {
@@ -493,13 +503,10 @@ fn initial_current(x: &Inputs) -> Consistency {
         return c.not_evaluated("the predicted change of |i2| is within the noise");
     }
     let at = |dt: f64| i2[idx_at(t, x.phase1_t0_s + dt - 1e-12).min(t.len() - 1)] - i_pre;
-    let (mp, pp) = x
-        .phase1_current
-        .iter()
-        .fold((0.0, 0.0), |(mp, pp), &(dt, p)| {
-            (mp + at(dt) * p, pp + p * p)
-        });
-    let scale = mp / pp;
+    let declared: Vec<f64> = x.phase1_current.iter().map(|p| p.1).collect();
+    let opposite: Vec<f64> = x.phase1_current_opposite.iter().map(|p| p.1).collect();
+    let measured: Vec<f64> = x.phase1_current.iter().map(|p| at(p.0)).collect();
+    let scale = dot(&measured, &declared) / dot(&declared, &declared);
     let phase1_ms = short(x.phase1_current.last().map_or(0.0, |p| p.0) * 1e3);
     if scale <= 0.0 && (scale * pred).abs() <= 2.0 * noise {
         // A current that does not move within Phase 1 (a slow, e.g. cycle-RMS, meter) says
@@ -509,40 +516,29 @@ fn initial_current(x: &Inputs) -> Consistency {
              the sign of Δθ is not checked on it"
         ));
     }
-    // The sign shows only where the two jumps move |i2| apart, and only by a change beyond
-    // the frozen-voltage model's own error. The predictions for ±Δθ are not mirror images:
-    // at +25° and SCR 5 the declared one is −0.0035 pu and the opposite +0.2 pu (the
-    // second-order rise nearly cancels the first-order fall); the droop's |i2| rose by 0.0014
-    // pu there, 0.7 % of the larger prediction, on a right declaration.
-    let dot =
-        |a: &[(f64, f64)], b: &[(f64, f64)]| a.iter().zip(b).map(|(x, y)| x.1 * y.1).sum::<f64>();
-    let opposite = x.phase1_current_opposite;
-    if dot(x.phase1_current, opposite) >= 0.0 {
+    // The sign shows only where the two jumps move |i2| apart. The predictions for ±Δθ are
+    // not mirror images: at +25° and SCR 5 the declared one is −0.0035 pu and the opposite
+    // +0.2 pu (the second-order rise nearly cancels the first-order fall); the droop's |i2|
+    // rose by 0.0014 pu there, 0.7 % of the opposite's, on a right declaration.
+    if dot(&declared, &opposite) >= 0.0 {
         return c.not_evaluated(format!(
             "the frozen-voltage |i2| moves the same way after ±Δθ over the first {phase1_ms} ms: \
              its change tells no sign"
         ));
     }
-    let rms = |v: &mut dyn Iterator<Item = f64>| {
-        let (sum, n) = v.fold((0.0, 0usize), |(s, n), y| (s + y * y, n + 1));
-        (sum / n.max(1) as f64).sqrt()
-    };
-    let (declared, other) = (
-        rms(&mut x.phase1_current.iter().map(|p| p.1)),
-        rms(&mut opposite.iter().map(|p| p.1)),
-    );
-    let moved = rms(&mut x.phase1_current.iter().map(|p| at(p.0))) / declared.max(other);
+    let (declared_rms, opposite_rms) = (rms(&declared), rms(&opposite));
+    let moved = rms(&measured) / declared_rms.max(opposite_rms);
     // Where the declared jump predicts almost no change against the opposite's, a small one
     // either way is that prediction's error: only a change of a good part of the opposite
     // jump's response shows the opposite sign.
-    let lopsided = declared < LOPSIDED_REL * other;
+    let lopsided = declared_rms < LOPSIDED_REL * opposite_rms;
     if scale <= 0.0 && lopsided && moved < LOPSIDED_MOVE_REL {
         return c.not_evaluated(format!(
             "over the first {phase1_ms} ms the frozen-voltage |i2| changes by {} % as much after \
              the declared Δθ as after the opposite jump ({} pu at {} ms); the trace's |i2| moves \
              against it (scale {}) by {} % of the opposite's (RMS), within that prediction's \
              error: it tells no sign",
-            short(declared / other * 100.0),
+            short(declared_rms / opposite_rms * 100.0),
             short(pred),
             short(t_star * 1e3),
             short(scale),

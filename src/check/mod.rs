@@ -776,7 +776,6 @@ fn evaluate(
     })
 }
 
-/// The measurement spec: defaults, the bound's window, then the pack's overrides.
 /// The plant the geometric dip is predicted on, the trace's Phase-2 window and that dip's
 /// depth as the trace shows it. A declared source impedance lengthens the geometric dip (eq.
 /// vmeas behind L2 + Xs): it is predicted on the plant behind the source. The window (the
@@ -805,6 +804,8 @@ fn trace_window(
     Ok((geo_plant, window, depth))
 }
 
+/// The measurement spec: defaults, the trace's window, the pack's overrides, then the
+/// geometric dip's tail as the optimum is read.
 fn spec_for(
     input: &CheckInput,
     c: &TestConditions,

@@ -20,7 +20,7 @@ use crate::equivalent::{DipCurve, Reading};
 use crate::error::{Error, Result};
 use crate::mono::{MonoSettings, MonoStatus};
 use crate::plant::Plant;
-use crate::series::low_pass;
+use crate::series::{excursion, low_pass};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::sync::Arc;
@@ -469,11 +469,9 @@ pub fn geometric_dip(
     Ok((k0..p.len())
         .find(|&k| dir * (p[k] - p_pre) >= 0.0)
         .map(|end| {
-            let depth = p[k0..end]
-                .iter()
-                .map(|x| dir * (x - p_pre))
-                .fold(0.0, f64::min);
-            (rec.t_s[end] - rec.t0_s, -depth)
+            let end_s = rec.t_s[end] - rec.t0_s;
+            let depth = excursion(&rec.t_s, &p, p_pre, rec.t0_s, end_s, dir);
+            (end_s, depth)
         }))
 }
 
