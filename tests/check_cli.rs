@@ -490,6 +490,24 @@ fn an_out_of_range_value_is_placed_where_it_was_declared() {
         assert!(err.contains(&place), "{place} in {err}");
         assert!(err.contains(&format!("`{flag}`")), "{err}");
     }
+    // A bound setting of the file's `[bound]` section, placed the same way.
+    let text = format!("{good}\n[bound]\ngeometric_tail_s = 0.002\n");
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("geometric_tail_s"))
+        .unwrap()
+        + 1;
+    let cond = dir.join("bound.toml");
+    std::fs::write(&cond, &text).unwrap();
+    let err = refused(&cond, &[]);
+    let place = format!(
+        "{}: line {line}, key `bound.geometric_tail_s`: ",
+        cond.display()
+    );
+    assert!(
+        err.contains(&place) && err.contains("`--geometric-tail`"),
+        "{place} in {err}"
+    );
     // Declared by the flag, the flag is named and no file is.
     let err = refused(
         &root().join("fixtures/demo/compliant.toml"),

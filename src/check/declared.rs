@@ -1,7 +1,7 @@
 //! Places a declared value that is out of range in the conditions file that declared it.
 //!
-//! The engine's range errors name the library field (`scr`, `dtheta_deg`: the conditions
-//! file's keys) and the binary shows them with the flag that sets it. When the value came
+//! The engine's range errors name the library field (`scr`, `dtheta_deg`, `dip_tol_pu`: the
+//! conditions file's keys) and the binary shows them with the flag that sets it. When the value came
 //! from a conditions file, not a flag, the message must name that file, the key and its line
 //! instead. The declaring layer is the last one (files, then inline declarations, then the
 //! flags, as [`Declaration::resolve`] applies them) whose own value fails the same check;
@@ -19,7 +19,13 @@ pub(super) struct DeclaredFile {
 }
 
 /// Sections a conditions value lives in, searched in this order.
-const SECTIONS: [&str; 4] = ["test", "network", "network.filter", "operating_point"];
+const SECTIONS: [&str; 5] = [
+    "test",
+    "network",
+    "network.filter",
+    "operating_point",
+    "bound",
+];
 
 /// `e` (a conditions or settings range error) placed in the file of `layers` (the first
 /// `files.len()` layers are `files`) that declares its value, when one does and no later
@@ -66,10 +72,10 @@ pub(super) fn place(
     .into()
 }
 
-/// Whether `d` alone declares `field` with a value its range check refuses.
+/// Whether `d` alone declares `field` with a value its range check refuses (the test
+/// conditions' or the bound settings').
 pub(super) fn declares_invalid(d: &Declaration, field: &str) -> bool {
-    matches!(
-        Declaration::resolve([d]).conditions.validate(),
-        Err(Error::Conditions { field: f, .. }) if f == field
-    )
+    let r = Declaration::resolve([d]);
+    let refuses = |e: Option<Error>| matches!(e, Some(Error::Conditions { field: f, .. } | Error::Settings { field: f, .. }) if f == field);
+    refuses(r.conditions.validate().err()) || refuses(r.bound.validate().err())
 }

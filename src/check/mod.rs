@@ -116,6 +116,7 @@ impl CheckInput {
         // A value out of range is shown where it was declared: the file's key and line.
         let placed = |e| declared::place(e, &layers, &texts, declared::declares_invalid);
         r.conditions.clone().validate().map_err(placed)?;
+        r.bound.clone().validate().map_err(placed)?;
         // The last layer that declares a value wins, as in `Declaration::resolve`.
         let last = |f: &dyn Fn(&Declaration) -> Option<f64>| layers.iter().rev().find_map(f);
         let i_max_pu = last(&|d| d.test.i_max_pu).ok_or_else(|| {
